@@ -1,0 +1,47 @@
+"""Joint references: what a controller tracks, sampled at the simulator tick."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class JointReference:
+    """Joint-side reference sampled uniformly at the simulator tick.
+
+    Attributes
+    ----------
+    t : (N,) s, uniform, ``t[0] = 0``.
+    q, qd, qdd : (N, n) joint rad, rad/s, rad/s^2, mutually consistent.
+    x : (N, 3) tool position reference in m (None for pure joint references).
+    R : (N, 3, 3) tool orientation reference (None for pure joint references).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    x: np.ndarray | None = None
+    R: np.ndarray | None = None
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
+
+    @property
+    def n(self) -> int:
+        return self.q.shape[1]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @classmethod
+    def hold(cls, q: np.ndarray, duration: float, dt: float) -> "JointReference":
+        """A reference that holds the joint position ``q`` for ``duration`` seconds."""
+        q = np.asarray(q, dtype=float)
+        N = int(round(duration / dt)) + 1
+        t = np.arange(N) * dt
+        Q = np.tile(q, (N, 1))
+        return cls(t=t, q=Q, qd=np.zeros_like(Q), qdd=np.zeros_like(Q))
