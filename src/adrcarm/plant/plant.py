@@ -1,0 +1,313 @@
+"""The motor-side plant of Eq. 1-7: current loop, gear, rigid or elastic joint, friction, encoder.
+
+The plant is what the controller drives. Its input is the current command ``i_cmd`` [A] of each
+drive (the paper's ``u = I_q``, Eq. 9); its output is what a drive sees, the motor encoder angle
+``y_motor`` [motor rad], quantised to the encoder resolution, with optional noise and delay. The
+controller never sees the true state.
+
+Dynamics, joint side (``q`` link angle, ``theta`` motor angle divided by the gear ratio eta)::
+
+    current loop      i' = omega_c (sat(i_cmd) - i)                  (first order, exact update)
+    motor torque      tau_m = eta K_m i                              (Eq. 5, through the gear, Eq. 3)
+    rigid joint       (M(q) + eta^2 J_m) q'' + C(q, q') q' + G(q)
+                          + F_j(q') + eta F_m(eta q') + tau_load = tau_m        (Eq. 4 and 6)
+    elastic joint     eta^2 J_m theta'' = tau_m - tau_s - eta F_m(eta theta')
+                      M(q) q'' + C(q, q') q' + G(q) + F_j(q') + tau_load = tau_s
+                      tau_s = K (theta - q) + D (theta' - q')
+
+``M, C, G`` come from Pinocchio (articulated-body algorithm with the implicit terms placed in
+``model.armature``), the friction ``F_j`` (joint side) and ``F_m`` (motor side) from the robot's
+:class:`~adrcarm.robot.Friction` objects, so every function in adrcarm uses the same friction law.
+
+Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Friction and the
+gear spring-damper enter implicitly through their derivatives, so Stribeck friction with a narrow
+smoothing band and stiff harmonic-drive gears stay stable at the 50 us default step; positions are
+then advanced with the new velocities (symplectic Euler), which keeps the energy of a frictionless,
+unforced arm bounded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ConfigError
+
+LoadFunction = Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """What the drive measures: the motor encoder.
+
+    Attributes
+    ----------
+    quantize : round the motor angle to the encoder resolution ``2 pi / encoder_counts``.
+    encoder_counts : counts per motor revolution; ``None`` takes the robot's drive data.
+    noise_std_motor : standard deviation of white measurement noise [motor rad] (0: none), scalar
+        or per joint; added before quantisation.
+    delay_ticks : the sample of tick ``k`` is the motor angle of tick ``k - delay_ticks``.
+    seed : seed of the noise generator (runs are reproducible).
+    """
+
+    quantize: bool = True
+    encoder_counts: tuple[float, ...] | None = None
+    noise_std_motor: float | tuple[float, ...] = 0.0
+    delay_ticks: int = 0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """How the plant is built.
+
+    Attributes
+    ----------
+    elastic : ``True`` elastic joints (needs finite gear stiffness on every joint), ``False`` rigid,
+        ``None`` elastic exactly when the robot file gives finite stiffness for every joint.
+    current_loop : first-order current loop at the drives' bandwidth; ``False`` makes it ideal
+        (the current equals the saturated command at once).
+    friction : apply joint and motor friction.
+    substeps : integration steps per simulator tick.
+    sensors : the encoder model.
+    start_holding : at reset the drive already holds the arm against gravity (current and gear
+        deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
+        from zero current.
+    """
+
+    elastic: bool | None = None
+    current_loop: bool = True
+    friction: bool = True
+    substeps: int = 4
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    start_holding: bool = True
+
+
+def _per_joint(value, n: int, key: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ConfigError("plant", key, value, f"a number or a list of {n} numbers")
+    return arr
+
+
+class Plant:
+    """The simulated arm with its drives and encoders (Eq. 1-7); see the module docstring.
+
+    Parameters
+    ----------
+    robot : the plant's *true* robot (:class:`adrcarm.robot.Robot`).
+    config : :class:`PlantConfig`.
+    tau_load : optional function of time returning the joint-side load torque ``tau_load`` of
+        Eq. 4 [N m], shape ``(n,)``; a positive load needs a positive motor torque to hold.
+        It is evaluated once per simulator tick and held over the tick.
+
+    State (public, joint side): ``q, qd`` link; ``theta, thetad`` motor angle / eta (equal to
+    ``q, qd`` for a rigid joint); ``i`` actual current [A].
+    """
+
+    def __init__(self, robot, config: PlantConfig | None = None, tau_load: LoadFunction | None = None):
+        config = config or PlantConfig()
+        self.robot = robot
+        self.config = config
+        self.n = n = robot.n
+        self.tau_load_fn = tau_load
+        if int(config.substeps) != config.substeps or config.substeps < 1:
+            raise ConfigError("plant", "substeps", config.substeps, "a whole number >= 1")
+
+        dr = robot.drives
+        self.eta = np.asarray(dr.eta, dtype=float)
+        self.k_m = np.asarray(dr.k_m, dtype=float)
+        self.J_a = np.asarray(dr.armature, dtype=float)  # eta^2 J_m, joint side
+        self.i_peak = np.asarray(dr.i_peak, dtype=float)
+        self.omega_c = np.asarray(dr.current_bandwidth, dtype=float)
+        K = np.asarray(dr.gear_stiffness, dtype=float)
+        finite = np.isfinite(K)
+        if config.elastic is None:
+            self.elastic = bool(finite.all())
+        else:
+            self.elastic = bool(config.elastic)
+            if self.elastic and not finite.all():
+                bad = int(np.flatnonzero(~finite)[0])
+                raise ConfigError(
+                    getattr(robot, "source", robot.name), f"drives.gear_stiffness[{bad}]", K[bad],
+                    "a finite stiffness [N m/rad] on every joint for an elastic plant (or elastic = false)")
+        self.K = np.where(finite, K, 0.0)
+        self.D_g = _per_joint(dr.gear_damping, n, "gear_damping") if self.elastic else np.zeros(n)
+
+        self.friction_joint = robot.friction_joint if config.friction else None
+        self.friction_motor = robot.friction_motor if config.friction else None
+
+        sens = config.sensors
+        counts = dr.encoder_counts if sens.encoder_counts is None else sens.encoder_counts
+        counts = _per_joint(counts, n, "sensors.encoder_counts")
+        if np.any(counts <= 0):
+            raise ConfigError("plant", "sensors.encoder_counts", counts.tolist(), "positive counts per revolution")
+        self.encoder_resolution = 2.0 * np.pi / counts  # motor rad per count
+        self.noise_std = _per_joint(sens.noise_std_motor, n, "sensors.noise_std_motor")
+        if np.any(self.noise_std < 0):
+            raise ConfigError("plant", "sensors.noise_std_motor", sens.noise_std_motor, "a standard deviation >= 0")
+        if int(sens.delay_ticks) != sens.delay_ticks or sens.delay_ticks < 0:
+            raise ConfigError("plant", "sensors.delay_ticks", sens.delay_ticks, "a whole number of ticks >= 0")
+        self.delay_ticks = int(sens.delay_ticks)
+        self._rng = np.random.default_rng(sens.seed)
+
+        # A private copy of the model: its armature carries the implicit terms of each step.
+        self.model = pin.Model(robot.model)
+        self.data = self.model.createData()
+        self._model0 = pin.Model(robot.model)
+        self._model0.armature = np.zeros(n)
+        self._data0 = self._model0.createData()
+
+        self.q = np.zeros(n)
+        self.qd = np.zeros(n)
+        self.theta = np.zeros(n)
+        self.thetad = np.zeros(n)
+        self.i = np.zeros(n)
+        self.tau_load = np.zeros(n)
+        self._delay_buf = np.zeros((self.delay_ticks + 1, n))
+        self._delay_pos = 0
+
+    # ------------------------------------------------------------------ set-up
+    def reset(self, q0, qd0=None) -> None:
+        """Put the arm at rest (or at ``qd0``) at ``q0``; with ``start_holding`` the drive holds it."""
+        n = self.n
+        self.q = np.array(q0, dtype=float).reshape(n)
+        self.qd = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float).reshape(n)
+        self.thetad = self.qd.copy()
+        self.tau_load = self._load(0.0)
+        if self.config.start_holding:
+            g = pin.computeGeneralizedGravity(self._model0, self._data0, self.q)
+            hold = g + self.tau_load  # static torque the gear must transmit
+            self.i = np.clip(hold / (self.eta * self.k_m), -self.i_peak, self.i_peak)
+            self.theta = self.q + (hold / self.K if self.elastic else 0.0)
+        else:
+            self.i = np.zeros(n)
+            self.theta = self.q.copy()
+        y = self.eta * self.theta
+        self._delay_buf[:] = y
+        self._delay_pos = 0
+
+    def _load(self, t: float) -> np.ndarray:
+        if self.tau_load_fn is None:
+            return np.zeros(self.n)
+        tau = np.asarray(self.tau_load_fn(t), dtype=float)
+        if tau.shape != (self.n,):
+            tau = np.broadcast_to(tau, (self.n,)).astype(float)
+        return tau
+
+    # ------------------------------------------------------------------ sensing
+    @property
+    def q_motor(self) -> np.ndarray:
+        """True motor angle [motor rad]."""
+        return self.eta * self.theta
+
+    def measure(self) -> np.ndarray:
+        """The encoder sample of this instant (noise, quantisation, delay) [motor rad].
+
+        Call once per simulator tick: each call pushes the true angle into the delay line.
+        """
+        y = self.eta * self.theta
+        if self.delay_ticks:
+            buf = self._delay_buf
+            self._delay_pos = (self._delay_pos + 1) % buf.shape[0]
+            buf[self._delay_pos] = y
+            y = buf[(self._delay_pos + 1) % buf.shape[0]]  # the oldest: d ticks ago
+        if self.noise_std.any():
+            y = y + self.noise_std * self._rng.standard_normal(self.n)
+        if self.config.sensors.quantize:
+            res = self.encoder_resolution
+            y = np.round(y / res) * res
+        return y
+
+    # ------------------------------------------------------------------ dynamics
+    def step(self, i_cmd: np.ndarray, t: float, dt: float) -> None:
+        """Advance from ``t`` to ``t + dt`` with the current command ``i_cmd`` [A] held."""
+        self.tau_load = self._load(t)
+        i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
+        nsub = self.config.substeps
+        h = dt / nsub
+        decay = np.exp(-self.omega_c * h) if self.config.current_loop else 0.0
+        for _ in range(nsub):
+            tau_m = self.eta * self.k_m * self.i
+            if self.elastic:
+                self._substep_elastic(tau_m, h)
+            else:
+                self._substep_rigid(tau_m, h)
+            self.i = i_c + (self.i - i_c) * decay
+
+    def _friction(self, fr, v):
+        if fr is None:
+            return 0.0, 0.0
+        return fr.torque(v), fr.derivative(v)
+
+    def _substep_rigid(self, tau_m, h):
+        # (M + J_a + h D) dv = h (tau_m - F(v) - tau_load - nle): one ABA with the implicit terms
+        # placed on the diagonal (model.armature).
+        eta, v = self.eta, self.qd
+        Fj, Dj = self._friction(self.friction_joint, v)
+        Fm, Dm = self._friction(self.friction_motor, eta * v)
+        tau = tau_m - Fj - eta * Fm - self.tau_load
+        self.model.armature = self.J_a + h * (Dj + eta * eta * Dm)
+        a = pin.aba(self.model, self.data, self.q, v, tau)
+        self.qd = v + h * a
+        self.q = self.q + h * self.qd
+        self.theta = self.q
+        self.thetad = self.qd
+
+    def _substep_elastic(self, tau_m, h):
+        # Backward-Euler spring: tau_s+ = s + C (dw - dv), C = h K + D_g, s = K(theta-q) + C(w - v).
+        # The motor row is diagonal, so it is eliminated and the link row is one ABA whose
+        # armature holds the Schur complement h C + h D_j - h^2 C^2 / P_m.
+        eta, v, w = self.eta, self.qd, self.thetad
+        C = h * self.K + self.D_g
+        s = self.K * (self.theta - self.q) + C * (w - v)
+        Fj, Dj = self._friction(self.friction_joint, v)
+        Fm, Dm = self._friction(self.friction_motor, eta * w)
+        r_m = tau_m - s - eta * Fm
+        P_m = self.J_a + h * C + h * eta * eta * Dm
+        hC_over_P = h * C / P_m
+        self.model.armature = h * C + h * Dj - h * C * hC_over_P
+        tau = s - Fj - self.tau_load + C * h * r_m / P_m
+        a = pin.aba(self.model, self.data, self.q, v, tau)
+        dv = h * a
+        dw = (h * r_m + h * C * dv) / P_m
+        self.qd = v + dv
+        self.thetad = w + dw
+        self.q = self.q + h * self.qd
+        self.theta = self.theta + h * self.thetad
+
+    # ------------------------------------------------------------------ checks
+    def energy(self) -> float:
+        """Kinetic + potential + spring energy [J] (for conservation tests)."""
+        m, d = self._model0, self._data0
+        ek = pin.computeKineticEnergy(m, d, self.q, self.qd)
+        ep = pin.computePotentialEnergy(m, d, self.q)
+        if self.elastic:
+            ek += 0.5 * float(self.J_a @ self.thetad**2)
+            ep += 0.5 * float(self.K @ (self.theta - self.q) ** 2)
+        else:
+            ek += 0.5 * float(self.J_a @ self.qd**2)
+        return float(ek + ep)
+
+    def resolved_config(self) -> dict:
+        """The plant as built, JSON-able (stored with every result)."""
+        return {
+            "elastic": self.elastic,
+            "current_loop": self.config.current_loop,
+            "friction": self.config.friction,
+            "substeps": self.config.substeps,
+            "start_holding": self.config.start_holding,
+            "encoder_resolution_motor_rad": self.encoder_resolution.tolist(),
+            "noise_std_motor": self.noise_std.tolist(),
+            "delay_ticks": self.delay_ticks,
+            "quantize": self.config.sensors.quantize,
+            "gear_stiffness": self.K.tolist() if self.elastic else None,
+            "gear_damping": self.D_g.tolist() if self.elastic else None,
+            "current_bandwidth": self.omega_c.tolist(),
+            "i_peak": self.i_peak.tolist(),
+        }

@@ -1,0 +1,120 @@
+"""The result of a run: labelled time series plus the configuration that produced them."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+@dataclass
+class SimResult:
+    """Labelled time series of one run.
+
+    Attributes
+    ----------
+    time : (N,) s.
+    signals : name -> (N, n) array. Standard names (docs/architecture.md): ``q_ref, qd_ref`` joint
+        reference; ``q, qd`` true link state; ``q_motor, qd_motor`` true motor state [motor rad];
+        ``y_motor`` encoder sample; ``i_cmd, i`` commanded and actual current [A]; ``tau_load``
+        [N m]; controller internals as ``ctrl.<name>``.
+    config : the resolved configuration (JSON-able), saved with the data.
+    meta : free information (timings, versions, experiment name).
+    """
+
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    config: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; signals are {sorted(self.signals)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.signals
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.signals)
+
+    def q_measured(self, eta) -> np.ndarray:
+        """Joint angles as the encoders see them, ``y_motor / eta`` [rad]."""
+        return self.signals["y_motor"] / np.asarray(eta)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path) -> Path:
+        """Write an ``.npz`` (atomically: a half-written file never appears under ``path``)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {f"signal/{k}": v for k, v in self.signals.items()}
+        arrays["time"] = self.time
+        arrays["config_json"] = np.array(json.dumps(self.config, default=_json_default))
+        arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.part")
+        os.close(fd)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    @classmethod
+    def load(cls, path) -> "SimResult":
+        """Read a file written by :meth:`save`; a wrong file stops with a clear message."""
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(path, "result file", str(path), "an existing .npz written by adrcarm")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                time = z["time"]
+                signals = {k[len("signal/"):]: z[k] for k in z.files if k.startswith("signal/")}
+                config = json.loads(str(z["config_json"]))
+                meta = json.loads(str(z["meta_json"]))
+        except (KeyError, ValueError, OSError) as exc:
+            raise ConfigError(path, "result file", str(path),
+                              f"an .npz written by adrcarm's SimResult.save ({exc})") from None
+        return cls(time=time, signals=signals, config=config, meta=meta)
+
+    def to_csv(self, path) -> Path:
+        """One row per sample: ``time``, then ``<signal>[<joint>]`` columns (joints from 1)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = ["time"]
+        cols = [self.time[:, None]]
+        for name, arr in self.signals.items():
+            a = arr.reshape(len(self.time), -1)
+            header += [f"{name}[{j + 1}]" for j in range(a.shape[1])]
+            cols.append(a)
+        table = np.hstack(cols)
+        tmp = path.with_suffix(path.suffix + ".part")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(table.tolist())
+        os.replace(tmp, path)
+        return path
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return str(obj)

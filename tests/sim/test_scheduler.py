@@ -1,0 +1,139 @@
+"""The order of a tick (docs/architecture.md) logged and asserted on a scripted plant."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from adrcarm.errors import ConfigError, SimulationDiverged
+from adrcarm.sim import SimOptions, Task, simulate
+from adrcarm.traj import JointReference
+
+
+class ScriptedPlant:
+    """A plant whose encoder reads the number of integration steps taken so far."""
+
+    def __init__(self, log, n=2):
+        self.n = n
+        self.log = log
+        self.eta = np.ones(n)
+        self.robot = SimpleNamespace(qd_max=np.full(n, 1.0))
+        self.config = SimpleNamespace(sensors=SimpleNamespace(quantize=False))
+        self.encoder_resolution = np.ones(n)
+        self.steps = 0
+        self.blow_up_at = None
+
+    def reset(self, q0):
+        self.q = np.array(q0, float)
+        self.qd = np.zeros(self.n)
+        self.theta = self.q.copy()
+        self.thetad = self.qd
+        self.i = np.zeros(self.n)
+        self.tau_load = np.zeros(self.n)
+
+    def measure(self):
+        self.log.append(("sample", self.steps))
+        return np.full(self.n, float(self.steps))
+
+    def step(self, i_cmd, t, dt):
+        self.log.append(("integrate", self.steps, float(i_cmd[0]), round(t / dt)))
+        self.steps += 1
+        if self.blow_up_at is not None and self.steps >= self.blow_up_at:
+            self.qd = np.array([0.0, np.nan])
+
+    def resolved_config(self):
+        return {}
+
+
+class LoggingController:
+    def __init__(self, log, n=2, slow=10):
+        self.n = n
+        self.log = log
+        self.slow = slow
+        self._u = np.zeros(n)
+
+    def tasks(self):
+        return [Task("position", self.slow * 2e-4, self._pos), Task("velocity", 2e-4, self._vel)]
+
+    def reset(self, y0):
+        self.log.append(("reset", float(y0[0])))
+
+    def _pos(self, k, t, y):
+        self.log.append(("position", k, float(y[0])))
+
+    def _vel(self, k, t, y):
+        self.log.append(("velocity", k, float(y[0])))
+        self._u = np.full(self.n, float(k))
+
+    @property
+    def command(self):
+        return self._u
+
+    def probes(self):
+        return {"u": self._u}
+
+
+def run(n_ticks=25, slow=10):
+    log = []
+    plant, ctrl = ScriptedPlant(log), LoggingController(log, slow=slow)
+    ref = JointReference.hold(np.zeros(2), (n_ticks - 1) * 2e-4, 2e-4)
+    res = simulate(plant, ctrl, ref)
+    return log, res
+
+
+def test_tick_order_sample_update_hold_integrate():
+    log, _ = run()
+    assert log[0] == ("reset", 0.0)
+    body = log[1:]
+    # tick 0: sample, position (slow loop first), velocity, then the plant integrates
+    assert body[:4] == [("sample", 0), ("position", 0, 0.0), ("velocity", 0, 0.0), ("integrate", 0, 0.0, 0)]
+    # tick 1: only the fast loop; it sees the sample taken after one step
+    assert body[4:7] == [("sample", 1), ("velocity", 1, 1.0), ("integrate", 1, 1.0, 1)]
+    pos_ticks = [e[1] for e in log if e[0] == "position"]
+    assert pos_ticks == [0, 10, 20]
+    vel_ticks = [e[1] for e in log if e[0] == "velocity"]
+    assert vel_ticks == list(range(25))
+
+
+def test_tasks_in_one_tick_see_the_same_sample_and_command_is_held():
+    log, res = run()
+    for k in (0, 10, 20):
+        pos = next(e for e in log if e[0] == "position" and e[1] == k)
+        vel = next(e for e in log if e[0] == "velocity" and e[1] == k)
+        assert pos[2] == vel[2] == float(k)
+    # the command held over tick k is the one computed in tick k (no extra delay)
+    for e in log:
+        if e[0] == "integrate":
+            assert e[2] == float(e[3])
+    np.testing.assert_array_equal(res["ctrl.u"][:, 0], np.arange(25.0))
+    np.testing.assert_array_equal(res["y_motor"][:, 0], np.arange(25.0))
+    np.testing.assert_allclose(res.time, np.arange(25) * 2e-4)
+
+
+def test_period_not_multiple_of_tick_is_refused():
+    log = []
+    ctrl = LoggingController(log)
+    ctrl.tasks = lambda: [Task("position", 3e-4, lambda k, t, y: None)]
+    ref = JointReference.hold(np.zeros(2), 0.01, 2e-4)
+    with pytest.raises(ConfigError, match=r"position.period.*whole multiple of the simulator tick"):
+        simulate(ScriptedPlant(log), ctrl, ref)
+
+
+def test_divergence_names_joint_and_time():
+    log = []
+    plant = ScriptedPlant(log)
+    plant.blow_up_at = 7
+    ref = JointReference.hold(np.zeros(2), 0.01, 2e-4)
+    with pytest.raises(SimulationDiverged) as exc:
+        simulate(plant, LoggingController(log), ref)
+    assert exc.value.joint == 1
+    assert exc.value.time == pytest.approx(7 * 2e-4)
+    assert "joint 2" in str(exc.value)
+
+
+def test_record_every_decimates():
+    log = []
+    ref = JointReference.hold(np.zeros(2), 24 * 2e-4, 2e-4)
+    res = simulate(ScriptedPlant(log), LoggingController(log), ref, options=SimOptions(record_every=5))
+    np.testing.assert_allclose(res.time, np.arange(0, 25, 5) * 2e-4)
+    np.testing.assert_array_equal(res["y_motor"][:, 0], np.arange(0, 25, 5))
