@@ -1,0 +1,433 @@
+"""Read robot description files (TOML, URDF + drive TOML) and validate them.
+
+Every mistake in a file becomes one :class:`~adrcarm.errors.ConfigError` that names the file, the
+key, the value and the fix. The format is documented in ``docs/robot-files.md``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ConfigError
+from .description import (DHJoint, Drives, Friction, KinematicDescription, LinkInertia, Payload,
+                          frozen_array)
+from .model import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix
+from .robot import Robot
+
+__all__ = ["load_robot", "builtin_robots", "read_toml"]
+
+_LENGTH = {"m": 1.0, "mm": 1e-3}
+_ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
+
+_ROBOT_KEYS = {"name", "convention", "units", "joints", "links", "payload", "base", "tool",
+               "q_home", "drives", "friction"}
+_ROBOT_REQUIRED = {"name", "convention", "joints", "links", "drives"}
+_DRIVES_FILE_KEYS = {"name", "units", "tool_frame", "tool", "payload", "q_home", "q_min", "q_max",
+                     "qd_max", "drives", "friction"}
+_DRIVES_FILE_REQUIRED = {"drives"}
+_UNITS_KEYS = {"length", "angle"}
+_JOINT_KEYS = {"a", "alpha", "d", "theta_offset", "q_min", "q_max", "qd_max"}
+_JOINT_REQUIRED = {"a", "alpha", "d", "q_min", "q_max"}
+_LINK_KEYS = {"mass", "com", "inertia"}
+_PAYLOAD_KEYS = {"mass", "com", "inertia"}
+_TRANSFORM_KEYS = {"xyz", "rpy"}
+_DRIVE_KEYS = {"k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts",
+               "gear_stiffness", "gear_damping"}
+_DRIVE_REQUIRED = {"k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts"}
+_FRICTION_KEYS = {"joint", "motor"}
+_FRICTION_SET_KEYS = {"coulomb", "viscous", "static", "stribeck_velocity", "smoothing_velocity"}
+_FRICTION_SET_REQUIRED = {"coulomb", "viscous"}
+
+
+# ---------------------------------------------------------------------------- helpers
+class _Ctx:
+    """Where we are: the file, for messages."""
+
+    def __init__(self, file):
+        self.file = str(file)
+
+    def error(self, key, value, expected):
+        return ConfigError(self.file, key, value, expected)
+
+
+def _check_table(ctx: _Ctx, table, path: str, allowed: set, required: set = frozenset()):
+    if not isinstance(table, dict):
+        raise ctx.error(path or "<file>", table, "expected a table ([...] section)")
+    for key in table:
+        if key not in allowed:
+            full = f"{path}.{key}" if path else key
+            close = difflib.get_close_matches(key, sorted(allowed), n=1, cutoff=0.5)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise ctx.error(full, table[key],
+                            f"unknown key; {hint}valid keys here: {', '.join(sorted(allowed))}")
+    for key in sorted(required):
+        if key not in table:
+            full = f"{path}.{key}" if path else key
+            raise ctx.error(full, None, "missing required key; add it (see docs/robot-files.md)")
+
+
+def _number(ctx, key, value, *, allow_inf=False) -> float:
+    if isinstance(value, str) and allow_inf and value.strip().lower() in ("inf", "+inf",
+                                                                          "infinity"):
+        return math.inf
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.error(key, value, "expected a number" + (' (or "inf")' if allow_inf else ""))
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise ctx.error(key, value, "expected a finite number")
+    return v
+
+
+def _array(ctx, table, key, path, n, *, default=None, allow_inf=False, positive=False,
+           nonneg=False, scale=1.0) -> np.ndarray:
+    full = f"{path}.{key}" if path else key
+    if key not in table:
+        if default is None:
+            raise ctx.error(full, None, f"missing required key; give {n} numbers")
+        return np.broadcast_to(np.asarray(default, dtype=float), (n,)).copy()
+    value = table[key]
+    if not isinstance(value, list):
+        raise ctx.error(full, value, f"expected an array of {n} numbers")
+    if len(value) != n:
+        raise ctx.error(full, value, f"expected an array of {n} numbers (one per "
+                        f"{'component' if n == 3 else 'joint'}), got {len(value)}")
+    out = np.array([_number(ctx, f"{full}[{i}]", v, allow_inf=allow_inf)
+                    for i, v in enumerate(value)])
+    for i, v in enumerate(out):
+        if positive and not v > 0:
+            raise ctx.error(f"{full}[{i}]", value[i], "must be > 0")
+        if nonneg and v < 0:
+            raise ctx.error(f"{full}[{i}]", value[i], "must be >= 0")
+    return out * scale
+
+
+def _scalar(ctx, table, key, path, *, default=None, positive=False, nonneg=False,
+            scale=1.0) -> float:
+    full = f"{path}.{key}" if path else key
+    if key not in table:
+        if default is None:
+            raise ctx.error(full, None, "missing required key; give a number")
+        return float(default)
+    v = _number(ctx, full, table[key])
+    if positive and not v > 0:
+        raise ctx.error(full, table[key], "must be > 0")
+    if nonneg and v < 0:
+        raise ctx.error(full, table[key], "must be >= 0")
+    return v * scale
+
+
+def read_toml(path) -> dict:
+    """Read a TOML file; syntax errors and missing files become :class:`ConfigError`."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(path, "<file>", str(path), "file not found; check the path") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(path, "<syntax>", str(exc),
+                          "TOML syntax error (line/column above); fix the file") from None
+
+
+def _units(ctx, doc):
+    u = doc.get("units", {})
+    _check_table(ctx, u, "units", _UNITS_KEYS)
+    length = u.get("length", "m")
+    angle = u.get("angle", "rad")
+    if length not in _LENGTH:
+        raise ctx.error("units.length", length, f"one of {sorted(_LENGTH)}")
+    if angle not in _ANGLE:
+        raise ctx.error("units.angle", angle, f"one of {sorted(_ANGLE)}")
+    return _LENGTH[length], _ANGLE[angle]
+
+
+def _transform(ctx, doc, key, L, A) -> np.ndarray:
+    T = np.eye(4)
+    if key not in doc:
+        return T
+    t = doc[key]
+    _check_table(ctx, t, key, _TRANSFORM_KEYS)
+    xyz = _array(ctx, t, "xyz", key, 3, default=[0.0, 0.0, 0.0], scale=L)
+    rpy = _array(ctx, t, "rpy", key, 3, default=[0.0, 0.0, 0.0], scale=A)
+    T[:3, :3] = rpy_to_matrix(rpy)
+    T[:3, 3] = xyz
+    return T
+
+
+def _inertia_tensor(ctx, key, six, raw) -> np.ndarray:
+    ixx, iyy, izz, ixy, ixz, iyz = six
+    I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    if np.allclose(I, 0.0):
+        return I
+    ev = np.linalg.eigvalsh(I)
+    tol = 1e-12 * max(1.0, float(np.max(np.abs(ev))))
+    if ev[0] < -tol:
+        raise ctx.error(key, raw, f"inertia tensor [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] about the COM "
+                        f"is not positive semi-definite (eigenvalues {np.round(ev, 8).tolist()}); "
+                        "check signs and units (kg m^2)")
+    e = ev
+    if e[0] + e[1] < e[2] * (1 - 1e-9) - tol:
+        raise ctx.error(key, raw, "principal moments violate the triangle inequality "
+                        f"(I1 + I2 >= I3; principal moments {np.round(e, 8).tolist()}); "
+                        "no rigid body has this inertia")
+    return I
+
+
+def _inertial(ctx, t, path, L, *, allowed, mass_required=True) -> tuple:
+    _check_table(ctx, t, path, allowed, {"mass"} if mass_required else set())
+    mass = _scalar(ctx, t, "mass", path, default=0.0)
+    if mass < 0:
+        raise ctx.error(f"{path}.mass", t["mass"], "mass must be >= 0 kg")
+    com = _array(ctx, t, "com", path, 3, default=[0.0, 0.0, 0.0], scale=L)
+    six = _array(ctx, t, "inertia", path, 6, default=[0.0] * 6) if "inertia" in t else np.zeros(6)
+    if "inertia" in t and len(t["inertia"]) != 6:  # pragma: no cover - caught by _array
+        pass
+    I = _inertia_tensor(ctx, f"{path}.inertia", six, t.get("inertia"))
+    return mass, frozen_array(com), frozen_array(I)
+
+
+def _payload(ctx, doc, L) -> Payload:
+    if "payload" not in doc:
+        return Payload()
+    m, com, I = _inertial(ctx, doc["payload"], "payload", L, allowed=_PAYLOAD_KEYS)
+    return Payload(m, com, I)
+
+
+def _drives(ctx, doc, n) -> Drives:
+    if "drives" not in doc:
+        raise ctx.error("drives", None, "missing required table [drives]")
+    t = doc["drives"]
+    _check_table(ctx, t, "drives", _DRIVE_KEYS, _DRIVE_REQUIRED)
+    k_m = _array(ctx, t, "k_m", "drives", n)
+    for i, v in enumerate(k_m):
+        if not v > 0:
+            raise ctx.error(f"drives.k_m[{i}]", v, "torque constant must be > 0 N m/A")
+    eta = _array(ctx, t, "eta", "drives", n)
+    for i, v in enumerate(eta):
+        if v == 0 or v < 0:
+            raise ctx.error(f"drives.eta[{i}]", v, "gear ratio must be > 0 (reverse a joint "
+                            "with its D-H axis, not with a negative ratio)")
+    return Drives(
+        k_m=k_m, eta=eta,
+        J_m=_array(ctx, t, "J_m", "drives", n, positive=True),
+        i_peak=_array(ctx, t, "i_peak", "drives", n, positive=True),
+        current_bandwidth=_array(ctx, t, "current_bandwidth", "drives", n, positive=True),
+        encoder_counts=_array(ctx, t, "encoder_counts", "drives", n, positive=True),
+        gear_stiffness=_array(ctx, t, "gear_stiffness", "drives", n, default=math.inf,
+                              allow_inf=True, positive=True),
+        gear_damping=_array(ctx, t, "gear_damping", "drives", n, default=0.0, nonneg=True),
+    )
+
+
+def _friction_set(ctx, t, path, n) -> Friction:
+    _check_table(ctx, t, path, _FRICTION_SET_KEYS, _FRICTION_SET_REQUIRED)
+    fc = _array(ctx, t, "coulomb", path, n, nonneg=True)
+    fv = _array(ctx, t, "viscous", path, n, nonneg=True)
+    fs = _array(ctx, t, "static", path, n, default=fc, nonneg=True)
+    vs = _array(ctx, t, "stribeck_velocity", path, n, default=1.0, positive=True)
+    ve = _scalar(ctx, t, "smoothing_velocity", path, default=1e-3, positive=True)
+    return Friction(fc, fv, fs, vs, ve)
+
+
+def _friction(ctx, doc, n):
+    t = doc.get("friction", {})
+    _check_table(ctx, t, "friction", _FRICTION_KEYS)
+    fj = _friction_set(ctx, t["joint"], "friction.joint", n) if "joint" in t else \
+        Friction.zero(n)
+    fm = _friction_set(ctx, t["motor"], "friction.motor", n) if "motor" in t else \
+        Friction.zero(n)
+    return fj, fm
+
+
+def _check_limits(ctx, q_min, q_max, path):
+    for i, (lo, hi) in enumerate(zip(q_min, q_max)):
+        if not lo < hi:
+            raise ctx.error(f"{path}[{i}].q_min" if path == "joints" else f"q_min[{i}]",
+                            lo, f"q_min must be < q_max (q_max = {hi} rad); swap them")
+
+
+def _check_home(ctx, q_home, q_min, q_max, A):
+    for i, (q, lo, hi) in enumerate(zip(q_home, q_min, q_max)):
+        if not lo <= q <= hi:
+            raise ctx.error(f"q_home[{i}]", q / A, "must lie within the joint limits "
+                            f"[{lo / A:g}, {hi / A:g}] (file angle unit)")
+
+
+# ---------------------------------------------------------------------------- robot TOML
+def _load_robot_toml(path: Path, drives_override=None) -> Robot:
+    ctx = _Ctx(path)
+    doc = read_toml(path)
+    _check_table(ctx, doc, "", _ROBOT_KEYS, _ROBOT_REQUIRED)
+    name = doc["name"]
+    if not isinstance(name, str) or not name:
+        raise ctx.error("name", name, "expected a non-empty string")
+    conv = doc["convention"]
+    if conv not in ("mdh", "dh"):
+        raise ctx.error("convention", conv, 'expected "mdh" (Craig, modified) or "dh" (standard)')
+    L, A = _units(ctx, doc)
+    joints_raw = doc["joints"]
+    if not isinstance(joints_raw, list) or not joints_raw:
+        raise ctx.error("joints", joints_raw, "expected one or more [[joints]] tables")
+    n = len(joints_raw)
+    joints = []
+    for i, j in enumerate(joints_raw):
+        p = f"joints[{i}]"
+        _check_table(ctx, j, p, _JOINT_KEYS, _JOINT_REQUIRED)
+        row = DHJoint(
+            a=_scalar(ctx, j, "a", p, scale=L),
+            alpha=_scalar(ctx, j, "alpha", p, scale=A),
+            d=_scalar(ctx, j, "d", p, scale=L),
+            theta_offset=_scalar(ctx, j, "theta_offset", p, default=0.0, scale=A),
+            q_min=_scalar(ctx, j, "q_min", p, scale=A),
+            q_max=_scalar(ctx, j, "q_max", p, scale=A),
+            qd_max=_scalar(ctx, j, "qd_max", p, default=math.inf, positive=True, scale=A),
+        )
+        if not row.q_min < row.q_max:
+            raise ctx.error(f"{p}.q_min", j["q_min"],
+                            f"q_min must be < q_max ({j['q_max']}); swap them")
+        joints.append(row)
+    links_raw = doc["links"]
+    if not isinstance(links_raw, list) or len(links_raw) != n:
+        raise ctx.error("links", f"{len(links_raw) if isinstance(links_raw, list) else links_raw}"
+                        " [[links]] tables", f"expected {n} [[links]] tables, one per joint")
+    links = []
+    for i, t in enumerate(links_raw):
+        m, com, I = _inertial(ctx, t, f"links[{i}]", L, allowed=_LINK_KEYS)
+        links.append(LinkInertia(m, com, I))
+    kin = KinematicDescription(conv, tuple(joints), frozen_array(_transform(ctx, doc, "base", L, A)),
+                               frozen_array(_transform(ctx, doc, "tool", L, A)))
+    payload = _payload(ctx, doc, L)
+    q_min = np.array([j.q_min for j in joints])
+    q_max = np.array([j.q_max for j in joints])
+    qd_max = np.array([j.qd_max for j in joints])
+    q_home = _array(ctx, doc, "q_home", "", n, default=np.clip(0.0, q_min, q_max), scale=A) \
+        if "q_home" in doc else np.clip(np.zeros(n), q_min, q_max)
+    _check_home(ctx, q_home, q_min, q_max, A)
+    drives = _drives(ctx, doc, n)
+    fj, fm = _friction(ctx, doc, n)
+    model = build_dh_model(name, kin, links)
+    flange = model.frames[model.getFrameId(FLANGE_FRAME)]
+    return Robot(name=name, source=str(path), link_model=model, payload=payload,
+                 flange_joint=flange.parentJoint, flange_placement=flange.placement,
+                 tool_frame=TOOL_FRAME, drives=drives, friction_joint=fj, friction_motor=fm,
+                 q_home=q_home, q_min=q_min, q_max=q_max, qd_max=qd_max,
+                 kinematics=kin, links=tuple(links))
+
+
+# ---------------------------------------------------------------------------- URDF
+def _load_urdf(path: Path, drives_path) -> Robot:
+    if not path.exists():
+        raise ConfigError(path, "<file>", str(path), "file not found; check the path")
+    if drives_path is None:
+        drives_path = path.with_name(path.stem + ".drives.toml")
+        if not drives_path.exists():
+            raise ConfigError(path, "drives", str(drives_path),
+                              "a URDF needs drive data: put <stem>.drives.toml beside it or pass "
+                              "drives='path.toml'")
+    drives_path = Path(drives_path)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
+        raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
+                          "the URDF does not parse; fix the XML") from None
+    for j in model.joints[1:]:
+        if j.nq != 1 or j.nv != 1:
+            raise ConfigError(path, "joint", j.shortname(),
+                              "only 1-DoF revolute/prismatic joints are supported")
+    ctx = _Ctx(drives_path)
+    doc = read_toml(drives_path)
+    _check_table(ctx, doc, "", _DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED)
+    n = model.nv
+    L, A = _units(ctx, doc)
+    name = doc.get("name", model.name or path.stem)
+    tool_frame = doc.get("tool_frame", model.frames[len(model.frames) - 1].name)
+    if not isinstance(tool_frame, str) or not model.existFrame(tool_frame):
+        names = [f.name for f in model.frames]
+        close = difflib.get_close_matches(str(tool_frame), names, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise ctx.error("tool_frame", tool_frame, f"not a frame of {path.name}; {hint}"
+                        f"frames: {', '.join(names)}")
+    parent_frame = model.frames[model.getFrameId(tool_frame)]
+    jid = parent_frame.parentJoint
+    flange_placement = parent_frame.placement
+    T_tool = _transform(ctx, doc, "tool", L, A)
+    model.addFrame(pin.Frame(TOOL_FRAME, jid, flange_placement * pin.SE3(T_tool),
+                             pin.FrameType.OP_FRAME))
+    model.addFrame(pin.Frame(FLANGE_FRAME, jid, flange_placement, pin.FrameType.OP_FRAME))
+    q_min = _array(ctx, doc, "q_min", "", n, scale=A) if "q_min" in doc else \
+        np.array(model.lowerPositionLimit)
+    q_max = _array(ctx, doc, "q_max", "", n, scale=A) if "q_max" in doc else \
+        np.array(model.upperPositionLimit)
+    qd_max = _array(ctx, doc, "qd_max", "", n, positive=True, scale=A) if "qd_max" in doc else \
+        np.array(model.velocityLimit)
+    _check_limits(ctx, q_min, q_max, "")
+    q_home = _array(ctx, doc, "q_home", "", n, scale=A) if "q_home" in doc else \
+        np.clip(np.zeros(n), q_min, q_max)
+    _check_home(ctx, q_home, q_min, q_max, A)
+    payload = _payload(ctx, doc, L)
+    drives = _drives(ctx, doc, n)
+    fj, fm = _friction(ctx, doc, n)
+    return Robot(name=name, source=str(path), link_model=model, payload=payload,
+                 flange_joint=jid, flange_placement=flange_placement, tool_frame=TOOL_FRAME,
+                 drives=drives, friction_joint=fj, friction_motor=fm, q_home=q_home,
+                 q_min=q_min, q_max=q_max, qd_max=qd_max)
+
+
+# ---------------------------------------------------------------------------- entry point
+def builtin_robots() -> dict:
+    """Names and paths of the built-in robot files (``jr605`` and ``data/robots/*.toml``)."""
+    data = resources.files("adrcarm") / "data"
+    out = {}
+    jr = data / "jr605.toml"
+    if jr.is_file():
+        out["jr605"] = Path(str(jr))
+    robots = data / "robots"
+    if robots.is_dir():
+        for f in robots.iterdir():
+            if f.name.endswith(".toml") and not f.name.endswith(".drives.toml"):
+                out[f.name[:-5]] = Path(str(f))
+    return out
+
+
+def load_robot(name_or_path, *, drives=None) -> Robot:
+    """Load a robot.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        ``"jr605"`` (built in), a robot ``.toml`` file, or a ``.urdf`` file.
+    drives : str or path-like, optional
+        Drive TOML of a URDF robot (default: ``<stem>.drives.toml`` beside the URDF).
+
+    Returns
+    -------
+    Robot
+
+    Raises
+    ------
+    ConfigError
+        Unknown name, missing file, or anything wrong in the files.
+    """
+    s = str(name_or_path)
+    p = Path(s)
+    if p.suffix.lower() == ".urdf":
+        return _load_urdf(p, drives)
+    if p.suffix.lower() == ".toml":
+        if not p.exists():
+            raise ConfigError(p, "<file>", s, "file not found; check the path")
+        return _load_robot_toml(p)
+    known = builtin_robots()
+    if s in known:
+        return _load_robot_toml(known[s])
+    close = difflib.get_close_matches(s, sorted(known), n=1, cutoff=0.4)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    raise ConfigError("<built-in robots>", "name", s,
+                      f"unknown robot; {hint}built-in: {', '.join(sorted(known))}; or give a "
+                      ".toml or .urdf path")
