@@ -2,6 +2,7 @@
 
 from .paths import Arc, Circle, Line, Path, PathSequence, circle_through
 from .profiles import SpeedProfile
+from .joint import COND_MAX, LENGTH_SCALE, joint_reference, joint_waypoints
 from .reference import JointReference
 from .trajectory import (
     DT_DEFAULT,
@@ -21,6 +22,7 @@ from .trajectory import (
 )
 
 __all__ = [
+    "COND_MAX", "LENGTH_SCALE", "joint_reference", "joint_waypoints",
     "Arc", "CartesianTrajectory", "Circle", "DT_DEFAULT", "JointReference", "Line", "PAPER_A",
     "PAPER_B", "PAPER_C", "PAPER_CENTRE", "PAPER_RAMP_TIME", "Path", "PathSequence", "Segment",
     "SpeedProfile", "arc_trajectory", "circle_through", "circle_trajectory", "concatenate",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,6 +17,9 @@ class JointReference:
     q, qd, qdd : (N, n) joint rad, rad/s, rad/s^2, mutually consistent.
     x : (N, 3) tool position reference in m (None for pure joint references).
     R : (N, 3, 3) tool orientation reference (None for pure joint references).
+    info : dict, optional facts about how the reference was built (e.g. by
+        :func:`adrcarm.traj.joint.joint_reference`: number of IK knots, largest condition
+        number); not used by controllers.
     """
 
     t: np.ndarray
@@ -25,6 +28,7 @@ class JointReference:
     qdd: np.ndarray
     x: np.ndarray | None = None
     R: np.ndarray | None = None
+    info: dict | None = field(default=None, compare=False)
 
     @property
     def dt(self) -> float:

@@ -119,6 +119,8 @@ class CartesianTrajectory:
             while j < len(segs) and segs[j].kind == "hold":
                 k = segs[j].k1 - 1
                 j += 1
+            if j == len(segs):  # nothing follows: the final sample (at rest)
+                k = len(self.t) - 1
             out.append(min(k, len(self.t) - 1))
         return np.array(out, dtype=int)
 
