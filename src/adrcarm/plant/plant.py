@@ -21,7 +21,7 @@ Dynamics, joint side (``q`` link angle, ``theta`` motor angle divided by the gea
 
 Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Friction and the
 gear spring-damper enter implicitly through their derivatives, so Stribeck friction with a narrow
-smoothing band and stiff harmonic-drive gears stay stable at the 50 us default step; positions are
+smoothing band and stiff harmonic-drive gears stay stable at the 100 us default step; positions are
 then advanced with the new velocities (symplectic Euler), which keeps the energy of a frictionless,
 unforced arm bounded.
 """
@@ -71,7 +71,7 @@ class PlantConfig:
     current_loop : first-order current loop at the drives' bandwidth; ``False`` makes it ideal
         (the current equals the saturated command at once).
     friction : apply joint and motor friction.
-    substeps : integration steps per simulator tick.
+    substeps : integration steps per simulator tick (2: a 100 us step at the 200 us tick).
     sensors : the encoder model.
     start_holding : at reset the drive already holds the arm against gravity (current and gear
         deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
@@ -81,7 +81,7 @@ class PlantConfig:
     elastic: bool | None = None
     current_loop: bool = True
     friction: bool = True
-    substeps: int = 4
+    substeps: int = 2
     sensors: SensorConfig = field(default_factory=SensorConfig)
     start_holding: bool = True
 
@@ -141,6 +141,8 @@ class Plant:
 
         self.friction_joint = robot.friction_joint if config.friction else None
         self.friction_motor = robot.friction_motor if config.friction else None
+        self._friction = _FusedFriction(robot.friction_joint, robot.friction_motor, self.eta) \
+            if config.friction else None
 
         sens = config.sensors
         counts = dr.encoder_counts if sens.encoder_counts is None else sens.encoder_counts
@@ -240,19 +242,17 @@ class Plant:
                 self._substep_rigid(tau_m, h)
             self.i = i_c + (self.i - i_c) * decay
 
-    def _friction(self, fr, v):
-        if fr is None:
-            return 0.0, 0.0
-        return fr.torque(v), fr.derivative(v)
-
     def _substep_rigid(self, tau_m, h):
         # (M + J_a + h D) dv = h (tau_m - F(v) - tau_load - nle): one ABA with the implicit terms
         # placed on the diagonal (model.armature).
-        eta, v = self.eta, self.qd
-        Fj, Dj = self._friction(self.friction_joint, v)
-        Fm, Dm = self._friction(self.friction_motor, eta * v)
-        tau = tau_m - Fj - eta * Fm - self.tau_load
-        self.model.armature = self.J_a + h * (Dj + eta * eta * Dm)
+        v = self.qd
+        if self._friction is not None:
+            F, D = self._friction.rigid(v)
+            tau = tau_m - F - self.tau_load
+            self.model.armature = self.J_a + h * D
+        else:
+            tau = tau_m - self.tau_load
+            self.model.armature = self.J_a
         a = pin.aba(self.model, self.data, self.q, v, tau)
         self.qd = v + h * a
         self.q = self.q + h * self.qd
@@ -263,13 +263,15 @@ class Plant:
         # Backward-Euler spring: tau_s+ = s + C (dw - dv), C = h K + D_g, s = K(theta-q) + C(w - v).
         # The motor row is diagonal, so it is eliminated and the link row is one ABA whose
         # armature holds the Schur complement h C + h D_j - h^2 C^2 / P_m.
-        eta, v, w = self.eta, self.qd, self.thetad
+        v, w = self.qd, self.thetad
         C = h * self.K + self.D_g
         s = self.K * (self.theta - self.q) + C * (w - v)
-        Fj, Dj = self._friction(self.friction_joint, v)
-        Fm, Dm = self._friction(self.friction_motor, eta * w)
-        r_m = tau_m - s - eta * Fm
-        P_m = self.J_a + h * C + h * eta * eta * Dm
+        if self._friction is not None:
+            Fj, Dj, Fm, Dm = self._friction.elastic(v, w)  # Fm, Dm joint side: eta F_m(eta w)
+        else:
+            Fj = Dj = Fm = Dm = 0.0
+        r_m = tau_m - s - Fm
+        P_m = self.J_a + h * C + h * Dm
         hC_over_P = h * C / P_m
         self.model.armature = h * C + h * Dj - h * C * hC_over_P
         tau = s - Fj - self.tau_load + C * h * r_m / P_m
@@ -311,3 +313,54 @@ class Plant:
             "current_bandwidth": self.omega_c.tolist(),
             "i_peak": self.i_peak.tolist(),
         }
+
+
+class _FusedFriction:
+    """Joint and motor friction evaluated together, joint side, with their derivatives.
+
+    The same law as :class:`adrcarm.robot.Friction` (tested equal), written once over a stacked
+    ``2n`` vector so a substep pays for one set of NumPy calls instead of four. Motor friction
+    ``F_m`` at the motor speed ``eta w`` is carried to the joint side as ``eta F_m(eta w)``, i.e.
+    the same law with Coulomb/static levels times eta, viscous times eta^2 and the Stribeck and
+    smoothing speeds divided by eta.
+    """
+
+    def __init__(self, fj, fm, eta):
+        n = len(eta)
+        self.n = n
+        stack = lambda a, b: np.concatenate([np.broadcast_to(np.asarray(a, float), (n,)),
+                                            np.broadcast_to(np.asarray(b, float), (n,))])
+        self.Fc = stack(fj.coulomb, eta * fm.coulomb)
+        self.ds = stack(fj.static - fj.coulomb, eta * (fm.static - fm.coulomb))
+        self.inv_vs = stack(1.0 / np.asarray(fj.stribeck_velocity, float),
+                            eta / np.asarray(fm.stribeck_velocity, float))
+        self.inv_eps = stack(1.0 / np.asarray(fj.smoothing_velocity, float),
+                             eta / np.asarray(fm.smoothing_velocity, float))
+        self.Fv = stack(fj.viscous, eta * eta * fm.viscous)
+        self._m2inv_vs = -2.0 * self.inv_vs
+        self._w = np.empty(2 * n)
+
+    def _eval(self, w):
+        x = w * self.inv_vs
+        dse = self.ds * np.exp(-(x * x))
+        th = np.tanh(w * self.inv_eps)
+        level = self.Fc + dse
+        F = level * th + self.Fv * w
+        D = th * (self._m2inv_vs * x * dse) + (level - level * th * th) * self.inv_eps + self.Fv
+        return F, D
+
+    def rigid(self, v):
+        """Total friction ``F_j(v) + eta F_m(eta v)`` and its derivative."""
+        n, w = self.n, self._w
+        w[:n] = v
+        w[n:] = v
+        F, D = self._eval(w)
+        return F[:n] + F[n:], D[:n] + D[n:]
+
+    def elastic(self, v, thetad):
+        """``F_j(v), dF_j/dv`` on the link and ``eta F_m(eta thetad)``, its derivative, on the motor."""
+        n, w = self.n, self._w
+        w[:n] = v
+        w[n:] = thetad
+        F, D = self._eval(w)
+        return F[:n], D[:n], F[n:], D[n:]

@@ -1,0 +1,182 @@
+"""The plant against theory and against the robot's own dynamics functions."""
+
+import numpy as np
+import pytest
+
+import adrcarm
+from adrcarm.errors import ConfigError
+from adrcarm.plant import Plant, PlantConfig, SensorConfig, loads
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return adrcarm.load_robot("jr605")
+
+
+def free_swing(robot, elastic, h_tick, seconds=0.5, substeps=4):
+    """Energy history of the frictionless, unforced arm swinging under gravity."""
+    plant = Plant(robot, PlantConfig(elastic=elastic, friction=False, current_loop=False,
+                                     start_holding=False, substeps=substeps))
+    plant.D_g = np.zeros(robot.n)  # no gear damping either
+    plant.reset(robot.q_home + np.array([0.0, 0.3, -0.2, 0.0, 0.0, 0.0]))
+    if elastic:
+        plant.theta = plant.q + 0.002  # start the gear springs wound
+    energy = [plant.energy()]
+    zero = np.zeros(robot.n)
+    for k in range(int(round(seconds / h_tick))):
+        plant.step(zero, k * h_tick, h_tick)
+        energy.append(plant.energy())
+    return np.array(energy)
+
+
+def test_rigid_frictionless_unforced_energy_is_conserved_to_first_order(robot):
+    # Symplectic Euler keeps the energy error bounded and O(h): halving the step halves it.
+    # Bound: 0.1 % of the energy (28 J here) at the default 50 us integration step.
+    e1 = free_swing(robot, False, 2e-4)
+    e2 = free_swing(robot, False, 1e-4)
+    d1, d2 = np.abs(e1 - e1[0]).max(), np.abs(e2 - e2[0]).max()
+    assert d1 < 1e-3 * abs(e1[0]), (d1, e1[0])
+    assert 0.35 < d2 / d1 < 0.65, (d1, d2)
+
+
+def test_elastic_frictionless_energy_never_grows_and_its_loss_vanishes_with_the_step(robot):
+    # The gear spring is integrated backward-Euler (unconditionally stable for stiff gears): the
+    # scheme may only remove energy, never add it, and the removed part is O(h).
+    e1 = free_swing(robot, True, 2e-4)
+    e2 = free_swing(robot, True, 1e-4)
+    assert np.all(np.diff(e1) < 1e-9 * abs(e1[0]))
+    loss1, loss2 = e1[0] - e1[-1], e2[0] - e2[-1]
+    assert loss1 > 0
+    assert loss2 < 0.7 * loss1, (loss1, loss2)
+
+
+def test_rigid_plant_matches_robot_forward_dynamics(robot):
+    # One short step from rest under a constant current: qd = h * FD(q, 0, eta k_m i - tau_load).
+    plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, start_holding=False,
+                                     friction=False, substeps=1))
+    q0 = robot.q_home + np.array([0.1, 0.2, -0.3, 0.2, 0.3, -0.1])
+    plant.reset(q0)
+    i = np.array([0.5, -0.4, 0.3, 0.1, -0.1, 0.05])
+    plant.i = i.copy()
+    h = 1e-6
+    plant.step(i, 0.0, h)
+    tau = robot.drives.eta * robot.drives.k_m * i
+    qdd_expected = robot.forward_dynamics(q0, np.zeros(6), tau)
+    np.testing.assert_allclose(plant.qd / h, qdd_expected, rtol=1e-6, atol=1e-6)
+
+
+def test_start_holding_keeps_the_arm_still(robot):
+    for elastic in (False, True):
+        plant = Plant(robot, PlantConfig(elastic=elastic))
+        plant.reset(robot.q_home)
+        i_hold = plant.i.copy()
+        np.testing.assert_allclose(i_hold * robot.drives.eta * robot.drives.k_m, robot.gravity(robot.q_home),
+                                   atol=1e-9)
+        for k in range(500):
+            plant.step(i_hold, k * 2e-4, 2e-4)
+        assert np.abs(plant.q - robot.q_home).max() < 1e-6
+
+
+def test_current_loop_is_first_order_and_saturates(robot):
+    plant = Plant(robot, PlantConfig(elastic=False, start_holding=False))
+    plant.reset(robot.q_home)
+    wc = robot.drives.current_bandwidth
+    cmd = 0.3 * robot.drives.i_peak
+    cmd[0] = 10 * robot.drives.i_peak[0]          # beyond the peak current: clipped
+    t = 1.0 / wc[1]                                # one time constant of joint 2
+    steps = 20
+    for k in range(steps):
+        plant.step(cmd, k * t / steps, t / steps)
+    expected = np.clip(cmd, -robot.drives.i_peak, robot.drives.i_peak) * (1 - np.exp(-wc * t))
+    np.testing.assert_allclose(plant.i, expected, rtol=1e-12)
+
+
+def test_encoder_quantisation_and_delay(robot):
+    counts = np.asarray(robot.drives.encoder_counts, float)
+    res = 2 * np.pi / counts
+    plant = Plant(robot, PlantConfig(elastic=False, sensors=SensorConfig(delay_ticks=3)))
+    plant.reset(robot.q_home)
+    samples, truth = [], []
+    i = plant.i.copy()
+    i[0] += 0.5  # joint 1 accelerates
+    for k in range(20):
+        truth.append(plant.eta * plant.theta)
+        samples.append(plant.measure())
+        plant.step(i, k * 2e-4, 2e-4)
+    samples, truth = np.array(samples), np.array(truth)
+    # every sample sits on the encoder grid
+    np.testing.assert_allclose(np.round(samples / res) * res, samples, atol=1e-12)
+    # the sample of tick k is the true angle of tick k - 3 rounded to the nearest count
+    np.testing.assert_allclose(samples[3:], np.round(truth[:-3] / res) * res, atol=1e-12)
+    assert np.abs(samples[3:] - truth[:-3]).max() <= 0.5 * res.max() + 1e-15
+    assert samples[-1, 0] != samples[-4, 0]  # joint 1 moved, so the delay is visible
+
+
+def test_noise_is_reproducible_and_has_the_stated_spread(robot):
+    cfg = PlantConfig(sensors=SensorConfig(quantize=False, noise_std_motor=1e-3, seed=7))
+    ys = []
+    for _ in range(2):
+        plant = Plant(robot, cfg)
+        plant.reset(robot.q_home)
+        ys.append(np.array([plant.measure() for _ in range(2000)]))
+    np.testing.assert_array_equal(ys[0], ys[1])
+    std = (ys[0] - plant.eta * plant.theta).std(axis=0)
+    np.testing.assert_allclose(std, 1e-3, rtol=0.1)
+
+
+def test_stiction_holds_below_static_friction_and_breaks_away_above(robot):
+    # Joint 1 has a vertical axis: no gravity. A torque at 80 % of the static friction barely
+    # creeps (speed within the smoothing band); at 120 % the joint breaks away.
+    Fs = robot.friction_joint.static[0] + robot.drives.eta[0] * robot.friction_motor.static[0]
+    speeds = []
+    for frac in (0.8, 1.2):
+        plant = Plant(robot, PlantConfig(elastic=False, current_loop=False))
+        plant.reset(robot.q_home)
+        i = plant.i.copy()
+        i[0] = frac * Fs / (robot.drives.eta[0] * robot.drives.k_m[0])
+        for k in range(2500):
+            plant.step(i, k * 2e-4, 2e-4)
+        speeds.append(abs(plant.qd[0]))
+    v_eps = robot.friction_joint.smoothing_velocity
+    assert speeds[0] < 2 * v_eps
+    assert speeds[1] > 20 * v_eps
+
+
+def test_step_load_torque_moves_an_unheld_joint(robot):
+    plant = Plant(robot, PlantConfig(elastic=False), tau_load=loads.step(0.01, [50.0, 0, 0, 0, 0, 0]))
+    plant.reset(robot.q_home)
+    i = plant.i.copy()
+    for k in range(500):
+        plant.step(i, k * 2e-4, 2e-4)
+    assert plant.tau_load[0] == 50.0
+    assert plant.qd[0] < -0.01  # a positive load opposes positive motion (Eq. 4)
+
+
+def test_elastic_without_stiffness_is_refused(robot):
+    stiff = robot.drives.gear_stiffness
+    from dataclasses import replace
+    broken = replace(robot.drives, gear_stiffness=np.where(np.arange(6) == 2, np.inf, stiff))
+    fake = type("R", (), {})()
+    fake.__dict__.update({k: getattr(robot, k) for k in ("n", "name", "model", "friction_joint", "friction_motor")})
+    fake.drives = broken
+    fake.source = "jr605.toml"
+    with pytest.raises(ConfigError, match=r"gear_stiffness\[2\]"):
+        Plant(fake, PlantConfig(elastic=True))
+
+
+def test_fused_friction_equals_the_robot_friction_law(robot):
+    from adrcarm.plant.plant import _FusedFriction
+
+    eta = robot.drives.eta
+    fused = _FusedFriction(robot.friction_joint, robot.friction_motor, eta)
+    rng = np.random.default_rng(1)
+    for scale in (1e-4, 1e-3, 0.02, 0.5, 3.0):
+        v, w = scale * rng.standard_normal(6), scale * rng.standard_normal(6)
+        Fj, Dj, Fm, Dm = fused.elastic(v, w)
+        np.testing.assert_allclose(Fj, robot.friction_joint.torque(v), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(Dj, robot.friction_joint.derivative(v), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(Fm, eta * robot.friction_motor.torque(eta * w), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(Dm, eta**2 * robot.friction_motor.derivative(eta * w), rtol=1e-12, atol=1e-12)
+        F, D = fused.rigid(v)
+        np.testing.assert_allclose(F, robot.friction_joint.torque(v) + eta * robot.friction_motor.torque(eta * v),
+                                   rtol=1e-12, atol=1e-14)
