@@ -304,8 +304,8 @@ class Robot:
         isc = np.broadcast_to(np.asarray(inertia_scale, dtype=float), (n,))
         fs = np.broadcast_to(np.asarray(friction_scale, dtype=float), (n,))
         js = np.broadcast_to(np.asarray(J_m_scale, dtype=float), (n,))
-        if np.any(ms < 0) or np.any(isc < 0) or np.any(fs < 0) or np.any(js <= 0):
-            raise ValueError("with_changes: scales must be >= 0 (J_m_scale > 0)")
+        if np.any(ms < 0) or np.any(isc < 0) or np.any(fs < 0) or np.any(js < 0):
+            raise ValueError("with_changes: scales must be >= 0")
         link_model = pin.Model(self._link_model)
         for k in range(n):
             jid = k + 1
