@@ -253,7 +253,7 @@ def _check_limits(robot, traj, q, qd, margin, speed_margin):
     if np.any(bad):
         k, j = np.argwhere(bad)[0]
         raise TrajectoryError(f"{_where(traj.t[k], traj.x[k])}: joint {j + 1} at "
-                              f"{q[k, j]:.4f} rad leaves its limits [{lo[j]:.4f}, {hi[j]:.4f}] rad"
+                              f"{q[k, j]:.6f} rad leaves its limits [{lo[j]:.6f}, {hi[j]:.6f}] rad"
                               + (f" (margin {margin:g} rad)" if margin else ""))
     vmax = np.asarray(robot.qd_max, dtype=float) * speed_margin
     bad = np.abs(qd) > vmax
