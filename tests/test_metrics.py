@@ -105,3 +105,24 @@ def test_startup_transient():
     assert tr.settling_time == pytest.approx(0.1 * math.log(100), abs=1.5e-3)
     assert metrics.startup_transient(t, np.ones_like(t), 0.25, 0.5).settling_time == math.inf
     assert metrics.startup_transient(t, 0 * t, 0.25, 0.5).settling_time == 0.0
+
+
+def test_cartesian_error_from_encoders():
+    import adrcarm
+    from adrcarm.traj import joint_reference, paper_circle
+
+    robot = adrcarm.load_robot("jr605")
+    tr = paper_circle(8.0, dt=5e-3)
+    ref = joint_reference(robot, tr)
+    eta = robot.drives.eta
+    y = ref.q * eta
+    assert metrics.cartesian_error(robot, y, ref.x).max_mm < 1e-9
+    # a measured joint-2 offset of 1e-4 rad moves the tool by |J[:3, 1]| * 1e-4 at the start
+    dq = np.zeros(robot.n)
+    dq[1] = 1e-4
+    ce = metrics.cartesian_error(robot, (ref.q + dq) * eta, ref.x, stride=7)
+    lever = np.linalg.norm(robot.jacobian(ref.q[0])[:3, 1])
+    assert ce.error[0] == pytest.approx(lever * 1e-4, rel=1e-3)
+    c = Circle.through(PAPER_A, PAPER_B, PAPER_C)
+    pts = metrics.encoder_points(robot, y)
+    assert metrics.contour_error(pts, c).max_mm < 1e-9
