@@ -144,3 +144,24 @@ def test_joint_waypoints(robot, kind):
     assert np.allclose(ref.x[0], robot.fk(W[0])[:3, 3])
     with pytest.raises(TrajectoryError, match="speed"):
         joint_waypoints(W, [0.01, 0.8], dt=1e-3, kind=kind, robot=robot)
+
+
+def test_refuse_branch_jump(robot):
+    class Flipper:
+        """The real robot, except that its IK switches branch after 30 calls."""
+
+        def __init__(self, r):
+            self._r, self.calls = r, 0
+
+        def __getattr__(self, name):
+            return getattr(self._r, name)
+
+        def ik(self, T, seed):
+            self.calls += 1
+            if self.calls < 30:
+                return self._r.ik(T, seed)
+            sols = self._r.ik_all(T)
+            return max(sols, key=lambda q: np.abs(q - seed).max())
+
+    with pytest.raises(TrajectoryError, match=POINT + r": IK branch jump on joint"):
+        joint_reference(Flipper(robot), paper_circle(2.0, dt=1e-3), use_newton=False)

@@ -1,7 +1,7 @@
 """Joint references: Cartesian trajectories through IK, and joint-space waypoint moves.
 
 :func:`joint_reference` solves the inverse kinematics on *knots* (every ``knot_every`` samples
-of each move, plus the ticks on either side of every breakpoint of the speed profile and every
+of each move, by default every 2 ms, plus the ticks on either side of every breakpoint of the speed profile and every
 segment boundary; rests are constant) and fills the samples in between with the quintic Hermite
 interpolant of ``(q, qd, qdd)`` at the knots. At a knot, ``qd = J^-1 [v; w]`` and
 ``qdd = J^-1 ([a; alpha] - Jdot qd)`` exactly; between knots ``qd`` and ``qdd`` are the exact
@@ -33,6 +33,8 @@ from .trajectory import DT_DEFAULT, CartesianTrajectory
 #: with ``L = 0.3 m`` (on the JR605 about 6 / |q5| near the wrist singularity: 100 ~ |q5| < 3.5 deg).
 COND_MAX = 100.0
 LENGTH_SCALE = 0.3
+#: Default IK knot spacing [s].
+KNOT_DT = 2e-3
 
 
 def _where(t: float, x) -> str:
@@ -78,7 +80,8 @@ def _move_knots(k0: int, k1: int, dt: float, profile: SpeedProfile, every: int) 
     return np.array(sorted(ks), dtype=int)
 
 
-def joint_reference(robot, traj: CartesianTrajectory, seed=None, *, knot_every: int = 10,
+def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
+                    knot_every: int | None = None, knot_dt: float = KNOT_DT,
                     cond_max: float = COND_MAX, length_scale: float = LENGTH_SCALE,
                     jump_tol: float = 1e-3, limit_margin: float = 0.0,
                     speed_margin: float = 1.0, use_newton: bool = True) -> JointReference:
@@ -94,15 +97,17 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *, knot_every: 
     seed : (n,) rad, optional
         Joint configuration to start from (default ``robot.q_home``); the first IK solution is
         the one nearest to it, and each later one is seeded by the previous knot.
-    knot_every : int
-        IK knot spacing in samples (1 = every sample).
+    knot_every : int, optional
+        IK knot spacing in samples (1 = every sample); default ``round(knot_dt / dt)``, >= 1.
+    knot_dt : float
+        Knot spacing [s] used when ``knot_every`` is not given (default 2 ms).
     cond_max : float
         Largest accepted condition number of ``diag(1/L, 1/L, 1/L, 1, 1, 1) J``.
     length_scale : float
         ``L`` [m] of that scaling.
     jump_tol : float
-        Largest accepted deviation [rad] of an IK knot from the Taylor prediction of the previous
-        one (a larger one means a jump to another IK branch).
+        Largest accepted deviation [rad] of the increment between two knots from the one
+        predicted by their derivatives (a larger one means a jump to another IK branch).
     limit_margin : float
         Required distance [rad] from the joint position limits.
     speed_margin : float
@@ -128,6 +133,10 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *, knot_every: 
     ConfigError
         Bad parameters.
     """
+    if not (isinstance(knot_dt, (int, float)) and math.isfinite(knot_dt) and knot_dt > 0):
+        raise ConfigError(None, "knot_dt", knot_dt, "a positive knot spacing in s")
+    if knot_every is None:
+        knot_every = max(1, int(round(knot_dt / traj.dt)))
     if not isinstance(knot_every, (int, np.integer)) or knot_every < 1:
         raise ConfigError(None, "knot_every", knot_every, "an integer >= 1")
     for name, val in (("cond_max", cond_max), ("length_scale", length_scale),
@@ -193,9 +202,10 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *, knot_every: 
         qddk = np.linalg.solve(J, add[k] - robot.jacobian_dot_qd(qk, qdk))
         return qk, qdk, qddk
 
-    def check_jump(k, kprev, qk, qprev, qdprev, qddprev):
+    def check_jump(k, kprev, qk, qdk, qddk, qprev, qdprev, qddprev):
+        # increment predicted by both ends' derivatives (Hermite/Euler-Maclaurin, error O(h^5))
         h = (k - kprev) * dt
-        pred = qprev + qdprev * h + 0.5 * qddprev * h**2
+        pred = qprev + 0.5 * h * (qdprev + qdk) + h**2 / 12.0 * (qddprev - qddk)
         dev = np.abs(qk - pred)
         j = int(np.argmax(dev))
         if dev[j] > jump_tol:
@@ -231,7 +241,7 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *, knot_every: 
             h = (K[i] - K[i - 1]) * dt
             pred = QK[i - 1] + QDK[i - 1] * h + 0.5 * QDDK[i - 1] * h**2
             s = solve(K[i], QK[i - 1], pred if use_newton else None)
-            check_jump(K[i], K[i - 1], s[0], QK[i - 1], QDK[i - 1], QDDK[i - 1])
+            check_jump(K[i], K[i - 1], *s, QK[i - 1], QDK[i - 1], QDDK[i - 1])
             QK[i], QDK[i], QDDK[i] = s
         _interpolate(K, dt, QK, QDK, QDDK, q, qd, qdd)
         # spot-check the interpolation at a few interval midpoints
