@@ -70,11 +70,17 @@ def test_start_holding_keeps_the_arm_still(robot):
         plant = Plant(robot, PlantConfig(elastic=elastic))
         plant.reset(robot.q_home)
         i_hold = plant.i.copy()
-        np.testing.assert_allclose(i_hold * robot.drives.eta * robot.drives.k_m, robot.gravity(robot.q_home),
-                                   atol=1e-9)
+        # the motors (encoders) sit at the commanded pose; an elastic link sags by G / K
+        np.testing.assert_allclose(plant.theta, robot.q_home, atol=0)
+        g = robot.gravity(plant.q)
+        np.testing.assert_allclose(i_hold * robot.drives.eta * robot.drives.k_m, g, atol=1e-9)
+        if elastic:
+            np.testing.assert_allclose(robot.drives.gear_stiffness * (plant.theta - plant.q), g, atol=1e-9)
+            assert abs(plant.q[1] - robot.q_home[1]) > 1e-4  # joint 2 visibly sags
+        q_start = plant.q.copy()
         for k in range(500):
             plant.step(i_hold, k * 2e-4, 2e-4)
-        assert np.abs(plant.q - robot.q_home).max() < 1e-6
+        assert np.abs(plant.q - q_start).max() < 1e-6
 
 
 def test_current_loop_is_first_order_and_saturates(robot):

@@ -73,6 +73,8 @@ class PlantConfig:
     friction : apply joint and motor friction.
     substeps : integration steps per simulator tick (2: a 100 us step at the 200 us tick).
     sensors : the encoder model.
+    current_noise_std : standard deviation [A] of white noise on the actual current (current-sensor
+        noise and torque ripple the current loop passes on), drawn once per tick; 0: none.
     start_holding : at reset the drive already holds the arm against gravity (current and gear
         deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
         from zero current.
@@ -83,6 +85,7 @@ class PlantConfig:
     friction: bool = True
     substeps: int = 2
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    current_noise_std: float = 0.0
     start_holding: bool = True
 
 
@@ -157,6 +160,9 @@ class Plant:
             raise ConfigError("plant", "sensors.delay_ticks", sens.delay_ticks, "a whole number of ticks >= 0")
         self.delay_ticks = int(sens.delay_ticks)
         self._rng = np.random.default_rng(sens.seed)
+        if not config.current_noise_std >= 0:
+            raise ConfigError("plant", "current_noise_std", config.current_noise_std, "a standard deviation >= 0 A")
+        self._rng_i = np.random.default_rng(sens.seed + 1)
 
         # A private copy of the model: its armature carries the implicit terms of each step.
         self.model = pin.Model(robot.model)
@@ -176,20 +182,33 @@ class Plant:
 
     # ------------------------------------------------------------------ set-up
     def reset(self, q0, qd0=None) -> None:
-        """Put the arm at rest (or at ``qd0``) at ``q0``; with ``start_holding`` the drive holds it."""
+        """Put the arm at rest (or at ``qd0``) with its *motors* at ``q0`` (joint side).
+
+        With ``start_holding`` the drive holds the arm as a servo does before a move: the current
+        balances gravity and the load, and an elastic gear is wound to its static deflection, so
+        the encoders read ``q0`` while the links sag to ``q`` with ``K (q0 - q) = G(q) + tau_load``
+        (a semi-closed loop places the motor, not the link).
+        """
         n = self.n
-        self.q = np.array(q0, dtype=float).reshape(n)
+        q0 = np.array(q0, dtype=float).reshape(n)
         self.qd = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float).reshape(n)
         self.thetad = self.qd.copy()
         self.tau_load = self._load(0.0)
+        self.theta = q0.copy()
+        self.q = q0.copy()
         if self.config.start_holding:
-            g = pin.computeGeneralizedGravity(self._model0, self._data0, self.q)
-            hold = g + self.tau_load  # static torque the gear must transmit
+            if self.elastic:
+                for _ in range(50):  # fixed point: converges since |dG/dq| << K
+                    hold = pin.computeGeneralizedGravity(self._model0, self._data0, self.q) + self.tau_load
+                    q_new = q0 - hold / self.K
+                    done = np.abs(q_new - self.q).max() < 1e-15
+                    self.q = q_new
+                    if done:
+                        break
+            hold = pin.computeGeneralizedGravity(self._model0, self._data0, self.q) + self.tau_load
             self.i = np.clip(hold / (self.eta * self.k_m), -self.i_peak, self.i_peak)
-            self.theta = self.q + (hold / self.K if self.elastic else 0.0)
         else:
             self.i = np.zeros(n)
-            self.theta = self.q.copy()
         y = self.eta * self.theta
         self._delay_buf[:] = y
         self._delay_pos = 0
@@ -234,6 +253,8 @@ class Plant:
         nsub = self.config.substeps
         h = dt / nsub
         decay = np.exp(-self.omega_c * h) if self.config.current_loop else 0.0
+        if self.config.current_noise_std:
+            i_c = i_c + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
         for _ in range(nsub):
             tau_m = self.eta * self.k_m * self.i
             if self.elastic:
@@ -304,6 +325,7 @@ class Plant:
             "friction": self.config.friction,
             "substeps": self.config.substeps,
             "start_holding": self.config.start_holding,
+            "current_noise_std": self.config.current_noise_std,
             "encoder_resolution_motor_rad": self.encoder_resolution.tolist(),
             "noise_std_motor": self.noise_std.tolist(),
             "delay_ticks": self.delay_ticks,
