@@ -11,12 +11,14 @@ Dynamics, joint side (``q`` link angle, ``theta`` motor angle divided by the gea
     motor torque      tau_m = eta K_m i                              (Eq. 5, through the gear, Eq. 3)
     rigid joint       (M(q) + eta^2 J_m) q'' + C(q, q') q' + G(q)
                           + F_j(q') + eta F_m(eta q') + tau_load = tau_m        (Eq. 4 and 6)
-    elastic joint     eta^2 J_m theta'' = tau_m - tau_s - eta F_m(eta theta')
-                      M(q) q'' + C(q, q') q' + G(q) + F_j(q') + tau_load = tau_s
+    elastic joint     eta^2 J_m theta'' = tau_m - tau_s - eta F_m(eta theta') - F_j(theta')
+                      M(q) q'' + C(q, q') q' + G(q) + tau_load = tau_s
                       tau_s = K (theta - q) + D (theta' - q')
 
 ``M, C, G`` come from Pinocchio (articulated-body algorithm with the implicit terms placed in
-``model.armature``), the friction ``F_j`` (joint side) and ``F_m`` (motor side) from the robot's
+``model.armature``), the friction ``F_j`` (joint side, the gear's friction as identified at the
+joint; on an elastic joint it acts at the gear, before the compliance -- ``joint_friction_side
+= "link"`` moves it past the spring onto the link) and ``F_m`` (motor side) from the robot's
 :class:`~adrcarm.robot.Friction` objects, so every function in adrcarm uses the same friction law.
 
 Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Friction and the
@@ -73,6 +75,10 @@ class PlantConfig:
     friction : apply joint and motor friction.
     substeps : integration steps per simulator tick (2: a 100 us step at the 200 us tick).
     sensors : the encoder model.
+    joint_friction_side : elastic joints only: ``"gear"`` (default) the joint friction acts on the
+        motor/gear side of the compliance, as the gear's own friction does; ``"link"`` on the link
+        side (bearing friction). On the link side a light wrist link (joint 6: 2e-5 kg m^2)
+        makes Coulomb friction far stiffer than the 100 us step resolves: raise ``substeps``.
     current_noise_std : standard deviation [A] of white noise on the actual current (current-sensor
         noise and torque ripple the current loop passes on), drawn once per tick; 0: none.
     start_holding : at reset the drive already holds the arm against gravity (current and gear
@@ -86,6 +92,7 @@ class PlantConfig:
     substeps: int = 2
     sensors: SensorConfig = field(default_factory=SensorConfig)
     current_noise_std: float = 0.0
+    joint_friction_side: str = "gear"
     start_holding: bool = True
 
 
@@ -144,6 +151,9 @@ class Plant:
 
         self.friction_joint = robot.friction_joint if config.friction else None
         self.friction_motor = robot.friction_motor if config.friction else None
+        if config.joint_friction_side not in ("gear", "link"):
+            raise ConfigError("plant", "joint_friction_side", config.joint_friction_side, '"gear" or "link"')
+        self._friction_on_link = config.joint_friction_side == "link"
         self._friction = _FusedFriction(robot.friction_joint, robot.friction_motor, self.eta) \
             if config.friction else None
 
@@ -287,10 +297,13 @@ class Plant:
         v, w = self.qd, self.thetad
         C = h * self.K + self.D_g
         s = self.K * (self.theta - self.q) + C * (w - v)
-        if self._friction is not None:
-            Fj, Dj, Fm, Dm = self._friction.elastic(v, w)  # Fm, Dm joint side: eta F_m(eta w)
-        else:
+        if self._friction is None:
             Fj = Dj = Fm = Dm = 0.0
+        elif self._friction_on_link:
+            Fj, Dj, Fm, Dm = self._friction.elastic(v, w)  # Fm, Dm joint side: eta F_m(eta w)
+        else:  # all friction on the gear side: F_j(w) + eta F_m(eta w)
+            Fm, Dm = self._friction.rigid(w)
+            Fj = Dj = 0.0
         r_m = tau_m - s - Fm
         P_m = self.J_a + h * C + h * Dm
         hC_over_P = h * C / P_m
@@ -326,6 +339,7 @@ class Plant:
             "substeps": self.config.substeps,
             "start_holding": self.config.start_holding,
             "current_noise_std": self.config.current_noise_std,
+            "joint_friction_side": self.config.joint_friction_side if self.elastic else None,
             "encoder_resolution_motor_rad": self.encoder_resolution.tolist(),
             "noise_std_motor": self.noise_std.tolist(),
             "delay_ticks": self.delay_ticks,
