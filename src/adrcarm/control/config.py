@@ -1,0 +1,424 @@
+"""Controller configuration: frozen dataclasses, TOML loading, validation at the edge.
+
+``load_controller_config(path_or_None, kind, tick=2e-4, n=6)`` reads the defaults (Table 2 in
+motor units, with the documented interpretations) from ``adrcarm/data/controllers.toml`` and
+overlays the ``[kind]`` table of ``path`` if given. ``kind`` is ``"adrc"`` (cascade ADRC, Eq.
+19-20), ``"adrc2"`` (second-order ADRC, Fig. 4) or ``"pi"`` (Fig. 8, Eq. 36-38).
+
+Every per-joint value may be written as a scalar (all joints) or a list of ``n`` numbers. All are
+validated once here and raise :class:`~adrcarm.errors.ConfigError` naming the file, the key, the
+value and what would be right. Stability rules checked (all in the linear zone of fal, where the
+slope ``beta delta^(alpha-1)`` is largest):
+
+* every period is a whole multiple of the tick; ``h0 = h2`` (the TD runs in the velocity loop);
+  ``h1`` a multiple of ``h2``;
+* Euler ESO: spectral radius of ``I + h A`` below 1 (first order: with ``k1 = h beta_01``,
+  ``k2 = h^2 beta_02 delta^(alpha-1)``: ``0 < k2 < k1``, ``k1 - k2 < 2``, ``4 - 2k1 + k2 > 0``);
+* cascade with an Euler ESO: the law feeds the estimate back into the observer, which gives the
+  pole ``1 - h (beta_obs + k)``: ``h1 (beta01 + beta1) < 2``, ``h2 (beta03 + beta2) < 2``
+  (Table 2's joints 1-2 sit exactly at 2, hence the default beta2 = 4000);
+* a P law on an integrator sampled at ``h`` with slope ``k``: ``0 < h k < 2`` (the error
+  multiplier ``1 - h k`` inside the unit circle), i.e. ``h1 beta1 < 2``, ``h2 beta2 < 2``;
+  PI: ``h1 beta1 < 2``, ``h2 beta3 < 2``;
+* second-order ADRC: the sampled double integrator under the PD law has spectral radius < 1;
+* linear Euler ESO with bandwidth ``omega_o``: the same spectral-radius rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .eso import bandwidth_gains, euler_error_matrix
+
+__all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK"]
+
+DEFAULT_TICK = 2e-4
+
+# kinds of fields: ("joint", lo, lo_inclusive) per-joint arrays; ("period",); ("float", lo, incl);
+# ("bool",); ("choice", options)
+
+
+def _J(lo=0.0, incl=False, hi=None):
+    return {"kind": "joint", "lo": lo, "incl": incl, "hi": hi}
+
+
+def _F(lo=0.0, incl=False):
+    return {"kind": "float", "lo": lo, "incl": incl}
+
+
+_P = {"kind": "period"}
+_B = {"kind": "bool"}
+
+
+def _C(*opts):
+    return {"kind": "choice", "options": opts}
+
+
+def _f(spec, doc=""):
+    return field(metadata={"spec": spec, "doc": doc})
+
+
+_FEEDBACK_POS = ("encoder", "td")
+_FEEDBACK_VEL = ("td", "difference")
+_ESO = ("nonlinear", "linear_euler", "linear_exact")
+_LAW = ("nonlinear", "linear")
+_FF = ("full", "gravity", "off")
+_B0 = ("rotor", "rotor+link")
+_TIMING = ("aligned", "paper")
+
+
+@dataclass(frozen=True)
+class ADRCConfig:
+    """Cascade ADRC (Fig. 6, Eq. 19-20). Motor side: rad, rad/s, rad/s^2; currents in A."""
+
+    h0: float = _f(_P, "TD step [s] (= h2)")
+    h1: float = _f(_P, "position loop period [s]")
+    h2: float = _f(_P, "velocity loop period [s]")
+    td_r: np.ndarray = _f(_J(), "feedback TD speed factor r [motor rad/s^2]")
+    td_reference: bool = _f(_B, "arrange the transition of the command with a TD")
+    td_reference_r: np.ndarray = _f(_J(), "command TD speed factor [motor rad/s^2]")
+    feedback_position: str = _f(_C(*_FEEDBACK_POS), "ESO1 input: encoder sample or TD x1")
+    feedback_velocity: str = _f(_C(*_FEEDBACK_VEL), "ESO2 input: TD x2 or backward difference")
+    eso: str = _f(_C(*_ESO), "observer type")
+    beta01: np.ndarray = _f(_J(), "ESO1 gain [1/s]")
+    beta02: np.ndarray = _f(_J(), "ESO1 gain [1/s^2 rad^(1-alpha)]")
+    beta03: np.ndarray = _f(_J(), "ESO2 gain [1/s]")
+    beta04: np.ndarray = _f(_J(), "ESO2 gain")
+    eso1_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the z12 channel")
+    eso1_delta: np.ndarray = _f(_J(), "fal delta on the z12 channel [motor rad]")
+    eso2_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the z22 channel")
+    eso2_delta: np.ndarray = _f(_J(), "fal delta on the z22 channel [motor rad/s]")
+    omega_o1: np.ndarray = _f(_J(), "linear ESO1 bandwidth [rad/s]")
+    omega_o2: np.ndarray = _f(_J(), "linear ESO2 bandwidth [rad/s]")
+    law: str = _f(_C(*_LAW), "P laws with fal (nonlinear) or linear")
+    beta1: np.ndarray = _f(_J(), "position P gain [1/s]")
+    beta2: np.ndarray = _f(_J(), "velocity P gain [1/s]")
+    law_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent of the P laws")
+    law_delta: np.ndarray = _f(_J(), "fal delta of the P laws")
+    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J (Eq. 13)")
+    b0_inertia: str = _f(_C(*_B0), "J in b0: rotor J_m or J_m + M_ii(q_home)/eta^2")
+    feedforward: str = _f(_C(*_FF), "current feedforward u_ff")
+    velocity_feedforward: bool = _f(_B, "add eta qd_ref to u1")
+    velocity_limit_scale: float = _f(_F(), "|u1| <= scale * eta * qd_max")
+    current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
+    u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz], 0 = off")
+    u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
+    eso_timing: str = _f(_C(*_TIMING), "aligned (estimate at t_k vs ref at t_k) or Eq. 19 literal")
+    n: int = 6
+    tick: float = DEFAULT_TICK
+    source: str = "<defaults>"
+
+
+@dataclass(frozen=True)
+class ADRC2Config:
+    """Second-order ADRC (Fig. 4): position loop straight to current, 3-state ESO, PD law."""
+
+    h0: float = _f(_P, "TD step [s] (= h)")
+    h: float = _f(_P, "loop period [s]")
+    td_r: np.ndarray = _f(_J(), "feedback TD r [motor rad/s^2]")
+    td_reference: bool = _f(_B, "arrange the transition of the command with a TD")
+    td_reference_r: np.ndarray = _f(_J(), "command TD r [motor rad/s^2]")
+    feedback_position: str = _f(_C(*_FEEDBACK_POS), "ESO input")
+    eso: str = _f(_C(*_ESO), "observer type")
+    beta01: np.ndarray = _f(_J(), "ESO gain")
+    beta02: np.ndarray = _f(_J(), "ESO gain")
+    beta03: np.ndarray = _f(_J(), "ESO gain")
+    eso_alpha2: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent, z2 channel")
+    eso_alpha3: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent, z3 channel")
+    eso_delta: np.ndarray = _f(_J(), "fal delta of the ESO [motor rad]")
+    omega_o: np.ndarray = _f(_J(), "linear ESO bandwidth [rad/s]")
+    law: str = _f(_C(*_LAW), "PD law with fal or linear")
+    kp: np.ndarray = _f(_J(), "P gain [1/s^2]")
+    kd: np.ndarray = _f(_J(), "D gain [1/s]")
+    law_alpha1: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the position error")
+    law_alpha2: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the velocity error")
+    law_delta: np.ndarray = _f(_J(), "fal delta of the PD law")
+    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J")
+    b0_inertia: str = _f(_C(*_B0), "J in b0")
+    feedforward: str = _f(_C(*_FF), "current feedforward")
+    current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
+    u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
+    eso_timing: str = _f(_C(*_TIMING), "aligned or literal Euler order")
+    n: int = 6
+    tick: float = DEFAULT_TICK
+    source: str = "<defaults>"
+
+
+@dataclass(frozen=True)
+class PIConfig:
+    """PI baseline (Fig. 8, Eq. 36-38). Velocity-loop output is an acceleration; i = u / b0."""
+
+    h0: float = _f(_P, "TD step [s] (= h2)")
+    h1: float = _f(_P, "position loop period [s]")
+    h2: float = _f(_P, "velocity loop period [s]")
+    td_r: np.ndarray = _f(_J(), "feedback TD r [motor rad/s^2]")
+    feedback_position: str = _f(_C(*_FEEDBACK_POS), "position feedback x1")
+    feedback_velocity: str = _f(_C(*_FEEDBACK_VEL), "velocity feedback x2")
+    beta0: np.ndarray = _f(_J(0.0, True), "position integral gain")
+    beta1: np.ndarray = _f(_J(), "position P gain [1/s]")
+    beta2: np.ndarray = _f(_J(0.0, True), "velocity integral gain")
+    beta3: np.ndarray = _f(_J(), "velocity P gain [1/s] (acceleration per rad/s)")
+    int_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent of the integral terms (0.25)")
+    prop_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent of the P terms (0.5)")
+    fal_delta: np.ndarray = _f(_J(), "fal delta of all PI terms (1.0)")
+    anti_windup: str = _f(_C("clamp", "backcalc", "none"), "integrator anti-windup")
+    backcalc_gain: np.ndarray = _f(_J(0.0, True), "back-calculation tracking gain [1/s]")
+    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J")
+    b0_inertia: str = _f(_C(*_B0), "J in b0")
+    feedforward: str = _f(_C(*_FF), "current feedforward (off = the paper's PI)")
+    velocity_feedforward: bool = _f(_B, "add eta qd_ref to u1")
+    velocity_limit_scale: float = _f(_F(), "|u1| <= scale * eta * qd_max")
+    current_limit_scale: float = _f(_F(), "|i| <= scale * i_peak")
+    u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz]")
+    u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on the current [Hz]")
+    n: int = 6
+    tick: float = DEFAULT_TICK
+    source: str = "<defaults>"
+
+
+_KINDS = {"adrc": ADRCConfig, "adrc2": ADRC2Config, "pi": PIConfig}
+
+
+def _specs(cls):
+    return {f.name: f.metadata["spec"] for f in dataclasses.fields(cls) if "spec" in f.metadata}
+
+
+def _defaults_path():
+    return resources.files("adrcarm") / "data" / "controllers.toml"
+
+
+def _read_toml(path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(path, "<file>", str(path), "an existing TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(path, "<syntax>", str(exc), "valid TOML") from None
+
+
+def _convert(file, kind, key, value, spec, n, tick):
+    k = spec["kind"]
+    name = f"{kind}.{key}"
+    if k == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(file, name, value, "true or false")
+        return value
+    if k == "choice":
+        if value not in spec["options"]:
+            raise ConfigError(file, name, value, f"one of {', '.join(map(repr, spec['options']))}")
+        return value
+    if k in ("float", "period"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(file, name, value, "a number")
+        v = float(value)
+        if k == "period":
+            m = v / tick
+            if not np.isfinite(v) or v <= 0 or abs(m - round(m)) > 1e-6 or round(m) < 1:
+                raise ConfigError(file, name, value,
+                                  f"a positive whole multiple of the {tick:g} s tick "
+                                  f"(e.g. {max(1, round(m)) * tick:g})")
+            return round(m) * tick
+        if not np.isfinite(v) or v < spec["lo"] or (v == spec["lo"] and not spec["incl"]):
+            raise ConfigError(file, name, value, f"a finite number > {spec['lo']:g}")
+        return v
+    # per-joint array
+    if isinstance(value, bool):
+        raise ConfigError(file, name, value, f"a number or a list of {n} numbers")
+    if isinstance(value, (int, float)):
+        arr = np.full(n, float(value))
+    elif isinstance(value, list):
+        if len(value) != n:
+            raise ConfigError(file, name, value, f"a list of exactly {n} numbers (one per joint), "
+                                                 f"or a single number for all joints")
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise ConfigError(file, name, value, f"a list of {n} numbers")
+        arr = np.array(value, dtype=float)
+    else:
+        raise ConfigError(file, name, value, f"a number or a list of {n} numbers")
+    lo, incl, hi = spec["lo"], spec["incl"], spec["hi"]
+    bad = ~np.isfinite(arr) | (arr < lo) | ((arr == lo) & (not incl))
+    if hi is not None:
+        bad |= arr > hi
+    if np.any(bad):
+        rng = (">= " if incl else "> ") + f"{lo:g}" + (f" and <= {hi:g}" if hi is not None else "")
+        what = "a gain" if lo == 0 else "a value"
+        j = int(np.argmax(bad))
+        raise ConfigError(file, name, value,
+                          f"{what} {rng} on every joint (joint {j + 1} is {arr[j]:g})")
+    arr.setflags(write=False)
+    return arr
+
+
+def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_TICK, n: int = 6):
+    """Load and validate a controller configuration.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        A TOML file with a ``[adrc]``, ``[adrc2]`` and/or ``[pi]`` table whose keys override the
+        defaults; ``None``: the defaults alone.
+    kind : {"adrc", "adrc2", "pi"}
+    tick : float
+        Simulator tick [s]; every period must be a whole multiple of it.
+    n : int
+        Number of joints (length of every per-joint list). With ``n < 6`` the per-joint defaults
+        of joints 1..n are used.
+
+    Returns
+    -------
+    ADRCConfig or ADRC2Config or PIConfig
+
+    Raises
+    ------
+    ConfigError
+        Unknown kind or key, wrong length, negative gain, period off the tick, unstable ``h beta``.
+    """
+    if kind not in _KINDS:
+        raise ConfigError(path, "kind", kind, f"one of {', '.join(_KINDS)}")
+    cls = _KINDS[kind]
+    specs = _specs(cls)
+    dpath = _defaults_path()
+    defaults = _read_toml(dpath)
+    raw = dict(defaults.get(kind, {}))
+    missing = set(specs) - set(raw)
+    if missing:
+        raise ConfigError(dpath, kind, sorted(missing), "every key in the defaults file")
+    file = dpath
+    user = {}
+    if path is not None:
+        file = Path(path)
+        data = _read_toml(file)
+        for top in data:
+            if top not in _KINDS:
+                raise ConfigError(file, top, data[top], f"a table named one of {', '.join(_KINDS)}")
+            if not isinstance(data[top], dict):
+                raise ConfigError(file, top, data[top], "a table")
+        user = data.get(kind, {})
+        for key in user:
+            if key not in specs:
+                close = [s for s in specs if s.split("_")[0] == key.split("_")[0]]
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise ConfigError(file, f"{kind}.{key}", user[key],
+                                  f"a known key{hint}; known: {', '.join(specs)}")
+    values = {}
+    for key, spec in specs.items():
+        src, v = (file, user[key]) if key in user else (dpath, raw[key])
+        if src is dpath and isinstance(v, list) and n < len(v):
+            v = v[:n]          # defaults are for joints 1..6: a smaller arm takes the first n
+        values[key] = _convert(src, kind, key, v, spec, n, tick)
+    cfg = cls(**values, n=n, tick=tick, source=str(file))
+    _check_stability(cfg, file, kind)
+    return cfg
+
+
+def _slope(beta, alpha, delta):
+    return beta * np.power(delta, alpha - 1.0)
+
+
+def _first_bad(mask):
+    return int(np.argmax(mask)) + 1
+
+
+def _check_law(file, key, value, h, k, hname):
+    hk = h * k
+    bad = hk >= 2.0
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, value.tolist(),
+                          f"{hname} * slope < 2 for a stable sampled P loop (joint {j}: "
+                          f"{hname} * {k[j - 1]:g} = {hk[j - 1]:g}); lower the gain below "
+                          f"{2.0 / h:g} (well below: h k <= 1 for no oscillation)")
+
+
+def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
+    M = euler_error_matrix(h, betas, alphas, deltas)
+    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    bad = rho >= 1.0
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, np.asarray(value).tolist(),
+                          f"a stable Euler ESO at {hname} = {h:g} s: spectral radius of I + h A "
+                          f"is {rho[j - 1]:.3f} >= 1 on joint {j} (first order: need 0 < k2 < k1, "
+                          f"k1 - k2 < 2, 4 - 2 k1 + k2 > 0 with k1 = h beta, k2 = h^2 beta' "
+                          f"delta^(alpha-1)); lower the gains")
+
+
+def _check_stability(cfg, file, kind):
+    if kind in ("adrc", "pi"):
+        if abs(cfg.h0 - cfg.h2) > 1e-12:
+            raise ConfigError(file, f"{kind}.h0", cfg.h0, f"equal to h2 = {cfg.h2:g} (the TD runs "
+                                                          "once per velocity-loop sample)")
+        m = cfg.h1 / cfg.h2
+        if abs(m - round(m)) > 1e-6:
+            raise ConfigError(file, f"{kind}.h1", cfg.h1, f"a whole multiple of h2 = {cfg.h2:g}")
+    else:
+        if abs(cfg.h0 - cfg.h) > 1e-12:
+            raise ConfigError(file, f"{kind}.h0", cfg.h0, f"equal to h = {cfg.h:g}")
+    if kind == "adrc":
+        if cfg.eso == "nonlinear":
+            _check_eso(file, "adrc.beta02", cfg.beta02, cfg.h1, [cfg.beta01, cfg.beta02],
+                       [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta], "h1")
+            _check_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
+                       [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta], "h2")
+        elif cfg.eso == "linear_euler":
+            _check_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, bandwidth_gains(cfg.omega_o1, 1),
+                       None, None, "h1")
+            _check_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, bandwidth_gains(cfg.omega_o2, 1),
+                       None, None, "h2")
+        a = cfg.law_alpha if cfg.law == "nonlinear" else np.ones(cfg.n)
+        k1 = _slope(cfg.beta1, a, cfg.law_delta)
+        k2 = _slope(cfg.beta2, a, cfg.law_delta)
+        _check_law(file, "adrc.beta1", cfg.beta1, cfg.h1, k1, "h1")
+        _check_law(file, "adrc.beta2", cfg.beta2, cfg.h2, k2, "h2")
+        if cfg.eso != "linear_exact":
+            if cfg.eso == "nonlinear":
+                b1, b2 = cfg.beta01, cfg.beta03
+            else:
+                b1, b2 = 2 * cfg.omega_o1, 2 * cfg.omega_o2
+            for key, val, h, bo, k, hn, on in (("adrc.beta1", cfg.beta1, cfg.h1, b1, k1, "h1", "beta01"),
+                                               ("adrc.beta2", cfg.beta2, cfg.h2, b2, k2, "h2", "beta03")):
+                s = h * (bo + k)
+                if np.any(s >= 2.0):
+                    j = _first_bad(s >= 2.0)
+                    raise ConfigError(file, key, val.tolist(),
+                                      f"{hn} ({on} + slope) < 2: the law feeds the ESO estimate back "
+                                      f"into the Euler observer, whose pole 1 - {hn} ({on} + slope) "
+                                      f"is {1 - s[j - 1]:g} <= -1 on joint {j}; lower the gain")
+    elif kind == "pi":
+        _check_law(file, "pi.beta1", cfg.beta1, cfg.h1,
+                   _slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta), "h1")
+        _check_law(file, "pi.beta3", cfg.beta3, cfg.h2,
+                   _slope(cfg.beta3, cfg.prop_alpha, cfg.fal_delta), "h2")
+    else:
+        h = cfg.h
+        if cfg.eso == "nonlinear":
+            _check_eso(file, "adrc2.beta03", cfg.beta03, h, [cfg.beta01, cfg.beta02, cfg.beta03],
+                       [1.0, cfg.eso_alpha2, cfg.eso_alpha3], [1.0, cfg.eso_delta, cfg.eso_delta], "h")
+        elif cfg.eso == "linear_euler":
+            _check_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
+                       None, None, "h")
+        if cfg.law == "nonlinear":
+            kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
+            kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
+        else:
+            kp, kd = cfg.kp, cfg.kd
+        # sampled double integrator x+ = Phi x + Gam u, u = -kp x1 - kd x2
+        rho = []
+        for j in range(cfg.n):
+            A = np.array([[1 - h * h / 2 * kp[j], h - h * h / 2 * kd[j]], [-h * kp[j], 1 - h * kd[j]]])
+            rho.append(np.max(np.abs(np.linalg.eigvals(A))))
+        rho = np.array(rho)
+        if np.any(rho >= 1.0):
+            j = _first_bad(rho >= 1.0)
+            raise ConfigError(file, "adrc2.kp", cfg.kp.tolist(),
+                              f"a PD law that stabilises the sampled double integrator at h = {h:g}"
+                              f" s (spectral radius {rho[j - 1]:.3f} on joint {j}); lower kp/kd")
