@@ -47,12 +47,12 @@ def main(argv=None):
             pin.aba(m, d, q, v, tau)
         t_pin = time.perf_counter() - t1
         rows.append((("elastic" if elastic else "rigid"), args.seconds / wall, wall / ticks * 1e6,
-                     wall / t_pin, np.abs(res["q"][-1] - robot.q_home).max()))
+                     wall / t_pin, np.abs(res["q_motor"][-1] / robot.drives.eta - robot.q_home).max()))
     print(f"JR605 holding q_home under a joint PD at 200 us, {args.seconds:g} s simulated, "
           f"{PlantConfig().substeps} substeps per tick")
-    print(f"{'plant':8s} {'real-time factor':>17s} {'us per tick':>12s} {'tick / pinocchio':>17s} {'drift [rad]':>12s}")
+    print(f"{'plant':8s} {'real-time factor':>17s} {'us per tick':>12s} {'tick / pinocchio':>17s} {'motor drift [rad]':>18s}")
     for name, rtf, us, ratio, drift in rows:
-        print(f"{name:8s} {rtf:17.2f} {us:12.1f} {ratio:17.2f} {drift:12.2e}")
+        print(f"{name:8s} {rtf:17.2f} {us:12.1f} {ratio:17.2f} {drift:18.2e}")
 
 
 if __name__ == "__main__":

@@ -187,6 +187,7 @@ class Plant:
         self.thetad = np.zeros(n)
         self.i = np.zeros(n)
         self.tau_load = np.zeros(n)
+        self._const_dt = None
         self._delay_buf = np.zeros((self.delay_ticks + 1, n))
         self._delay_pos = 0
 
@@ -256,27 +257,36 @@ class Plant:
         return y
 
     # ------------------------------------------------------------------ dynamics
+    def _constants(self, dt: float):
+        """Step constants, computed once per tick length (they depend on h only)."""
+        if self._const_dt != dt:
+            h = dt / self.config.substeps
+            C = h * self.K + self.D_g
+            self._const = {
+                "h": h,
+                "decay": np.exp(-self.omega_c * h) if self.config.current_loop else np.zeros(self.n),
+                "C": C, "hC": h * C, "Pm0": self.J_a + h * C, "torque_per_amp": self.eta * self.k_m,
+            }
+            self._const_dt = dt
+        return self._const
+
     def step(self, i_cmd: np.ndarray, t: float, dt: float) -> None:
         """Advance from ``t`` to ``t + dt`` with the current command ``i_cmd`` [A] held."""
-        self.tau_load = self._load(t)
+        c = self._constants(dt)
+        self.tau_load = self._load(t) if self.tau_load_fn is not None else self.tau_load
         i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
-        nsub = self.config.substeps
-        h = dt / nsub
-        decay = np.exp(-self.omega_c * h) if self.config.current_loop else 0.0
         if self.config.current_noise_std:
             i_c = i_c + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
-        for _ in range(nsub):
-            tau_m = self.eta * self.k_m * self.i
-            if self.elastic:
-                self._substep_elastic(tau_m, h)
-            else:
-                self._substep_rigid(tau_m, h)
+        decay, kt = c["decay"], c["torque_per_amp"]
+        substep = self._substep_elastic if self.elastic else self._substep_rigid
+        for _ in range(self.config.substeps):
+            substep(kt * self.i, c)
             self.i = i_c + (self.i - i_c) * decay
 
-    def _substep_rigid(self, tau_m, h):
+    def _substep_rigid(self, tau_m, c):
         # (M + J_a + h D) dv = h (tau_m - F(v) - tau_load - nle): one ABA with the implicit terms
         # placed on the diagonal (model.armature).
-        v = self.qd
+        h, v = c["h"], self.qd
         if self._friction is not None:
             F, D = self._friction.rigid(v)
             tau = tau_m - F - self.tau_load
@@ -290,12 +300,12 @@ class Plant:
         self.theta = self.q
         self.thetad = self.qd
 
-    def _substep_elastic(self, tau_m, h):
+    def _substep_elastic(self, tau_m, c):
         # Backward-Euler spring: tau_s+ = s + C (dw - dv), C = h K + D_g, s = K(theta-q) + C(w - v).
         # The motor row is diagonal, so it is eliminated and the link row is one ABA whose
         # armature holds the Schur complement h C + h D_j - h^2 C^2 / P_m.
+        h, C, hC = c["h"], c["C"], c["hC"]
         v, w = self.qd, self.thetad
-        C = h * self.K + self.D_g
         s = self.K * (self.theta - self.q) + C * (w - v)
         if self._friction is None:
             Fj = Dj = Fm = Dm = 0.0
@@ -305,15 +315,14 @@ class Plant:
             Fm, Dm = self._friction.rigid(w)
             Fj = Dj = 0.0
         r_m = tau_m - s - Fm
-        P_m = self.J_a + h * C + h * Dm
-        hC_over_P = h * C / P_m
-        self.model.armature = h * C + h * Dj - h * C * hC_over_P
-        tau = s - Fj - self.tau_load + C * h * r_m / P_m
+        P_m = c["Pm0"] + h * Dm
+        g = hC / P_m
+        self.model.armature = (hC - hC * g + h * Dj) if self._friction_on_link else (hC - hC * g)
+        tau = (s - Fj - self.tau_load) + g * r_m
         a = pin.aba(self.model, self.data, self.q, v, tau)
         dv = h * a
-        dw = (h * r_m + h * C * dv) / P_m
         self.qd = v + dv
-        self.thetad = w + dw
+        self.thetad = w + (h * r_m + hC * dv) / P_m
         self.q = self.q + h * self.qd
         self.theta = self.theta + h * self.thetad
 

@@ -15,6 +15,7 @@ Controllers never run inside the integrator.
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass
 from typing import Callable
@@ -150,18 +151,19 @@ def _peek(plant) -> np.ndarray:
 
 def _check(plant, reference, kr, t, speed_limit, opt, i_cmd) -> None:
     q, qd = plant.q, plant.qd
-    if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(plant.theta).all()):
+    total = q.sum() + qd.sum() + plant.theta.sum()
+    if not math.isfinite(total):
         bad = np.flatnonzero(~(np.isfinite(q) & np.isfinite(qd) & np.isfinite(plant.theta)))
         j = int(bad[0])
         cause = "non-finite current command" if not np.isfinite(i_cmd[j]) else "non-finite state"
         raise SimulationDiverged(j, t, f"{cause} (q = {q[j]}, qd = {qd[j]}, i_cmd = {i_cmd[j]})")
-    over = np.abs(qd) > speed_limit
-    if over.any():
-        j = int(np.flatnonzero(over)[0])
+    if (np.abs(qd) > speed_limit).any():
+        j = int(np.argmax(np.abs(qd) / speed_limit))
         raise SimulationDiverged(j, t, f"joint speed {qd[j]:.3g} rad/s exceeds {speed_limit[j]:.3g} rad/s "
-                                       f"(10x its limit): the loop is unstable; check the gains and periods")
+                                       f"({opt.max_speed_factor:g}x its limit): the loop is unstable; "
+                                       f"check the gains and periods")
     err = np.abs(q - reference.q[kr])
-    if (err > opt.max_position_error).any():
+    if err.max() > opt.max_position_error:
         j = int(np.argmax(err))
         raise SimulationDiverged(j, t, f"tracking error {err[j]:.3g} rad exceeds {opt.max_position_error} rad: "
                                        f"the loop has lost the reference")
