@@ -58,12 +58,21 @@ class LimitFilter:
         self.filtered = bool(np.any(f > 0))
         self.y = np.zeros(n)
         self._t = np.zeros(n)
+        self.track = False                    # accumulate "saturated" flags when True
+        self.saturated = np.zeros(n, dtype=bool)
+        self._b = np.zeros(n, dtype=bool)
 
     def reset(self, y0) -> None:
         self.y[:] = np.minimum(np.maximum(y0, self.nlim), self.lim)
 
     def __call__(self, x):
-        """Limit (and filter) ``x``; returns the internal output array ``y`` (a view)."""
+        """Limit (and filter) ``x``; returns the internal output array ``y`` (a view).
+
+        With ``track`` on, ``saturated |= |x| > lim`` (cleared by the user)."""
+        if self.track:
+            np.absolute(x, self._t)
+            np.greater(self._t, self.lim, self._b)
+            np.logical_or(self.saturated, self._b, self.saturated)
         if self.filtered:
             t = self._t
             np.minimum(x, self.lim, out=t)

@@ -93,6 +93,12 @@ class CascadeADRC(ControllerBase):
         self.lim2 = LimitFilter(self.i_max, c.u_filter_hz, c.h2, n)
         self.vff = bool(c.velocity_feedforward)
         self.aligned = c.eso_timing == "aligned"
+        # outer-loop anti-windup: while the current is limited the velocity loop cannot deliver
+        # u1; ESO1 would integrate that shortfall into z12 (a windup through the cascade).
+        self.freeze = bool(c.eso1_freeze_on_saturation)
+        if self.freeze:
+            self.lim2.track = True
+            self.eso1.use_live = True
         # signals (preallocated, probes are views)
         self.z11 = np.zeros(n)
         self.z12 = np.zeros(n)
@@ -130,6 +136,7 @@ class CascadeADRC(ControllerBase):
         self.lim1.reset(np.zeros(self.n))
         self.u_ff[:] = self.u_ff_table[0]
         self.lim2.reset(self.u_ff)
+        self.lim2.saturated[:] = False
         self.u[:] = self.lim2.y
 
     @property
@@ -146,6 +153,9 @@ class CascadeADRC(ControllerBase):
         self._sample(k, y)
         eso = self.eso1
         z1, z2 = self._zr1
+        if self.freeze:                           # current limited since the last position sample
+            np.logical_not(self.lim2.saturated, eso.live)
+            self.lim2.saturated[:] = False
         if self.aligned:
             eso.correct(self.y_pos)               # e = z11 - y(t_k); z = estimate at t_k
         else:

@@ -112,6 +112,7 @@ class ADRCConfig:
     u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz], 0 = off")
     u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
     eso_timing: str = _f(_C(*_TIMING), "aligned (estimate at t_k vs ref at t_k) or Eq. 19 literal")
+    eso1_freeze_on_saturation: bool = _f(_B, "hold z12 while the current is limited")
     n: int = 6
     tick: float = DEFAULT_TICK
     source: str = "<defaults>"

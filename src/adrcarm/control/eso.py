@@ -10,6 +10,10 @@ Every observer splits one sampling step in two calls so that the caller can comp
 
 ``update(y, u) = correct(y); predict(u)`` is the one-line form of the paper.
 
+Anti-windup hook: with ``use_live = True``, joints whose ``live`` entry is 0 keep their extended
+state (the disturbance estimate) frozen in that step; the cascade ADRC uses it to stop ESO1's
+``z12`` from integrating the speed the saturated current cannot deliver.
+
 Observer model (order ``m`` = 1 or 2, ``m + 1`` states)::
 
     m = 1 :  y' = x2 + u                 (x2 = the extended state, the "disturbance")
@@ -161,6 +165,8 @@ class EulerESO:
         self.e = np.zeros(self.n)
         self._g = np.zeros((s, self.n))
         self._t = np.zeros(self.n)
+        self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
+        self.use_live = False
         # row views and per-channel constants, built once (no indexing per tick)
         self._zr = [self.z[i] for i in range(s)]
         self._gr = [self._g[i] for i in range(s)]
@@ -195,6 +201,8 @@ class EulerESO:
         t, hv = self._t, self._hvec
         g = self._gr
         z = self._zr
+        if self.use_live:
+            np.multiply(g[-1], self.live, g[-1])
         if self.order == 1:
             # z1 += h (z2 - b1 fal1(e) + u);  z2 += -h b2 fal2(e)
             np.add(z[1], u, t)
@@ -297,6 +305,8 @@ class DiscreteESO:
         self._t = np.zeros(self.n)
         self._t2 = np.zeros(self.n)
         self._Le = np.zeros((s, self.n))
+        self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
+        self.use_live = False
         self._hvec = np.full(self.n, h)
         self._h2 = np.full(self.n, h * h / 2)
 
@@ -312,6 +322,8 @@ class DiscreteESO:
         """``z <- z + L (y_k - z1)``: z becomes the estimate at t_k."""
         np.subtract(self.z[0], y, out=self.e)
         np.multiply(self.L, self.e, out=self._Le)
+        if self.use_live:
+            np.multiply(self._Le[-1], self.live, self._Le[-1])
         np.subtract(self.z, self._Le, out=self.z)
 
     def predict(self, u) -> None:
