@@ -19,8 +19,12 @@ Anti-windup of each integrator (``anti_windup``):
 
 * ``"clamp"`` (conditional integration): the integrator does not move in a sample where the
   loop output is saturated and the error would drive it further into saturation;
-* ``"backcalc"``: ``e_int += h (e + k_t (u_sat - u_raw) / beta_int)``;
 * ``"none"``.
+
+Back-calculation (``e_int += h (e + k_t (u_sat - u_raw) / beta_int)``) was tried and dropped: when
+the P term alone exceeds the limit (a large speed error through ``beta3 fal(e3, 0.5, 1)``) it
+drives the ``fal(e, 0.25)`` integrator to large values of the opposite sign (measured: e2 ~ -1.9e5
+after 0.3 s of saturation), a windup of its own.
 
 The saturation that matters for the velocity integrator is the current limit (``i_peak``); for the
 position integrator the velocity-command limit.
@@ -77,8 +81,6 @@ class CascadePI(ControllerBase):
         self.vff = bool(c.velocity_feedforward)
         self.ff_on = c.feedforward != "off"
         self.aw = c.anti_windup
-        self._kt0 = np.where(c.beta0 > 0, c.backcalc_gain / np.where(c.beta0 > 0, c.beta0, 1.0), 0.0)
-        self._kt2 = np.where(c.beta2 > 0, c.backcalc_gain / np.where(c.beta2 > 0, c.beta2, 1.0), 0.0)
         self._h1 = np.full(n, c.h1)
         self._h2 = np.full(n, c.h2)
         self.x1 = self.y_pos            # views: the feedback of this tick
@@ -111,7 +113,7 @@ class CascadePI(ControllerBase):
     def probes(self) -> dict[str, np.ndarray]:
         return self._probes
 
-    def _integrate(self, e_int, e, h, raw, sat, kt, has):
+    def _integrate(self, e_int, e, h, raw, sat, has):
         """Advance an integrator after the output ``raw`` was limited to ``sat``."""
         if not has:
             return
@@ -123,12 +125,6 @@ class CascadePI(ControllerBase):
             mask = t <= 0.0             # not saturated (0) or the error pulls back (< 0)
             np.multiply(e, h, t)
             np.multiply(t, mask, t)
-            np.add(e_int, t, e_int)
-        elif self.aw == "backcalc":
-            np.subtract(sat, raw, t)
-            np.multiply(t, kt, t)
-            np.add(t, e, t)
-            np.multiply(t, h, t)
             np.add(e_int, t, e_int)
         else:
             np.multiply(e, h, t)
@@ -146,7 +142,7 @@ class CascadePI(ControllerBase):
         if self.vff:
             np.add(raw, self.qd_m, raw)
         self.u1[:] = self.lim1(raw)
-        self._integrate(self.e0, self.e1, self._h1, raw, self.u1, self._kt0, self.has_i1)
+        self._integrate(self.e0, self.e1, self._h1, raw, self.u1, self.has_i1)
 
     def _velocity(self, k, t, y):
         """Eq. 38 at tick k (period h2); current = u / b0 (+ u_ff)."""
@@ -164,4 +160,4 @@ class CascadePI(ControllerBase):
             np.add(raw, self.u_ff, raw)
         u = self.lim2(raw)
         self.u[:] = u
-        self._integrate(self.e2, self.e3, self._h2, raw, u, self._kt2, self.has_i2)
+        self._integrate(self.e2, self.e3, self._h2, raw, u, self.has_i2)

@@ -1,0 +1,47 @@
+"""Feedforward table (Eq. 8-11) and b0 from the nominal robot."""
+
+import numpy as np
+import pytest
+
+from adrcarm.control import feedforward_current, nominal_b0
+from adrcarm.errors import ConfigError
+from adrcarm.traj.reference import JointReference
+
+from plants import FakeRobot
+
+
+def test_feedforward_modes_on_fake_robot():
+    t = np.arange(5) * 2e-4
+    qdd = np.array([[0.0], [1.0], [2.0], [-1.0], [0.0]])
+    ref = JointReference(t=t, q=np.zeros((5, 1)), qd=np.zeros((5, 1)), qdd=qdd)
+    rob = FakeRobot(1, eta=80.0, k_m=0.3, J_m=1e-4, J_extra=1e-4, g=2.0)
+    full = feedforward_current(rob, ref, "full")
+    expected = (80.0**2 * 2e-4 * qdd[:, 0] + 2.0) / (80.0 * 0.3)
+    np.testing.assert_allclose(full[:, 0], expected)
+    np.testing.assert_allclose(feedforward_current(rob, ref, "gravity")[:, 0], 2.0 / 24.0)
+    assert np.all(feedforward_current(rob, ref, "off") == 0)
+    with pytest.raises(ConfigError):
+        feedforward_current(rob, ref, "fast")
+
+
+def test_b0_rotor_and_rotor_plus_link():
+    rob = FakeRobot(1, eta=80.0, k_m=0.3, J_m=1e-4, J_extra=3e-4)
+    assert nominal_b0(rob, 0.95)[0] == pytest.approx(0.95 * 0.3 / 1e-4)
+    assert nominal_b0(rob, 1.0, "rotor+link")[0] == pytest.approx(0.3 / 4e-4)
+
+
+def test_feedforward_on_jr605_matches_inverse_dynamics():
+    adrcarm = pytest.importorskip("adrcarm")
+    try:
+        rob = adrcarm.load_robot("jr605")
+    except Exception as exc:                       # the robot package is someone else's
+        pytest.skip(f"jr605 not loadable: {exc}")
+    q0 = np.asarray(rob.q_home, float)
+    t = np.arange(3) * 2e-4
+    Q = np.tile(q0, (3, 1))
+    QD = np.full((3, rob.n), 0.05)
+    QDD = np.full((3, rob.n), 0.3)
+    ref = JointReference(t=t, q=Q, qd=QD, qdd=QDD)
+    ff = feedforward_current(rob, ref, "full")
+    tau = rob.inverse_dynamics(Q[1], QD[1], QDD[1])
+    np.testing.assert_allclose(ff[1] * rob.drives.eta * rob.drives.k_m, tau, rtol=1e-12)

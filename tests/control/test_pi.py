@@ -1,0 +1,107 @@
+"""PI baseline (Fig. 8, Eq. 36-38): structure, ramp lag, anti-windup."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from adrcarm.control import CascadePI, load_controller_config
+from adrcarm.control.config import _check_stability
+from adrcarm.traj.reference import JointReference
+
+from plants import FakeRobot, MotorPlant, run
+
+DT = 2e-4
+ETA = 100.0
+
+
+def cfg(**kw):
+    c = dataclasses.replace(load_controller_config(None, "pi", n=1), **kw)
+    _check_stability(c, "<test>", "pi")
+    return c
+
+
+def ramp(N, c=0.1, t0=0.2):
+    t = np.arange(N) * DT
+    q = np.where(t > t0, c * (t - t0), 0.0)[:, None]
+    qd = np.where(t > t0, c, 0.0)[:, None]
+    return JointReference(t=t, q=q, qd=qd, qdd=np.zeros_like(q))
+
+
+def test_paper_pi_lags_ramp_by_speed_over_beta1():
+    """beta0 = beta2 = 0 (Table 2): a P-P cascade; ramp lag = c/beta1 (+ c/(beta1 ...) from the
+    velocity loop, which needs no error at constant speed on a frictionless motor)."""
+    N = 8000
+    ref = ramp(N)
+    ctrl = CascadePI(cfg(), FakeRobot(1, eta=ETA), ref, DT)
+    assert [t.name for t in ctrl.tasks()] == ["position", "velocity"]
+    Q, V, U, P = run(ctrl, MotorPlant(1), N, DT)
+    e = ETA * ref.q[:, 0] - Q[:, 0]
+    assert e[-1] == pytest.approx(ETA * 0.1 / 400.0, rel=1e-3)
+
+
+def test_pi_with_velocity_feedforward_tracks_ramp():
+    N = 8000
+    ref = ramp(N)
+    ctrl = CascadePI(cfg(velocity_feedforward=True), FakeRobot(1, eta=ETA), ref, DT)
+    Q, *_ = run(ctrl, MotorPlant(1), N, DT)
+    assert abs(ETA * ref.q[-1, 0] - Q[-1, 0]) < 1e-9
+
+
+def test_pi_current_is_acceleration_over_b0():
+    N = 30
+    ref = JointReference.hold(np.zeros(1), (N - 1) * DT, DT)
+    ctrl = CascadePI(cfg(), FakeRobot(1, eta=ETA), ref, DT)
+    ctrl.reset(np.zeros(1))
+    y = np.array([-0.001])                       # 1 mrad behind
+    for m, upd in [(10, t.update) for t in ctrl.tasks()]:
+        upd(0, 0.0, y)
+    b0 = 0.95 * 0.354 / 1.3e-4
+    assert ctrl.u1[0] == pytest.approx(400.0 * 0.001)            # fal linear zone, delta = 1
+    # the TD (dead-beat zone) sees a -1 mrad jump in one tick: x2 = -0.001 / h0 = -5 rad/s
+    assert ctrl.x2[0] == pytest.approx(-5.0)
+    e3 = 0.4 + 5.0                                               # > 1: the sqrt branch of fal
+    assert ctrl.command[0] == pytest.approx(4000.0 * np.sqrt(e3) / b0)
+
+
+@pytest.mark.parametrize("aw", ["clamp"])
+def test_integrator_does_not_wind_up_when_saturated(aw):
+    """A load the current cannot hold for 0.3 s: with anti-windup the velocity integrator stays
+    bounded and the joint recovers; without it the integrator runs away."""
+    N = 9000
+    ref = JointReference.hold(np.zeros(1), (N - 1) * DT, DT)
+    rob = FakeRobot(1, eta=ETA, i_peak=20.0)
+    load = lambda t: np.array([8.0 if 0.2 < t < 0.5 else 0.0])   # > k_m i_peak = 7.08
+    runs = {}
+    for mode in (aw, "none"):
+        c = cfg(beta2=np.array([400.0]), beta0=np.array([20.0]), anti_windup=mode)
+        ctrl = CascadePI(c, rob, ref, DT)
+        runs[mode] = run(ctrl, MotorPlant(1), N, DT, load)
+    Q, V, U, P = runs[aw]
+    Qn, Vn, Un, Pn = runs["none"]
+    assert np.abs(U).max() <= 20.0 + 1e-12
+    k_off = int(0.5 / DT)
+    assert np.all(np.abs(U[int(0.25 / DT):k_off, 0]) == pytest.approx(20.0))
+    # during saturation the plain integrator keeps growing; the protected one does not
+    e2_growth = abs(P["e2"][k_off, 0] - P["e2"][int(0.25 / DT), 0])
+    e2n_growth = abs(Pn["e2"][k_off, 0] - Pn["e2"][int(0.25 / DT), 0])
+    assert e2_growth < 0.1 * e2n_growth
+    # and the recovery overshoot is smaller
+    peak = np.abs(Q[:k_off + 1, 0]).max()
+    over = -np.sign(Q[k_off, 0]) * Q[k_off:, 0]
+    overn = -np.sign(Qn[k_off, 0]) * Qn[k_off:, 0]
+    assert over.max() < overn.max()
+    assert over.max() < 0.5 * peak
+
+
+def test_pi_feedforward_optional():
+    N = 2000
+    ref = JointReference.hold(np.zeros(1), (N - 1) * DT, DT)
+    rob = FakeRobot(1, eta=ETA, g=5.0)
+    off = CascadePI(cfg(), rob, ref, DT)
+    on = CascadePI(cfg(feedforward="full"), rob, ref, DT)
+    load = lambda t: np.array([0.05])
+    Qoff, *_ = run(off, MotorPlant(1), N, DT, load)
+    Qon, *_ = run(on, MotorPlant(1), N, DT, load)
+    assert abs(Qon[-1, 0]) < 1e-9               # gravity known: no error
+    assert abs(Qoff[-1, 0]) > 1e-5              # the paper's PI (no integral): a static error
