@@ -134,7 +134,9 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
     wall = _time.perf_counter() - t_wall
     cfg = {"simulator": {"dt": dt, "duration": T, "record_every": rec,
                          "tasks": [{"name": tk.name, "period": tk.period} for tk in tasks]},
-           "plant": plant.resolved_config()}
+           "plant": plant.resolved_config(),
+           "robot": {"name": getattr(plant.robot, "name", "?"), "source": str(getattr(plant.robot, "source", "")),
+                     "eta": np.asarray(plant.eta).tolist()}}
     if config:
         cfg.update(config)
     return SimResult(time=t_rec[:r], signals={k: v[:r] for k, v in store.items()}, config=cfg,

@@ -1,0 +1,242 @@
+"""The paper's experiments (Sec. 4): which runs each needs, and the figures and numbers from them.
+
+Every experiment is a list of :class:`~adrcarm.experiments.scenario.Scenario` (so runs shared by
+several figures are simulated once) and a renderer that turns the finished runs into figures and
+a small dictionary of numbers for ``summary.json`` / ``summary.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import metrics as M
+from ..errors import ConfigError
+from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario, circle_reference
+
+#: The paper's numbers, as printed (Sec. 4 text and Table 3).
+PAPER = {
+    "fig9_pi_joint2_error_rad": 0.005,     # "about 0.005 rad" (Fig. 9b)
+    "fig10_adrc_cartesian_mm": 0.015,      # "up to 0.015 mm" (Fig. 10c,d)
+    "fig11_pi_cartesian_mm": 0.3,          # "0.3 mm" (Fig. 11c,d)
+    "table3_delta_mm": 0.0079,
+    "table3_three_delta_mm": 0.0237,
+}
+
+SPEEDS = (2.0, 4.0, 6.0, 8.0)
+EXPERIMENTS = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "circle")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What to run: speeds, cycles and cases, full or quick."""
+
+    quick: bool = False
+    controller_config: str | None = None
+    robot: str = "jr605"
+
+    @property
+    def speeds(self):
+        return (2.0, 8.0) if self.quick else SPEEDS
+
+    @property
+    def w_main(self) -> float:
+        return 8.0 if self.quick else 2.0
+
+    @property
+    def cycles(self) -> int:
+        return 3 if self.quick else 20
+
+    @property
+    def dwell(self) -> float:
+        return 0.1 if self.quick else 0.3
+
+    def base(self, **kw) -> Scenario:
+        kw.setdefault("w", self.w_main)
+        return Scenario(controller_config=self.controller_config, robot=self.robot, **kw)
+
+
+def robustness_cases(plan: Plan) -> list[tuple[str, dict]]:
+    """The robustness study (the paper's claim: ADRC is more robust to uncertain disturbance).
+
+    Each case changes the *plant* (or the controller's model) and leaves the gains alone.
+    """
+    _, ref = circle_reference(plan.robot, plan.w_main, 1, 0.5)
+    t_mid = 0.5 * float(ref.t[-1])
+    cases = [
+        ("nominal", {}),
+        ("payload 5 kg", {"payload_mass": 5.0}),           # the JR605's rated payload; model: 3.6 kg
+        ("model error -30%", {"model_mass_scale": 0.7}),   # model masses and inertias 30 % low
+        ("friction x2", {"plant_friction_scale": 2.0}),    # a cold or worn gear
+        ("torque pulse", {"disturbance": Disturbance(t_mid, 0.2, (0.0, 20.0, 10.0, 0.0, 0.0, 0.0))}),
+    ]
+    return cases[:3] if plan.quick else cases
+
+
+ROBUST_CONTROLLERS = ("adrc", "pi", "pi+ff")
+
+
+def scenarios(name: str, plan: Plan, controller: str | None = None, w: float | None = None,
+              plant: str | None = None) -> list[Scenario]:
+    """The runs experiment ``name`` needs (``controller``, ``w``, ``plant`` narrow them down)."""
+    if name not in EXPERIMENTS:
+        raise ConfigError(None, "experiment", name, f"one of {', '.join(EXPERIMENTS)}")
+    if controller is not None and controller not in CONTROLLERS:
+        raise ConfigError(None, "--controller", controller, f"one of {', '.join(CONTROLLERS)}")
+    if plant is not None and plant not in PLANTS:
+        raise ConfigError(None, "--plant", plant, f"one of {', '.join(PLANTS)}")
+    if w is not None and not (np.isfinite(w) and 0 < w <= 12):
+        raise ConfigError(None, "--w", w, "an angular speed in (0, 12] rad/s")
+    wm = plan.w_main if w is None else float(w)
+    pl = plant or "paper"
+    if name == "circle":
+        return [plan.base(controller=controller or "adrc", plant=pl, w=wm)]
+    if name == "fig9":
+        ctrls = [controller] if controller else ["pi", "adrc"]
+        return [plan.base(controller=c, plant=pl, w=wm) for c in ctrls]
+    if name in ("fig10", "fig11"):
+        default = "adrc" if name == "fig10" else "pi"
+        return [plan.base(controller=controller or default, plant=pl, w=wm)]
+    if name == "fig12":
+        ws = [wm] if w is not None else list(plan.speeds)
+        return [plan.base(controller=controller or "adrc", plant=pl, w=x) for x in ws]
+    if name == "table3":
+        return [plan.base(controller=controller or "adrc", plant=pl, w=wm, cycles=plan.cycles,
+                          dwell=plan.dwell, record_every=5, seed=3)]
+    # robustness
+    ctrls = [controller] if controller else list(ROBUST_CONTROLLERS)
+    out = []
+    for label, change in robustness_cases(plan):
+        for c in ctrls:
+            out.append(plan.base(controller=c, plant=pl, w=wm, label="" if label == "nominal" else _slug(label),
+                                 **change))
+    return out
+
+
+def reproduce_scenarios(plan: Plan) -> list[Scenario]:
+    """Every run of ``adrcarm reproduce``: all figures, Table 3, robustness, both plants."""
+    out: list[Scenario] = []
+    for name in ("fig9", "fig10", "fig11", "table3", "robustness"):
+        out += scenarios(name, plan)
+    for w in plan.speeds:  # Fig. 12 for ADRC, and the same speeds for the baselines
+        for c in ("adrc", "pi", "pi+ff"):
+            out.append(plan.base(controller=c, w=w))
+    for c in ("adrc", "pi", "pi+ff"):  # the ideal rigid plant for contrast
+        out.append(plan.base(controller=c, plant="rigid"))
+    return unique(out)
+
+
+def unique(scens: list[Scenario]) -> list[Scenario]:
+    seen, out = set(), []
+    for s in scens:
+        if s.key() not in seen:
+            seen.add(s.key())
+            out.append(s)
+    return out
+
+
+def _slug(label: str) -> str:
+    return "".join(ch if ch.isalnum() else "-" for ch in label.lower()).strip("-").replace("--", "-")
+
+
+# ---------------------------------------------------------------------- renderers
+def _mm(x):
+    return np.asarray(x) * 1e3
+
+
+def render_fig9(runs: list[Run], joint: int = 1):
+    from .. import plots
+
+    eta = _eta(runs[0])
+    data = [{"label": _label(r), "q_ref": r.result["q_ref"][:, joint],
+             "q": r.result["y_motor"][:, joint] / eta[joint]} for r in runs]
+    title = f"Fig. 9: joint {joint + 1} tracking, w = {runs[0].scenario.w:g} rad/s ({runs[0].scenario.plant} plant)"
+    fig = plots.joint_tracking_figure(runs[0].result.time, data, joint + 1, title)
+    nums = {_label(r): r.metrics["joint_max_error_rad"][joint] for r in runs}
+    return {"fig9": fig}, {"joint": joint + 1, "max_error_rad": nums}
+
+
+def render_path(run: Run, name: str):
+    from .. import plots
+
+    s = run.scenario
+    what = f"Fig. {name[3:]}" if name.startswith("fig") else "Circle"
+    title = f"{what}: end-point path with {_label(run)}, w = {s.w:g} rad/s ({s.plant} plant)"
+    fig = plots.cartesian_path_figure(_mm(run.result["x_ref"]), [{"label": _label(run), "xyz_mm": _mm(run.result["x_meas"])}], title)
+    return {name: fig}, {"controller": s.controller, "cartesian_max_error_mm": run.metrics["cartesian_max_error_mm"],
+                         "magnification": getattr(fig, "adrcarm_magnification", 1.0)}
+
+
+def render_fig12(runs: list[Run]):
+    from .. import plots
+
+    runs = sorted(runs, key=lambda r: r.scenario.w)
+    data = [{"label": f"w = {r.scenario.w:g} rad/s", "xyz_mm": _mm(r.result["x_meas"]),
+             "ref_xyz_mm": _mm(r.result["x_ref"])} for r in runs]
+    title = f"Fig. 12: end-point path with {_label(runs[0])} at several speeds ({runs[0].scenario.plant} plant)"
+    fig = plots.speeds_figure(_mm(runs[0].result["x_ref"]), data, title)
+    return {"fig12": fig}, {f"{r.scenario.w:g}": r.metrics["cartesian_max_error_mm"] for r in runs}
+
+
+def render_table3(run: Run):
+    from .. import plots
+
+    rep = run.metrics["repeatability"]
+    pts = np.array(run.metrics["stop_points_mm"])
+    target = np.array([376.5, 0.0, 331.0])
+    title = f"Table 3: repeatability at A, {run.scenario.cycles} cycles, {_label(run)}, w = {run.scenario.w:g} rad/s"
+    fig = plots.repeatability_figure(pts, target, np.array(rep["t_i"]), rep["delta"], title)
+    paper = M.TABLE3
+    paper_rep = M.repeatability(paper.points_mm, paper.commanded_mm)
+    return {"table3": fig}, {
+        "controller": run.scenario.controller, "cycles": run.scenario.cycles,
+        "t_mm": rep["t_i"], "t_mean_mm": rep["t_mean"], "delta_eq40_mm": rep["delta"],
+        "rp_iso9283_mm": rep["rp_iso"], "points_mm": pts.tolist(),
+        "paper": {"delta_printed_mm": paper.delta_mm, "delta_eq40_of_table_mm": paper_rep.delta,
+                  "t_mean_of_table_mm": paper_rep.t_mean, "rp_iso9283_of_table_mm": paper_rep.rp_iso},
+    }
+
+
+def render_robustness(runs: list[Run], plan: Plan):
+    from .. import plots
+
+    cases = [label for label, _ in robustness_cases(plan)]
+    by = {(r.scenario.label or "nominal", r.scenario.controller): r for r in runs}
+    ctrls = [c for c in ROBUST_CONTROLLERS if any(k[1] == c for k in by)]
+    values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_max_error_mm"]
+                  if (_slug(cs) if cs != "nominal" else "nominal", c) in by else float("nan") for cs in cases]
+              for c in ctrls}
+    labels = {c: _label_kind(c) for c in ctrls}
+    fig = plots.robustness_figure(cases, {labels[c]: v for c, v in values.items()},
+                                  f"Robustness at w = {plan.w_main:g} rad/s (paper plant)")
+    rows = [{"case": cs, "controller": c, "cartesian_max_error_mm": values[c][i],
+             "cartesian_rms_error_mm": by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_rms_error_mm"]}
+            for i, cs in enumerate(cases) for c in ctrls]
+    return {"robustness": fig}, rows
+
+
+def render_errors(runs: list[Run], title: str, name: str):
+    from .. import plots
+
+    data = [{"label": f"{_label(r)} ({r.scenario.plant})", "error_mm": _mm(np.linalg.norm(r.result["x_meas"] - r.result["x_ref"], axis=1)),
+             "t": r.result.time, "joint_max_error_rad": np.array(r.metrics["joint_max_error_rad"])} for r in runs]
+    return {name: plots.cartesian_error_figure(runs[0].result.time, data, title)}
+
+
+def _eta(run: Run):
+    from .scenario import _robot
+
+    return _robot(run.scenario.robot).drives.eta
+
+
+def _label_kind(kind: str) -> str:
+    return {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc2": "ADRC (2nd order)"}[kind]
+
+
+def _label(run: Run) -> str:
+    return _label_kind(run.scenario.controller)
+
+
+def with_plan_config(s: Scenario, plan: Plan) -> Scenario:
+    return replace(s, controller_config=plan.controller_config)

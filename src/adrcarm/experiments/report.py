@@ -1,0 +1,243 @@
+"""``summary.json`` and ``summary.md``: our numbers beside the paper's, with a sentence on each."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import metrics as M
+from . import paper as P
+from .scenario import PAPER_MODEL_ERROR, Run
+
+_RUN_KEYS = ("experiment", "plant", "controller", "w", "joint_max_error_rad", "joint_rms_error_rad",
+             "cartesian_max_error_mm", "cartesian_rms_error_mm", "contour_max_error_mm",
+             "contour_rms_error_mm", "link_cartesian_max_error_mm", "startup_max_error_mm",
+             "settling_time_10um_s", "peak_current_A")
+
+
+def summary_json(runs: dict[str, Run], sections: dict, plan: P.Plan) -> dict:
+    """The machine-readable summary (schema in the README and docs/experiments.md)."""
+    circle = [r for r in runs.values() if r.scenario.cycles == 1 and not r.scenario.label]
+    circle.sort(key=lambda r: (r.scenario.plant != "paper", r.scenario.w, r.scenario.controller))
+    t3 = sections["table3"]
+    return {
+        "paper": P.PAPER,
+        "quick": plan.quick,
+        "runs": [{k: _clean(r.metrics[k]) for k in _RUN_KEYS} for r in circle],
+        "repeatability": {"controller": t3["controller"], "cycles": t3["cycles"], "t_mm": t3["t_mm"],
+                          "t_mean_mm": t3["t_mean_mm"], "delta_eq40_mm": t3["delta_eq40_mm"],
+                          "rp_iso9283_mm": t3["rp_iso9283_mm"], "paper": t3["paper"]},
+        "robustness": [{k: _clean(v) for k, v in row.items()} for row in sections["robustness"]],
+        "files": sections["files"],
+    }
+
+
+def _clean(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_clean(x) for x in v]
+    return v
+
+
+def _find(summary, plant, controller, w):
+    for r in summary["runs"]:
+        if r["plant"] == plant and r["controller"] == controller and abs(r["w"] - w) < 1e-9:
+            return r
+    return None
+
+
+def _ratio_sentence(ours: float, paper: float, what: str) -> str:
+    if ours is None or not math.isfinite(ours):
+        return f"Our {what} is not finite (the run failed)."
+    r = ours / paper
+    if 0.67 <= r <= 1.5:
+        return f"Our {what} ({ours:.4g}) agrees with the paper's ({paper:g}) within a factor 1.5."
+    word = "larger" if r > 1 else "smaller"
+    return f"Our {what} ({ours:.4g}) is {max(r, 1 / r):.1f} times {word} than the paper's ({paper:g})."
+
+
+def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
+    w = plan.w_main
+    adrc = _find(summary, "paper", "adrc", w)
+    pi = _find(summary, "paper", "pi", w)
+    piff = _find(summary, "paper", "pi+ff", w)
+    L = []
+    a = L.append
+    a("# adrcarm reproduction of Cheng et al., ADRC based on dynamic feedforward")
+    a("")
+    if plan.quick:
+        a("**Quick mode**: shortened runs (w = 8 rad/s, 3 repeatability cycles) to check the pipeline; "
+          "the numbers are not the paper's experiment.")
+        a("")
+    a(f"Robot: HSR-JR605 (Tables 1-2 of the paper, inertial and friction proxy of NOTES.md). "
+      f"Plant `paper`: elastic gears, Stribeck friction, 1 kHz current loop, 17-bit encoders, one tick "
+      f"of delay, current noise; the controller's model has {PAPER_MODEL_ERROR['mass_scale']:.0%} of the "
+      f"true masses and inertias and {PAPER_MODEL_ERROR['friction_scale']:.0%} of the friction "
+      f"(docs/plant.md). Plant `rigid`: the ideal contrast (rigid, exact sensing, exact model). "
+      f"Errors are measured as the paper measures them: encoders through forward kinematics. "
+      f"Wall time {summary.get('wall_time_s', float('nan')):.1f} s.")
+    a("")
+    a("Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, Table 2 gains); "
+      "**PI** = the paper's cascade PI baseline (Eq. 36-38) at the same loop bandwidths as the ADRC "
+      "(docs/controllers.md); **PI + feedforward** = that PI given the ADRC's velocity and current "
+      "feedforward, to separate what the feedforward buys from what the observers buy.")
+    a("")
+
+    # Fig. 9
+    f9 = sections["fig9"]
+    a(f"## Fig. 9: joint {f9['joint']} tracking (w = {w:g} rad/s)")
+    a("")
+    a("![Fig. 9](fig9.png)")
+    a("")
+    a("| controller | max joint 2 error, ours [rad] | paper [rad] |")
+    a("|---|---|---|")
+    for label, v in f9["max_error_rad"].items():
+        paper = f"about {P.PAPER['fig9_pi_joint2_error_rad']:g}" if label == "PI" else "smaller than PI (no number)"
+        a(f"| {label} | {v:.3g} | {paper} |")
+    a("")
+    if "PI" in f9["max_error_rad"]:
+        a(_ratio_sentence(f9["max_error_rad"]["PI"], P.PAPER["fig9_pi_joint2_error_rad"],
+                          "PI joint-2 error [rad]") +
+          " A proportional position loop lags a ramp by speed / beta1; at joint 2's peak speed of about "
+          "0.11 rad/s and beta1 = 400 1/s that is about 3e-4 rad, so the paper's 0.005 rad would need a "
+          "position gain near 20 1/s or a much slower inner loop than Table 2 gives.")
+    a("")
+
+    # Figs. 10-11
+    a(f"## Figs. 10-11: end-point path, ADRC and PI (w = {w:g} rad/s)")
+    a("")
+    a("![Fig. 10](fig10.png)")
+    a("")
+    a("![Fig. 11](fig11.png)")
+    a("")
+    a("| controller | plant | max Cartesian error [mm] | RMS [mm] | max contour error [mm] | paper [mm] |")
+    a("|---|---|---|---|---|---|")
+    for run, paper in ((adrc, P.PAPER["fig10_adrc_cartesian_mm"]), (pi, P.PAPER["fig11_pi_cartesian_mm"]), (piff, None)):
+        if run is None:
+            continue
+        a(f"| {_lbl(run['controller'])} | {run['plant']} | {run['cartesian_max_error_mm']:.4f} | "
+          f"{run['cartesian_rms_error_mm']:.4f} | {run['contour_max_error_mm']:.4f} | "
+          f"{'' if paper is None else paper} |")
+    for c in ("adrc", "pi", "pi+ff"):
+        run = _find(summary, "rigid", c, w)
+        if run:
+            a(f"| {_lbl(c)} | rigid (ideal) | {run['cartesian_max_error_mm']:.4f} | "
+              f"{run['cartesian_rms_error_mm']:.4f} | {run['contour_max_error_mm']:.4f} | |")
+    a("")
+    if adrc:
+        a(_ratio_sentence(adrc["cartesian_max_error_mm"], P.PAPER["fig10_adrc_cartesian_mm"], "ADRC error [mm]"))
+    if pi:
+        a(_ratio_sentence(pi["cartesian_max_error_mm"], P.PAPER["fig11_pi_cartesian_mm"], "PI error [mm]") +
+          " The PI's error is its position-loop lag (no velocity feedforward), which no plant parameter "
+          "within reason changes; we did not detune the baseline to reach the paper's number.")
+    if adrc and pi and piff:
+        better = pi["cartesian_max_error_mm"] / adrc["cartesian_max_error_mm"]
+        a("")
+        a(f"ADRC beats the paper's PI by a factor {better:.1f}, as the paper reports. Given the same "
+          f"feedforward, the PI reaches {piff['cartesian_max_error_mm']:.4f} mm against the ADRC's "
+          f"{adrc['cartesian_max_error_mm']:.4f} mm: on the nominal circle most of the ADRC's advantage "
+          f"comes from the velocity and current feedforward, not from the observers. The robustness "
+          f"study below is where the observers show (or not).")
+    a("")
+    if adrc:
+        a(f"The true tool point (link angles, not encoders) is off by up to "
+          f"{adrc['link_cartesian_max_error_mm']:.3f} mm with ADRC: the gears' elastic deflection under "
+          f"gravity, which motor encoders cannot see (the paper's \"semi-closed loop\").")
+        a("")
+
+    # Fig. 12
+    a("## Fig. 12: ADRC at several speeds")
+    a("")
+    a("![Fig. 12](fig12.png)")
+    a("")
+    a("| w [rad/s] | tool speed [mm/s] | ADRC max [mm] | PI max [mm] | PI + feedforward max [mm] |")
+    a("|---|---|---|---|---|")
+    for x in plan.speeds:
+        row = [_find(summary, "paper", c, x) for c in ("adrc", "pi", "pi+ff")]
+        a(f"| {x:g} | {20 * x:g} | " + " | ".join(f"{r['cartesian_max_error_mm']:.4f}" if r else "-" for r in row) + " |")
+    a("")
+    a("The paper shows Fig. 12 without numbers (\"high-quality trajectory follow-up and robustness\" at "
+      "8 rad/s); the table gives ours.")
+    a("")
+    a("![Cartesian error](cartesian_error.png)")
+    a("")
+
+    # Table 3
+    t3 = summary["repeatability"]
+    a(f"## Table 3: repeatability ({t3['cycles']} cycles stopping at A, w = {w:g} rad/s, {_lbl(t3['controller'])})")
+    a("")
+    a("![Table 3](table3.png)")
+    a("")
+    a("| cycle | t_i ours [mm] | t_i paper [mm] |")
+    a("|---|---|---|")
+    for i, t in enumerate(t3["t_mm"]):
+        pt = M.TABLE3.t_mm[i] if i < len(M.TABLE3.t_mm) else None
+        a(f"| {i + 1} | {t:.5f} | {'' if pt is None else f'{pt:.3f}'} |")
+    tp = t3["paper"]
+    a("")
+    a("| quantity | ours [mm] | paper as printed [mm] | Eq. 40 on the paper's own Table 3 [mm] |")
+    a("|---|---|---|---|")
+    a(f"| mean t_i | {t3['t_mean_mm']:.5f} | | {tp['t_mean_of_table_mm']:.5f} |")
+    a(f"| delta (Eq. 40) | {t3['delta_eq40_mm']:.5f} | {tp['delta_printed_mm']} | {tp['delta_eq40_of_table_mm']:.5f} |")
+    a(f"| 3 delta | {3 * t3['delta_eq40_mm']:.5f} | {P.PAPER['table3_three_delta_mm']} | {3 * tp['delta_eq40_of_table_mm']:.5f} |")
+    a(f"| ISO 9283 RP | {t3['rp_iso9283_mm']:.5f} | | {tp['rp_iso9283_of_table_mm']:.5f} |")
+    a("")
+    a(f"Eq. 40 applied to the paper's own t_i column gives {tp['delta_eq40_of_table_mm']:.4f} mm, not the "
+      f"printed {tp['delta_printed_mm']} mm; the printed value equals the mean of t_i "
+      f"({tp['t_mean_of_table_mm']:.4f} mm), so the paper's delta row appears to report the mean. "
+      f"ISO 9283 pose repeatability (about the barycentre) of the paper's points is "
+      f"{tp['rp_iso9283_of_table_mm']:.4f} mm.")
+    a("")
+
+    # Robustness
+    a(f"## Robustness (w = {w:g} rad/s, paper plant)")
+    a("")
+    a("![Robustness](robustness.png)")
+    a("")
+    rows = summary["robustness"]
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
+    a("| case | " + " | ".join(f"{_lbl(c)} max [mm]" for c in ctrls) + " |")
+    a("|---|" + "---|" * len(ctrls))
+    val = {(r["case"], r["controller"]): r["cartesian_max_error_mm"] for r in rows}
+    for cs in cases:
+        a(f"| {cs} | " + " | ".join(_fmt(val.get((cs, c))) for c in ctrls) + " |")
+    a("")
+    a(_robust_sentence(val, cases))
+    a("")
+    a("## What differs from the paper, and why")
+    a("")
+    a("- Table 2's TD speed factor R = 40, PI gains beta1 = 1000 / beta3 = 10000 and zeta < 1 are read "
+      "as docs/controllers.md explains; both controllers share the same loop bandwidths.")
+    a("- The paper gives no friction, gear stiffness, current loop or encoder data; ours are documented "
+      "assumptions (docs/plant.md, src/adrcarm/data/jr605.toml).")
+    a("- The paper's circle centre O is printed equal to B; the centre of the circle through A, B, C is "
+      "(396.5, 0, 331) mm, which we use.")
+    a("")
+    return "\n".join(L) + "\n"
+
+
+def _fmt(v):
+    return "diverged" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4f}"
+
+
+def _robust_sentence(val, cases) -> str:
+    wins = []
+    for cs in cases:
+        a, p = val.get((cs, "adrc")), val.get((cs, "pi+ff"))
+        if a is not None and p is not None:
+            wins.append((cs, a, p))
+    if not wins:
+        return ""
+    better = [cs for cs, a, p in wins if a < 0.9 * p]
+    worse = [cs for cs, a, p in wins if a > 1.1 * p]
+    s = "Against the PI with the same feedforward, ADRC is clearly better (by more than 10 %) in: " + \
+        (", ".join(better) if better else "no case")
+    s += "; clearly worse in: " + (", ".join(worse) if worse else "no case") + "."
+    return s
+
+
+def _lbl(c):
+    return P._label_kind(c)

@@ -1,0 +1,77 @@
+"""`adrcarm reproduce --quick` end to end: every file, the summary.json schema, the numbers' sense."""
+
+import json
+
+import numpy as np
+import pytest
+
+from adrcarm.cli import main
+from adrcarm.metrics import TABLE3
+from adrcarm.sim import SimResult
+
+
+@pytest.fixture(scope="module")
+def quick_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "out"
+    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
+    return out
+
+
+FIGURES = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "cartesian_error")
+
+
+def test_every_file_exists(quick_out):
+    for name in FIGURES:
+        for ext in ("png", "svg"):
+            f = quick_out / f"{name}.{ext}"
+            assert f.is_file() and f.stat().st_size > 1000, f
+    assert (quick_out / "fig9.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ("summary.md", "summary.json", "config.json"):
+        assert (quick_out / name).is_file()
+    runs = sorted((quick_out / "runs").glob("*.npz"))
+    assert len(runs) >= 10
+    assert not list(quick_out.parent.glob(".out.partial-*")), "the staging folder was left behind"
+
+
+def test_summary_json_schema(quick_out):
+    s = json.loads((quick_out / "summary.json").read_text())
+    assert s["runs"], "no runs"
+    for r in s["runs"]:
+        assert r["experiment"] == "circle"
+        assert r["plant"] in ("paper", "rigid")
+        assert r["controller"] in ("adrc", "pi", "pi+ff", "adrc2")
+        assert isinstance(r["w"], float)
+        for key in ("joint_max_error_rad", "joint_rms_error_rad"):
+            assert len(r[key]) == 6 and all(isinstance(x, float) for x in r[key])
+        for key in ("cartesian_max_error_mm", "cartesian_rms_error_mm", "contour_max_error_mm"):
+            assert isinstance(r[key], float) and r[key] >= 0
+        # the contour error (distance to the path) never exceeds the error to the reference point
+        assert r["contour_max_error_mm"] <= r["cartesian_max_error_mm"] + 1e-9
+        assert r["cartesian_rms_error_mm"] <= r["cartesian_max_error_mm"] + 1e-12
+    rep = s["repeatability"]
+    assert rep["controller"] == "adrc" and rep["cycles"] == 3 and len(rep["t_mm"]) == 3
+    t = np.array(rep["t_mm"])
+    assert rep["delta_eq40_mm"] == pytest.approx(np.std(t, ddof=1), rel=1e-9)
+    assert isinstance(rep["rp_iso9283_mm"], float)
+    # what Eq. 40 gives for the paper's own Table 3 is reported beside its printed delta
+    assert rep["paper"]["delta_eq40_of_table_mm"] == pytest.approx(np.std(TABLE3.t_mm, ddof=1), abs=1e-4)
+    cases = {(r["case"], r["controller"]) for r in s["robustness"]}
+    assert ("nominal", "adrc") in cases and ("nominal", "pi") in cases
+    for r in s["robustness"]:
+        assert set(r) >= {"case", "controller", "cartesian_max_error_mm"}
+
+
+def test_summary_md_puts_the_paper_beside_ours(quick_out):
+    md = (quick_out / "summary.md").read_text()
+    for needle in ("Fig. 9", "Figs. 10-11", "Fig. 12", "Table 3", "Robustness", "0.015", "0.3", "0.0079",
+                   "![Fig. 9](fig9.png)"):
+        assert needle in md, needle
+
+
+def test_saved_runs_load_and_replot(quick_out, tmp_path):
+    f = quick_out / "runs" / "paper_adrc_w8.npz"
+    res = SimResult.load(f)
+    assert res.config["scenario"]["controller"] == "adrc"
+    assert res.meta["metrics"]["cartesian_max_error_mm"] > 0
+    assert main(["plot", str(f), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "paper_adrc_w8_path.png").is_file()
