@@ -68,19 +68,21 @@ class LimitFilter:
     def __call__(self, x):
         """Limit (and filter) ``x``; returns the internal output array ``y`` (a view).
 
-        With ``track`` on, ``saturated |= |x| > lim`` (cleared by the user)."""
-        if self.track:
-            np.absolute(x, self._t)
-            np.greater(self._t, self.lim, self._b)
-            np.logical_or(self.saturated, self._b, self.saturated)
+        With ``track`` on, ``saturated |= (clip(x) != x)`` (cleared by the user)."""
         if self.filtered:
             t = self._t
             np.minimum(x, self.lim, out=t)
             np.maximum(t, self.nlim, out=t)
+            if self.track:
+                np.not_equal(t, x, self._b)
+                np.logical_or(self.saturated, self._b, self.saturated)
             np.subtract(t, self.y, t)
             np.multiply(t, self.c, t)
             np.add(self.y, t, self.y)
         else:
             np.minimum(x, self.lim, out=self.y)
             np.maximum(self.y, self.nlim, out=self.y)
+            if self.track:
+                np.not_equal(self.y, x, self._b)
+                np.logical_or(self.saturated, self._b, self.saturated)
         return self.y

@@ -111,7 +111,7 @@ class CascadeADRC(ControllerBase):
         self.u_a = np.zeros(n)
         self.u_i = np.zeros(n)
         self.u_ff = np.zeros(n)
-        self.u = np.zeros(n)
+        self.u = self.lim2.y              # the limited (filtered) current IS the command
         self._t = np.zeros(n)
         self._probes = {"z11": self.z11, "z12": self.z12, "z21": self.z21, "z22": self.z22,
                         "u1": self.u1, "u_ff": self.u_ff, "u": self.u, "q_m": self.q_m}
@@ -137,7 +137,6 @@ class CascadeADRC(ControllerBase):
         self.u_ff[:] = self.u_ff_table[0]
         self.lim2.reset(self.u_ff)
         self.lim2.saturated[:] = False
-        self.u[:] = self.lim2.y
 
     @property
     def command(self) -> np.ndarray:
@@ -150,7 +149,7 @@ class CascadeADRC(ControllerBase):
     # --- loops -----------------------------------------------------------------------------
     def _position(self, k, t, y):
         """Eq. 19 at tick k (period h1)."""
-        self._sample(k, y)
+        self._position_inputs(k, y)
         eso = self.eso1
         z1, z2 = self._zr1
         if self.freeze:                           # current limited since the last position sample
@@ -189,8 +188,7 @@ class CascadeADRC(ControllerBase):
         np.subtract(self.u_a, z2, t)              # u_i = u_a - z22
         np.multiply(t, self.inv_b0, t)            # u_m = u_i / b0
         np.add(t, self.u_ff, t)                   # u = u_m + u_ff
-        u = self.lim2(t)                          # limited (and filtered) current
-        self.u[:] = u
+        u = self.lim2(t)                          # limited (and filtered) current (= self.u)
         np.subtract(u, self.u_ff, self.u_i)       # u_i applied = b0 (u - u_ff)
         np.multiply(self.u_i, self.b0, self.u_i)
         if self.aligned:
@@ -236,7 +234,8 @@ class SecondOrderADRC(ControllerBase):
         self.aligned = c.eso_timing == "aligned"
         self.z1, self.z2, self.z3 = np.zeros(n), np.zeros(n), np.zeros(n)
         self.e1, self.e2 = np.zeros(n), np.zeros(n)
-        self.u0, self.u_i, self.u_ff, self.u = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self.u0, self.u_i, self.u_ff = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.u = self.lim.y
         self._t = np.zeros(n)
         self._probes = {"z1": self.z1, "z2": self.z2, "z3": self.z3, "u_ff": self.u_ff, "u": self.u,
                         "q_m": self.q_m}
@@ -254,7 +253,6 @@ class SecondOrderADRC(ControllerBase):
         self.z1[:] = y0
         self.u_ff[:] = self.u_ff_table[0]
         self.lim.reset(self.u_ff)
-        self.u[:] = self.lim.y
 
     @property
     def command(self) -> np.ndarray:
@@ -264,7 +262,7 @@ class SecondOrderADRC(ControllerBase):
         return self._probes
 
     def _update(self, k, t, y):
-        kr = self._sample(k, y)
+        kr = self._position_inputs(k, y)
         z1, z2, z3 = self._zr
         self.u_ff[:] = self.u_ff_table[kr]
         if self.aligned:
@@ -284,7 +282,6 @@ class SecondOrderADRC(ControllerBase):
         np.multiply(t, self.inv_b0, t)
         np.add(t, self.u_ff, t)
         u = self.lim(t)
-        self.u[:] = u
         np.subtract(u, self.u_ff, self.u_i)
         np.multiply(self.u_i, self.b0, self.u_i)
         if self.aligned:

@@ -73,7 +73,8 @@ class ControllerBase:
         if getattr(config, "td_reference", False):
             self.td_ref = TrackingDifferentiator(config.td_reference_r, config.h0, n)
         self.y_pos = np.zeros(n)        # position feedback of this tick [motor rad], instant t_k
-        self.y_vel = np.zeros(n)        # velocity feedback of this tick [motor rad/s]
+        # velocity feedback of this tick [motor rad/s]: the TD's x2 itself, or a difference
+        self.y_vel = self.td.x2 if self.fb_vel == "td" else np.zeros(n)
         self._y_prev = np.zeros(n)
         self._inv_h = np.full(n, 1.0 / self.h_fast)
         self._h0 = np.full(n, config.h0)
@@ -94,31 +95,39 @@ class ControllerBase:
         self._k_done = -1
 
     def _sample(self, k, y):
-        """Feedback and reference of tick ``k`` (once per tick). Returns the table row index."""
+        """Feedback of tick ``k``, once per tick (TD step, velocity). Returns the table row index.
+
+        ``y_vel`` is the velocity feedback (a view of the TD's x2, or the backward difference).
+        The position feedback and the reference are only needed by the position loop:
+        :meth:`_position_inputs`.
+        """
         kr = k if k < self.N else self.N - 1
         if k == self._k_done:
             return kr
         self._k_done = k
         if self.use_td:
-            x1, x2 = self.td.update(y)
-        if self.fb_pos_td:
-            # after Eq. 18 the TD's x1 is the sample of t_{k-1} (linear zone); x1 + h0 x2 is t_k
-            np.multiply(x2, self._h0, self.y_pos)
-            np.add(self.y_pos, x1, self.y_pos)
-        else:
-            self.y_pos[:] = y
-        if self.fb_vel == "td":
-            self.y_vel[:] = x2
-        elif self.fb_vel == "difference":  # backward difference, the velocity at t_{k-1/2}
+            self.td.update(y)
+        if self.fb_vel == "difference":  # backward difference, the velocity at t_{k-1/2}
             np.subtract(y, self._y_prev, self.y_vel)
             np.multiply(self.y_vel, self._inv_h, self.y_vel)
             self._y_prev[:] = y
-        if self.td_ref is not None:
+        if self.td_ref is not None:      # arranging the transition runs every h0
             r1, r2 = self.td_ref.update(self.qm_ref[kr])
             np.multiply(r2, self._h0, self.q_m)      # same instant convention as the feedback
             np.add(self.q_m, r1, self.q_m)
             self.qd_m[:] = r2
+        return kr
+
+    def _position_inputs(self, k, y):
+        """Sample tick ``k`` (if not yet) and set ``y_pos`` (instant t_k) and ``q_m, qd_m``."""
+        kr = self._sample(k, y)
+        if self.fb_pos_td:
+            # after Eq. 18 the TD's x1 is the sample of t_{k-1} (linear zone); x1 + h0 x2 is t_k
+            np.multiply(self.td.x2, self._h0, self.y_pos)
+            np.add(self.y_pos, self.td.x1, self.y_pos)
         else:
+            self.y_pos[:] = y
+        if self.td_ref is None:
             self.q_m[:] = self.qm_ref[kr]
             self.qd_m[:] = self.qdm_ref[kr]
         return kr

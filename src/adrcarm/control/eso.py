@@ -159,11 +159,11 @@ class EulerESO:
             raise ValueError("EulerESO needs delta > 0")
         self._linear = [bool(np.all(self.alphas[i] == 1.0)) for i in range(s)]
         self._am1 = self.alphas - 1.0
-        self._hb = self.h * self.betas          # h beta_0i, (s, n)
+        self._nhb = -self.h * self.betas        # -h beta_0i, (s, n)
         self._hvec = np.full(self.n, self.h)
         self.z = np.zeros((s, self.n))
         self.e = np.zeros(self.n)
-        self._g = np.zeros((s, self.n))
+        self._g = np.zeros((s, self.n))         # -h g_i(e): the correction part of the step
         self._t = np.zeros(self.n)
         self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
         self.use_live = False
@@ -171,7 +171,7 @@ class EulerESO:
         self._zr = [self.z[i] for i in range(s)]
         self._gr = [self._g[i] for i in range(s)]
         self._chan = [
-            (self._g[i], self._hb[i], self._linear[i], self.deltas[i], self._am1[i]) for i in range(s)
+            (self._g[i], self._nhb[i], self._linear[i], self.deltas[i], self._am1[i]) for i in range(s)
         ]
 
     def reset(self, y0, *rest) -> None:
@@ -186,15 +186,15 @@ class EulerESO:
         """Observer error ``e = z1 - y_k`` (z unchanged: it already is the estimate of t_k)."""
         e, t = self.e, self._t
         np.subtract(self._zr[0], y, e)
-        for g, hb, lin, dl, am1 in self._chan:     # 2 or 3 channels, vectorised over joints
+        for g, nhb, lin, dl, am1 in self._chan:    # 2 or 3 channels, vectorised over joints
             if lin:
-                np.multiply(hb, e, g)
-            else:                                  # h beta fal(e) = h beta e max(|e|, delta)^(a-1)
+                np.multiply(nhb, e, g)
+            else:                                  # -h beta fal(e) = -h beta e max(|e|, delta)^(a-1)
                 np.absolute(e, t)
                 np.maximum(t, dl, out=t)
                 np.power(t, am1, t)
                 np.multiply(t, e, t)
-                np.multiply(hb, t, g)
+                np.multiply(nhb, t, g)
 
     def predict(self, u) -> None:
         """Euler step with the input ``u_k`` over ``[t_k, t_k + h]``; z becomes the t_{k+1} estimate."""
@@ -204,22 +204,19 @@ class EulerESO:
         if self.use_live:
             np.multiply(g[-1], self.live, g[-1])
         if self.order == 1:
-            # z1 += h (z2 - b1 fal1(e) + u);  z2 += -h b2 fal2(e)
+            # z1 += h (z2 + u) - h b1 fal1(e);  z2 += -h b2 fal2(e)   (one add on the stacked state)
             np.add(z[1], u, t)
             np.multiply(t, hv, t)
-            np.subtract(t, g[0], t)
-            np.add(z[0], t, z[0])
-            np.subtract(z[1], g[1], z[1])
+            np.add(g[0], t, g[0])
+            np.add(self.z, self._g, self.z)
         else:
-            # z1 += h (z2 - g1);  z2 += h (z3 - g2 + u);  z3 += -h g3  (old z2, z3 on the right)
+            # z1 += h z2 - h g1;  z2 += h (z3 + u) - h g2;  z3 += -h g3  (old z2, z3 on the right)
             np.multiply(z[1], hv, t)
-            np.subtract(t, g[0], t)
-            np.add(z[0], t, z[0])
+            np.add(g[0], t, g[0])
             np.add(z[2], u, t)
             np.multiply(t, hv, t)
-            np.subtract(t, g[1], t)
-            np.add(z[1], t, z[1])
-            np.subtract(z[2], g[2], z[2])
+            np.add(g[1], t, g[1])
+            np.add(self.z, self._g, self.z)
 
     def update(self, y, u) -> None:
         """``correct(y); predict(u)`` (Eq. 19/20 written in one step)."""

@@ -86,7 +86,8 @@ class CascadePI(ControllerBase):
         self.x1 = self.y_pos            # views: the feedback of this tick
         self.x2 = self.y_vel
         self.e0, self.e1, self.e2, self.e3 = (np.zeros(n) for _ in range(4))
-        self.u1, self.u_acc, self.u_ff, self.u = (np.zeros(n) for _ in range(4))
+        self.u1, self.u_acc, self.u_ff = (np.zeros(n) for _ in range(3))
+        self.u = self.lim2.y
         self._t, self._p, self._raw = np.zeros(n), np.zeros(n), np.zeros(n)
         self._probes = {"x1": self.x1, "x2": self.x2, "e0": self.e0, "e2": self.e2,
                         "u1": self.u1, "u_acc": self.u_acc, "u_ff": self.u_ff, "u": self.u,
@@ -104,7 +105,6 @@ class CascadePI(ControllerBase):
         self.lim1.reset(np.zeros(self.n))
         self.u_ff[:] = self.u_ff_table[0] if self.ff_on else 0.0
         self.lim2.reset(self.u_ff)
-        self.u[:] = self.lim2.y
 
     @property
     def command(self) -> np.ndarray:
@@ -132,7 +132,7 @@ class CascadePI(ControllerBase):
 
     def _position(self, k, t, y):
         """Eq. 37 at tick k (period h1)."""
-        self._sample(k, y)
+        self._position_inputs(k, y)
         np.subtract(self.q_m, self.x1, self.e1)          # e1 = q_m - x1
         raw, tmp = self._raw, self._t
         self.law1(self.e1, raw)                          # beta1 fal(e1, 0.5, 1)
@@ -159,5 +159,4 @@ class CascadePI(ControllerBase):
             self.u_ff[:] = self.u_ff_table[kr]
             np.add(raw, self.u_ff, raw)
         u = self.lim2(raw)
-        self.u[:] = u
         self._integrate(self.e2, self.e3, self._h2, raw, u, self.has_i2)

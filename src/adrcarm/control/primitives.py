@@ -139,12 +139,14 @@ class TrackingDifferentiator:
         self._k = -self.r * self.h0 / self.d      # h0 * (-r/d)
         self._lim = self.r * self.h0              # h0 * r
         self._nlim = -self._lim
-        self.x1 = np.zeros(self.n)
-        self.x2 = np.zeros(self.n)
+        self._X = np.zeros((2, self.n))          # [x1; x2], updated with one add
+        self._D = np.zeros((2, self.n))          # [h0 x2; h0 fh]
+        self.x1 = self._X[0]
+        self.x2 = self._X[1]
         self._y = np.zeros(self.n)
-        self._a0 = np.zeros(self.n)
+        self._a0 = self._D[0]
         self._t = np.zeros(self.n)
-        self._u = np.zeros(self.n)
+        self._u = self._D[1]
 
     def reset(self, x1, x2=0.0) -> None:
         """Set the state (e.g. ``x1`` = the first sample, ``x2 = 0``)."""
@@ -174,6 +176,5 @@ class TrackingDifferentiator:
         mul(u, self._k, u)                        # -h0 r a / d
         np.maximum(u, self._nlim, out=u)
         np.minimum(u, self._lim, out=u)              # h0 fh
-        add(self.x1, a0, self.x1)                 # x1 <- x1 + h0 x2
-        add(self.x2, u, self.x2)                  # x2 <- x2 + h0 fh
+        add(self._X, self._D, self._X)            # x1 <- x1 + h0 x2,  x2 <- x2 + h0 fh
         return self.x1, self.x2
