@@ -87,13 +87,13 @@ def test_velocity_feedforward_removes_ramp_lag():
     ref = ramp_reference(N)
     c_motor = ETA * 0.1
     errs = {}
-    for vff in (False, True):
+    for vff in ("off", "velocity"):
         ctrl = CascadeADRC(cfg(velocity_feedforward=vff, eso="linear_exact"), FakeRobot(1, eta=ETA),
                            ref, DT)
         Q, *_ = run(ctrl, MotorPlant(1), N, DT)
         errs[vff] = (ETA * ref.q[:, 0] - Q[:, 0])[-1]
-    assert errs[False] == pytest.approx(c_motor / 400.0, rel=1e-3)
-    assert abs(errs[True]) < 1e-9
+    assert errs["off"] == pytest.approx(c_motor / 400.0, rel=1e-3)
+    assert abs(errs["velocity"]) < 1e-9
 
 
 def test_feedforward_uses_nominal_model_only():
@@ -200,3 +200,25 @@ def test_six_joints_vectorised_match_single_joint():
                                     if isinstance(getattr(c6, f.name), np.ndarray)})
         Q1, *_ = run(CascadeADRC(c1, FakeRobot(1, eta=ETA), ref1, DT), MotorPlant(1), N, DT)
         np.testing.assert_allclose(Q6[:, j], Q1[:, 0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("add_acc", [True, False])
+def test_eso2_input_includes_reference_acceleration(add_acc):
+    """u_ff from inverse_dynamics contains the rotor inertia term, which accelerates the rotor
+    along the reference. With an exact model, the consistent ESO2 input b0 (u - u_ff) + eta qdd_ref
+    leaves z22 = 0; without the term z22 has to estimate the reference acceleration."""
+    N = 6000
+    t = np.arange(N) * DT
+    a = 1.0     # joint rad/s^2 -> 100 motor rad/s^2; speed stays < r h0 (TD in its linear zone)
+    q = (0.5 * a * t**2)[:, None]
+    ref = JointReference(t=t, q=q, qd=(a * t)[:, None], qdd=np.full((N, 1), a))
+    rob = FakeRobot(1, eta=ETA)
+    ctrl = CascadeADRC(cfg(eso="linear_exact", eso_reference_acceleration=add_acc, zeta=np.ones(1)),
+                       rob, ref, DT)
+    Q, V, U, P = run(ctrl, MotorPlant(1), N, DT)
+    z22 = P["z22"][-1000:, 0]
+    if add_acc:
+        assert np.abs(z22).max() < 1e-6 * ETA * a
+        assert abs(ETA * q[-1, 0] - Q[-1, 0]) < 1e-7
+    else:
+        assert z22.mean() == pytest.approx(ETA * a, rel=0.01)

@@ -31,7 +31,7 @@ import numpy as np
 from ..sim.controller import Task
 from ._ops import FalGain, LimitFilter
 from .base import ControllerBase
-from .config import ADRC2Config, ADRCConfig
+from .config import ADRC2Config, ADRCConfig, vff_mode
 from .eso import DiscreteESO, EulerESO, bandwidth_gains
 
 __all__ = ["CascadeADRC", "SecondOrderADRC"]
@@ -91,10 +91,17 @@ class CascadeADRC(ControllerBase):
         self.law2 = FalGain(c.beta2, a, c.law_delta, n)
         self.lim1 = LimitFilter(self.v_max, c.u1_filter_hz, c.h1, n)
         self.lim2 = LimitFilter(self.i_max, c.u_filter_hz, c.h2, n)
-        self.vff = bool(c.velocity_feedforward)
+        # velocity feedforward eta qd_ref: "velocity" = added in the velocity loop at every h2 (the
+        # default), "position" = added to u1 at h1 and held, "off"
+        self.vff_mode = vff_mode(c.velocity_feedforward)
+        self._P = int(round(c.h1 / c.h2))
+        self._inv_h1 = np.full(n, 1.0 / c.h1)
+        self._nv_max = -self.v_max
         self.aligned = c.eso_timing == "aligned"
         # outer-loop anti-windup: while the current is limited the velocity loop cannot deliver
         # u1; ESO1 would integrate that shortfall into z12 (a windup through the cascade).
+        # the rotor part of u_ff accelerates the rotor along the reference: tell ESO2 (see module doc)
+        self.add_acc = bool(c.eso_reference_acceleration) and c.feedforward == "full"
         self.freeze = bool(c.eso1_freeze_on_saturation)
         if self.freeze:
             self.lim2.track = True
@@ -106,7 +113,9 @@ class CascadeADRC(ControllerBase):
         self.z22 = np.zeros(n)
         self.e1 = np.zeros(n)
         self.u_v = np.zeros(n)
-        self.u1 = np.zeros(n)
+        self.u1 = np.zeros(n)             # velocity command of the velocity loop [motor rad/s]
+        self.u1_fb = np.zeros(n)          # its feedback part u_v - z12 (limited, filtered)
+        self.u1_eso = np.zeros(n)         # ESO1's input: mean velocity command over h1
         self.e2 = np.zeros(n)
         self.u_a = np.zeros(n)
         self.u_i = np.zeros(n)
@@ -130,7 +139,8 @@ class CascadeADRC(ControllerBase):
         y0 = np.asarray(y_motor0, float)
         self.eso1.reset(y0, 0.0)
         self.eso2.reset(np.zeros(self.n), 0.0)
-        for a in (self.z12, self.z21, self.z22, self.u1, self.u_i, self.e1, self.e2):
+        for a in (self.z12, self.z21, self.z22, self.u1, self.u1_fb, self.u1_eso, self.u_i, self.e1,
+                  self.e2):
             a[:] = 0.0
         self.z11[:] = y0
         self.lim1.reset(np.zeros(self.n))
@@ -149,7 +159,7 @@ class CascadeADRC(ControllerBase):
     # --- loops -----------------------------------------------------------------------------
     def _position(self, k, t, y):
         """Eq. 19 at tick k (period h1)."""
-        self._position_inputs(k, y)
+        kr = self._position_inputs(k, y)
         eso = self.eso1
         z1, z2 = self._zr1
         if self.freeze:                           # current limited since the last position sample
@@ -158,17 +168,33 @@ class CascadeADRC(ControllerBase):
         if self.aligned:
             eso.correct(self.y_pos)               # e = z11 - y(t_k); z = estimate at t_k
         else:
-            eso.update(self.y_pos, self.u1)       # Eq. 19 order: previous u1, z -> t_{k+1}
+            eso.update(self.y_pos, self.u1_eso)   # Eq. 19 order: previous u1, z -> t_{k+1}
         self.z11[:] = z1
         self.z12[:] = z2
         np.subtract(self.q_m, z1, self.e1)        # e1 = q_m - z11
         self.law1(self.e1, self.u_v)              # u_v = beta1 fal(e1, 0.5, 1)
-        np.subtract(self.u_v, z2, self._t)        # u1 = u_v - z12 (+ eta qd_ref)
-        if self.vff:
-            np.add(self._t, self.qd_m, self._t)
-        self.u1[:] = self.lim1(self._t)           # limited (and filtered) velocity command
+        t_ = self._t
+        np.subtract(self.u_v, z2, t_)             # u1 = u_v - z12 (+ velocity feedforward)
+        if self.vff_mode == "position":           # eta qd_ref(t_k), held over h1
+            np.add(t_, self.qd_m, t_)
+            self.u1_fb[:] = self.lim1(t_)
+            self.u1[:] = self.u1_fb
+            self.u1_eso[:] = self.u1_fb
+        elif self.vff_mode == "velocity":         # feedback part here, eta qd_ref added every h2
+            self.u1_fb[:] = self.lim1(t_)
+            # ESO1 input: the mean velocity command over [t_k, t_k + h1], exact for the reference
+            kn = kr + self._P if kr + self._P < self.N else self.N - 1
+            np.subtract(self.qm_ref[kn], self.qm_ref[kr], t_)
+            np.multiply(t_, self._inv_h1, t_)
+            np.add(t_, self.u1_fb, t_)
+            np.minimum(t_, self.v_max, out=t_)
+            np.maximum(t_, self._nv_max, out=self.u1_eso)
+        else:
+            self.u1_fb[:] = self.lim1(t_)
+            self.u1[:] = self.u1_fb
+            self.u1_eso[:] = self.u1_fb
         if self.aligned:
-            eso.predict(self.u1)                  # the u1 that acts over [t_k, t_k + h1]
+            eso.predict(self.u1_eso)              # the u1 that acts over [t_k, t_k + h1]
 
     def _velocity(self, k, t, y):
         """Eq. 20 at tick k (period h2)."""
@@ -176,6 +202,11 @@ class CascadeADRC(ControllerBase):
         eso = self.eso2
         z1, z2 = self._zr2
         self.u_ff[:] = self.u_ff_table[kr]
+        if self.vff_mode == "velocity":           # u1 = sat(u1_fb + eta qd_ref(t_k))
+            u1 = self.u1
+            np.add(self.u1_fb, self.qdm_ref[kr], u1)
+            np.minimum(u1, self.v_max, out=u1)
+            np.maximum(u1, self._nv_max, out=u1)
         if self.aligned:
             eso.correct(self.y_vel)
         else:
@@ -191,7 +222,13 @@ class CascadeADRC(ControllerBase):
         u = self.lim2(t)                          # limited (and filtered) current (= self.u)
         np.subtract(u, self.u_ff, self.u_i)       # u_i applied = b0 (u - u_ff)
         np.multiply(self.u_i, self.b0, self.u_i)
-        if self.aligned:
+        if self.add_acc:                          # observer input u_i + eta qdd_ref
+            np.add(self.u_i, self.qddm_ref[kr], self._t)
+            if self.aligned:
+                eso.predict(self._t)
+            else:
+                self.u_i[:] = self._t             # the paper order feeds it at the next sample
+        elif self.aligned:
             eso.predict(self.u_i)
 
 
@@ -232,6 +269,7 @@ class SecondOrderADRC(ControllerBase):
         self.lawd = FalGain(c.kd, a2, c.law_delta, n)
         self.lim = LimitFilter(self.i_max, c.u_filter_hz, c.h, n)
         self.aligned = c.eso_timing == "aligned"
+        self.add_acc = bool(c.eso_reference_acceleration) and c.feedforward == "full"
         self.z1, self.z2, self.z3 = np.zeros(n), np.zeros(n), np.zeros(n)
         self.e1, self.e2 = np.zeros(n), np.zeros(n)
         self.u0, self.u_i, self.u_ff = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -284,5 +322,11 @@ class SecondOrderADRC(ControllerBase):
         u = self.lim(t)
         np.subtract(u, self.u_ff, self.u_i)
         np.multiply(self.u_i, self.b0, self.u_i)
-        if self.aligned:
+        if self.add_acc:
+            np.add(self.u_i, self.qddm_ref[kr], self._t)
+            if self.aligned:
+                self.eso.predict(self._t)
+            else:
+                self.u_i[:] = self._t
+        elif self.aligned:
             self.eso.predict(self.u_i)

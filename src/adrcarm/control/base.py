@@ -52,6 +52,7 @@ class ControllerBase:
         self.eta = np.asarray(d.eta, float).copy()
         self.qm_ref = np.ascontiguousarray(reference.q * self.eta)        # (N, n) motor rad
         self.qdm_ref = np.ascontiguousarray(reference.qd * self.eta)      # (N, n) motor rad/s
+        self.qddm_ref = np.ascontiguousarray(reference.qdd * self.eta)    # (N, n) motor rad/s^2
         self.N = len(reference)
         if u_ff is None:
             u_ff = feedforward_current(robot, reference, config.feedforward)

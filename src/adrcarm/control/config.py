@@ -106,13 +106,15 @@ class ADRCConfig:
     zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J (Eq. 13)")
     b0_inertia: str = _f(_C(*_B0), "J in b0: rotor J_m or J_m + M_ii(q_home)/eta^2")
     feedforward: str = _f(_C(*_FF), "current feedforward u_ff")
-    velocity_feedforward: bool = _f(_B, "add eta qd_ref to u1")
+    velocity_feedforward: str = _f(_C("velocity", "position", "off"),
+                                   "eta qd_ref in u1: every h2 (velocity), held over h1 (position)")
     velocity_limit_scale: float = _f(_F(), "|u1| <= scale * eta * qd_max")
     current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
     u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz], 0 = off")
     u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
     eso_timing: str = _f(_C(*_TIMING), "aligned (estimate at t_k vs ref at t_k) or Eq. 19 literal")
     eso1_freeze_on_saturation: bool = _f(_B, "hold z12 while the current is limited")
+    eso_reference_acceleration: bool = _f(_B, "ESO2 input + eta qdd_ref when feedforward = full")
     n: int = 6
     tick: float = DEFAULT_TICK
     source: str = "<defaults>"
@@ -148,6 +150,7 @@ class ADRC2Config:
     current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
     u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
     eso_timing: str = _f(_C(*_TIMING), "aligned or literal Euler order")
+    eso_reference_acceleration: bool = _f(_B, "ESO input + eta qdd_ref when feedforward = full")
     n: int = 6
     tick: float = DEFAULT_TICK
     source: str = "<defaults>"
@@ -174,7 +177,8 @@ class PIConfig:
     zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J")
     b0_inertia: str = _f(_C(*_B0), "J in b0")
     feedforward: str = _f(_C(*_FF), "current feedforward (off = the paper's PI)")
-    velocity_feedforward: bool = _f(_B, "add eta qd_ref to u1")
+    velocity_feedforward: str = _f(_C("velocity", "position", "off"),
+                                   "eta qd_ref in u1: every h2 (velocity), held over h1 (position)")
     velocity_limit_scale: float = _f(_F(), "|u1| <= scale * eta * qd_max")
     current_limit_scale: float = _f(_F(), "|i| <= scale * i_peak")
     u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz]")
@@ -185,6 +189,15 @@ class PIConfig:
 
 
 _KINDS = {"adrc": ADRCConfig, "adrc2": ADRC2Config, "pi": PIConfig}
+
+
+def vff_mode(value) -> str:
+    """``velocity_feedforward`` as a mode: ``True`` = ``"velocity"``, ``False`` = ``"off"``."""
+    if value is True:
+        return "velocity"
+    if value is False or value is None:
+        return "off"
+    return str(value)
 
 
 def _specs(cls):
@@ -213,6 +226,8 @@ def _convert(file, kind, key, value, spec, n, tick):
             raise ConfigError(file, name, value, "true or false")
         return value
     if k == "choice":
+        if key == "velocity_feedforward" and isinstance(value, bool):
+            return vff_mode(value)
         if value not in spec["options"]:
             raise ConfigError(file, name, value, f"one of {', '.join(map(repr, spec['options']))}")
         return value

@@ -5,7 +5,8 @@ Per sample::
     TD on the feedback (Eq. 36), every h0 = h2:  x1, x2
     position task, every h1 (Eq. 37):
         e1 = q_m - x1;  e0 += h1 e1 (anti-windup)
-        u1 = sat(beta0 fal(e0, 0.25, 1) + beta1 fal(e1, 0.5, 1) [+ eta qd_ref])     [motor rad/s]
+        u1 = sat(beta0 fal(e0, 0.25, 1) + beta1 fal(e1, 0.5, 1))                    [motor rad/s]
+        (+ eta qd_ref if velocity_feedforward: at every h2 for "velocity", held for "position")
     velocity task, every h2 (Eq. 38):
         e3 = u1 - x2;  e2 += h2 e3 (anti-windup)
         u = beta2 fal(e2, 0.25, 1) + beta3 fal(e3, 0.5, 1)                          [motor rad/s^2]
@@ -37,7 +38,7 @@ import numpy as np
 from ..sim.controller import Task
 from ._ops import FalGain, LimitFilter
 from .base import ControllerBase
-from .config import PIConfig
+from .config import PIConfig, vff_mode
 
 __all__ = ["CascadePI"]
 
@@ -78,7 +79,8 @@ class CascadePI(ControllerBase):
         self.has_i2 = bool(np.any(c.beta2 > 0))
         self.lim1 = LimitFilter(self.v_max, c.u1_filter_hz, c.h1, n)
         self.lim2 = LimitFilter(self.i_max, c.u_filter_hz, c.h2, n)
-        self.vff = bool(c.velocity_feedforward)
+        self.vff_mode = vff_mode(c.velocity_feedforward)
+        self._nv_max = -self.v_max
         self.ff_on = c.feedforward != "off"
         self.aw = c.anti_windup
         self._h1 = np.full(n, c.h1)
@@ -86,7 +88,7 @@ class CascadePI(ControllerBase):
         self.x1 = self.y_pos            # views: the feedback of this tick
         self.x2 = self.y_vel
         self.e0, self.e1, self.e2, self.e3 = (np.zeros(n) for _ in range(4))
-        self.u1, self.u_acc, self.u_ff = (np.zeros(n) for _ in range(3))
+        self.u1, self.u1_fb, self.u_acc, self.u_ff = (np.zeros(n) for _ in range(4))
         self.u = self.lim2.y
         self._t, self._p, self._raw = np.zeros(n), np.zeros(n), np.zeros(n)
         self._probes = {"x1": self.x1, "x2": self.x2, "e0": self.e0, "e2": self.e2,
@@ -100,7 +102,7 @@ class CascadePI(ControllerBase):
     def reset(self, y_motor0) -> None:
         """Start at rest at ``y_motor0``: integrators zero, ``u1 = 0``, current = ``u_ff[0]``."""
         self._reset_common(y_motor0)
-        for a in (self.e0, self.e1, self.e2, self.e3, self.u1, self.u_acc):
+        for a in (self.e0, self.e1, self.e2, self.e3, self.u1, self.u1_fb, self.u_acc):
             a[:] = 0.0
         self.lim1.reset(np.zeros(self.n))
         self.u_ff[:] = self.u_ff_table[0] if self.ff_on else 0.0
@@ -139,14 +141,21 @@ class CascadePI(ControllerBase):
         if self.has_i1:
             self.law0(self.e0, tmp)                      # beta0 fal(e0, 0.25, 1)
             np.add(raw, tmp, raw)
-        if self.vff:
+        if self.vff_mode == "position":
             np.add(raw, self.qd_m, raw)
-        self.u1[:] = self.lim1(raw)
-        self._integrate(self.e0, self.e1, self._h1, raw, self.u1, self.has_i1)
+        self.u1_fb[:] = self.lim1(raw)
+        if self.vff_mode != "velocity":
+            self.u1[:] = self.u1_fb
+        self._integrate(self.e0, self.e1, self._h1, raw, self.u1_fb, self.has_i1)
 
     def _velocity(self, k, t, y):
         """Eq. 38 at tick k (period h2); current = u / b0 (+ u_ff)."""
         kr = self._sample(k, y)
+        if self.vff_mode == "velocity":                  # u1 = sat(u1_fb + eta qd_ref(t_k))
+            u1 = self.u1
+            np.add(self.u1_fb, self.qdm_ref[kr], u1)
+            np.minimum(u1, self.v_max, out=u1)
+            np.maximum(u1, self._nv_max, out=u1)
         np.subtract(self.u1, self.x2, self.e3)           # e3 = u1 - x2
         acc, tmp = self.u_acc, self._t
         self.law3(self.e3, acc)                          # beta3 fal(e3, 0.5, 1)
