@@ -2,9 +2,11 @@
 
 The truth is computed from the plant's own state, not from the controller: on a rigid plant with
 an ideal current loop the motor acceleration is ``eta q''`` and the control acting beyond the
-feedforward is ``b0 (i - u_ff)``, so the lumped disturbance of channel j is
-``f_j = eta_j q''_j - b0_j (i_j - u_ff_j)``, what ``z22`` is built to estimate. The model misses
-20 % of the masses and inertias and a 15 N m load hits joint 2 mid-path, so ``f`` is large.
+feedforward is ``b0 (i - u_ff)``; the rotor-inertia part of ``u_ff`` accelerates the rotor by
+``eta q''_ref``, which the observer is told (``eso_reference_acceleration``). So the lumped unknown
+disturbance of channel j is ``f_j = eta_j (q''_j - q''_ref,j) - b0_j (i_j - u_ff_j)``, what ``z22``
+is built to estimate. The model misses
+20 % of the masses and inertias and load steps (10, 15, 8, 0, 0, 0.3 N m) hit the joints mid-path, so ``f`` is large.
 """
 
 import dataclasses
@@ -35,13 +37,15 @@ def setting():
 def test_eso2_follows_the_lumped_disturbance(setting, eso, bound):
     robot, ref, nominal = setting
     plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, sensors=SensorConfig(quantize=False)),
-                  tau_load=loads.step(0.5, [0.0, 15.0, 0.0, 0.0, 0.0, 0.0]))
+                  tau_load=loads.step(0.5, [10.0, 15.0, 8.0, 0.0, 0.0, 0.3]))
     cfg = dataclasses.replace(load_controller_config(None, "adrc"), eso=eso)
     res = simulate(plant, CascadeADRC(cfg, nominal, ref), ref)
     b0 = cfg.zeta * nominal.drives.k_m / nominal.drives.J_m  # Eq. 13
     eta = robot.drives.eta
     qdd = np.gradient(res["qd"], res.time[1] - res.time[0], axis=0)
-    f_true = eta * qdd - b0 * (res["i"] - res["ctrl.u_ff"])
+    assert cfg.eso_reference_acceleration and cfg.feedforward == "full"
+    qdd_ref = ref.qdd[: len(res.time)]
+    f_true = eta * (qdd - qdd_ref) - b0 * (res["i"] - res["ctrl.u_ff"])
     k = np.ones(10) / 10
     smooth = lambda x: np.array([np.convolve(x[:, j], k, mode="valid") for j in range(6)]).T
     ft, zt = smooth(f_true)[300:], smooth(res["ctrl.z22"])[300:]  # after the observer's start-up
