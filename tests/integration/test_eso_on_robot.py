@@ -30,9 +30,9 @@ def setting():
 
 # Tolerances (RMS error over the range of f, both averaged over 2 ms = 10 samples so that the
 # comparison is on the observer's own time scale: its slowest linear-zone pole is ~840 rad/s).
-# The linear ESO (poles at omega_o) tracks to 1-3 %. The Table 2 nonlinear ESO uses fal with
+# The linear ESO (poles at omega_o) tracks to about 2 %. The Table 2 nonlinear ESO uses fal with
 # delta = h2 = 2e-4 (Eq. 20): its slope near zero is 25x its slope at |e| = 0.3 rad/s, so it both
-# lags large disturbances and chatters on small ones; measured 12-16 %, bound 20 %.
+# lags large disturbances and chatters on small ones; measured 12-19 %, bound 20 %.
 @pytest.mark.parametrize("eso, bound", [("linear_exact", 0.05), ("nonlinear", 0.20)])
 def test_eso2_follows_the_lumped_disturbance(setting, eso, bound):
     robot, ref, nominal = setting
