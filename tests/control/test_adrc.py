@@ -222,3 +222,23 @@ def test_eso2_input_includes_reference_acceleration(add_acc):
         assert abs(ETA * q[-1, 0] - Q[-1, 0]) < 1e-7
     else:
         assert z22.mean() == pytest.approx(ETA * a, rel=0.01)
+
+
+def test_td_arranges_the_transition_of_a_step_command():
+    """td_reference: a 0.5 joint rad step (50 motor rad) becomes a time-optimal transition of
+    acceleration r; the motor follows it without saturating the velocity command."""
+    N = 6000
+    t = np.arange(N) * DT
+    q = np.where(t > 0.01, 0.5, 0.0)[:, None]
+    ref = JointReference(t=t, q=q, qd=np.zeros_like(q), qdd=np.zeros_like(q))
+    r = 2000.0                                        # motor rad/s^2
+    c = cfg(td_reference=True, td_reference_r=np.array([r]), feedforward="off")
+    ctrl = CascadeADRC(c, FakeRobot(1, eta=ETA), ref, DT)
+    Q, V, U, P = run(ctrl, MotorPlant(1), N, DT)
+    T = 2 * np.sqrt(50.0 / r)                          # 0.316 s
+    assert np.abs(P["u1"]).max() < 1.05 * np.sqrt(50.0 * r)   # peak speed of the arranged move
+    assert np.abs(P["u1"]).max() < ctrl.v_max[0]
+    k_T = int((0.01 + T) / DT)
+    assert abs(Q[k_T + 500, 0] - 50.0) < 1e-3
+    assert Q[:, 0].max() < 50.0 * 1.001                # no overshoot
+    assert abs(Q[int((0.01 + T / 2) / DT), 0] - 25.0) < 1.0

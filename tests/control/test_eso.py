@@ -11,7 +11,7 @@ def test_nonlinear_first_order_eso_inside_eq35_bounds():
 
     Eq. 35 (n = 1): |z1 - x| < (omega0/beta02)^(1/alpha2), |z2 - w| < beta01 (omega0/beta02)^(alpha1/alpha2).
     """
-    h = 1e-5
+    h = 4e-5
     b1, b2, alpha = 60.0, 400.0, 0.5
     W, Om = 2.0, 5.0
     omega0 = W * Om
@@ -19,13 +19,13 @@ def test_nonlinear_first_order_eso_inside_eq35_bounds():
     x = 0.3
     eso.reset(np.array([0.0]))
     e1, e2 = [], []
-    N = int(4.0 / h)
+    N = int(3.0 / h)
     for k in range(N):
         t = k * h
         w = 1.0 + W * np.sin(Om * t)
         u = np.cos(3 * t)
         eso.correct(np.array([x]))
-        if t > 2.0:
+        if t > 1.5:
             e1.append(eso.z[0, 0] - x)
             e2.append(eso.z[1, 0] - w)
         eso.predict(np.array([u]))

@@ -183,10 +183,13 @@ class CascadeADRC(ControllerBase):
         elif self.vff_mode == "velocity":         # feedback part here, eta qd_ref added every h2
             self.u1_fb[:] = self.lim1(t_)
             # ESO1 input: the mean velocity command over [t_k, t_k + h1], exact for the reference
-            kn = kr + self._P if kr + self._P < self.N else self.N - 1
-            np.subtract(self.qm_ref[kn], self.qm_ref[kr], t_)
-            np.multiply(t_, self._inv_h1, t_)
-            np.add(t_, self.u1_fb, t_)
+            if self.td_ref is None:
+                kn = kr + self._P if kr + self._P < self.N else self.N - 1
+                np.subtract(self.qm_ref[kn], self.qm_ref[kr], t_)
+                np.multiply(t_, self._inv_h1, t_)
+                np.add(t_, self.u1_fb, t_)
+            else:                                 # arranged command: its TD speed
+                np.add(self.qd_m, self.u1_fb, t_)
             np.minimum(t_, self.v_max, out=t_)
             np.maximum(t_, self._nv_max, out=self.u1_eso)
         else:
@@ -204,7 +207,7 @@ class CascadeADRC(ControllerBase):
         self.u_ff[:] = self.u_ff_table[kr]
         if self.vff_mode == "velocity":           # u1 = sat(u1_fb + eta qd_ref(t_k))
             u1 = self.u1
-            np.add(self.u1_fb, self.qdm_ref[kr], u1)
+            np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
             np.minimum(u1, self.v_max, out=u1)
             np.maximum(u1, self._nv_max, out=u1)
         if self.aligned:

@@ -153,7 +153,7 @@ class CascadePI(ControllerBase):
         kr = self._sample(k, y)
         if self.vff_mode == "velocity":                  # u1 = sat(u1_fb + eta qd_ref(t_k))
             u1 = self.u1
-            np.add(self.u1_fb, self.qdm_ref[kr], u1)
+            np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
             np.minimum(u1, self.v_max, out=u1)
             np.maximum(u1, self._nv_max, out=u1)
         np.subtract(self.u1, self.x2, self.e3)           # e3 = u1 - x2
