@@ -27,6 +27,9 @@ def main(argv=None):
     dt = 2e-4
     ref = JointReference.hold(robot.q_home, args.seconds, dt)
     rows = []
+    for elastic in (False, True):  # warm-up: compiled kernels, caches
+        simulate(Plant(robot, PlantConfig(elastic=elastic)), JointPD(ref, robot.drives.eta, 2.0, 0.02),
+                 JointReference.hold(robot.q_home, 0.01, dt))
     for elastic in (False, True):
         plant = Plant(robot, PlantConfig(elastic=elastic))
         g = robot.gravity(robot.q_home)

@@ -170,19 +170,33 @@ def test_elastic_without_stiffness_is_refused(robot):
         Plant(fake, PlantConfig(elastic=True))
 
 
-def test_fused_friction_equals_the_robot_friction_law(robot):
-    from adrcarm.plant.plant import _FusedFriction
+def test_compiled_friction_equals_the_robot_friction_law(robot):
+    from adrcarm.plant import _kernels as K
 
     eta = robot.drives.eta
-    fused = _FusedFriction(robot.friction_joint, robot.friction_motor, eta)
+    table = K.friction_table(robot.friction_joint, robot.friction_motor, eta)
     rng = np.random.default_rng(1)
+    F, D = np.empty(12), np.empty(12)
     for scale in (1e-4, 1e-3, 0.02, 0.5, 3.0):
         v, w = scale * rng.standard_normal(6), scale * rng.standard_normal(6)
-        Fj, Dj, Fm, Dm = fused.elastic(v, w)
-        np.testing.assert_allclose(Fj, robot.friction_joint.torque(v), rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose(Dj, robot.friction_joint.derivative(v), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(Fm, eta * robot.friction_motor.torque(eta * w), rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose(Dm, eta**2 * robot.friction_motor.derivative(eta * w), rtol=1e-12, atol=1e-12)
-        F, D = fused.rigid(v)
-        np.testing.assert_allclose(F, robot.friction_joint.torque(v) + eta * robot.friction_motor.torque(eta * v),
-                                   rtol=1e-12, atol=1e-14)
+        K.friction_pair(np.concatenate([v, w]), table, F, D)
+        np.testing.assert_allclose(F[:6], robot.friction_joint.torque(v), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(D[:6], robot.friction_joint.derivative(v), rtol=1e-9, atol=1e-12)  # the same formula, another operation order
+        np.testing.assert_allclose(F[6:], eta * robot.friction_motor.torque(eta * w), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(D[6:], eta**2 * robot.friction_motor.derivative(eta * w), rtol=1e-9, atol=1e-12)  # the same formula, another operation order
+
+
+def test_rigid_step_with_friction_matches_the_implicit_formula(robot):
+    # One substep by hand with the robot's own functions: (M + h D) dv = h (tau_m - F(v) - nle).
+    plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, substeps=1))
+    plant.reset(robot.q_home)
+    plant.qd = np.array([0.05, -0.002, 0.0005, 0.1, -0.03, 0.2])
+    q0, v0, i0 = plant.q.copy(), plant.qd.copy(), plant.i.copy()
+    h = 2e-4
+    plant.step(i0, 0.0, h)
+    M = robot.mass_matrix(q0)  # with armature
+    D = np.diag(robot.friction_derivative(v0))
+    rhs = robot.drives.eta * robot.drives.k_m * i0 - robot.friction(v0) - (robot.coriolis(q0, v0) + robot.gravity(q0))
+    v1 = v0 + h * np.linalg.solve(M + h * D, rhs)
+    np.testing.assert_allclose(plant.qd, v1, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(plant.q, q0 + h * v1, rtol=0, atol=1e-14)

@@ -37,6 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from . import _kernels as _k
 
 LoadFunction = Callable[[float], np.ndarray]
 
@@ -154,8 +155,8 @@ class Plant:
         if config.joint_friction_side not in ("gear", "link"):
             raise ConfigError("plant", "joint_friction_side", config.joint_friction_side, '"gear" or "link"')
         self._friction_on_link = config.joint_friction_side == "link"
-        self._friction = _FusedFriction(robot.friction_joint, robot.friction_motor, self.eta) \
-            if config.friction else None
+        self._fr = _k.friction_table(robot.friction_joint, robot.friction_motor, self.eta)
+        self._has_friction = bool(config.friction)
 
         sens = config.sensors
         counts = dr.encoder_counts if sens.encoder_counts is None else sens.encoder_counts
@@ -188,8 +189,30 @@ class Plant:
         self.i = np.zeros(n)
         self.tau_load = np.zeros(n)
         self._const_dt = None
+        self._arm, self._tau, self._r_m, self._P_m = (np.zeros(n) for _ in range(4))
         self._delay_buf = np.zeros((self.delay_ticks + 1, n))
         self._delay_pos = 0
+
+    # ------------------------------------------------------------------ state
+    # The compiled kernels update the state in place; assignments are copied into our own
+    # contiguous float arrays so that an outside array is never written to.
+    def _state(name):
+        attr = "_" + name
+
+        def get(self):
+            return getattr(self, attr)
+
+        def set(self, value):
+            setattr(self, attr, np.array(value, dtype=float).reshape(self.n))
+
+        return property(get, set)
+
+    q = _state("q")
+    qd = _state("qd")
+    theta = _state("theta")
+    thetad = _state("thetad")
+    i = _state("i")
+    del _state
 
     # ------------------------------------------------------------------ set-up
     def reset(self, q0, qd0=None) -> None:
@@ -273,58 +296,31 @@ class Plant:
     def step(self, i_cmd: np.ndarray, t: float, dt: float) -> None:
         """Advance from ``t`` to ``t + dt`` with the current command ``i_cmd`` [A] held."""
         c = self._constants(dt)
-        self.tau_load = self._load(t) if self.tau_load_fn is not None else self.tau_load
+        if self.tau_load_fn is not None:
+            self.tau_load = self._load(t)
         i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
         if self.config.current_noise_std:
             i_c = i_c + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
-        decay, kt = c["decay"], c["torque_per_amp"]
-        substep = self._substep_elastic if self.elastic else self._substep_rigid
-        for _ in range(self.config.substeps):
-            substep(kt * self.i, c)
-            self.i = i_c + (self.i - i_c) * decay
-
-    def _substep_rigid(self, tau_m, c):
-        # (M + J_a + h D) dv = h (tau_m - F(v) - tau_load - nle): one ABA with the implicit terms
-        # placed on the diagonal (model.armature).
-        h, v = c["h"], self.qd
-        if self._friction is not None:
-            F, D = self._friction.rigid(v)
-            tau = tau_m - F - self.tau_load
-            self.model.armature = self.J_a + h * D
+        if not self.elastic and self._theta is not self._q:  # a rigid joint: theta is q
+            self._theta, self._thetad = self._q, self._qd
+        h, decay, kt = c["h"], c["decay"], c["torque_per_amp"]
+        arm, tau, tl = self._arm, self._tau, np.ascontiguousarray(self.tau_load, dtype=float)
+        model, data, fr, hf = self.model, self.data, self._fr, self._has_friction
+        if self.elastic:
+            C, hC, Pm0, r_m, P_m = c["C"], c["hC"], c["Pm0"], self._r_m, self._P_m
+            for _ in range(self.config.substeps):
+                _k.elastic_pre(self._i, kt, self._q, self._qd, self._theta, self._thetad, self.K, C, hC, Pm0, h,
+                               fr, hf, self._friction_on_link, tl, arm, tau, r_m, P_m)
+                model.armature = arm
+                a = pin.aba(model, data, self._q, self._qd, tau)
+                _k.elastic_post(a, h, hC, r_m, P_m, self._q, self._qd, self._theta, self._thetad, self._i, i_c,
+                                decay)
         else:
-            tau = tau_m - self.tau_load
-            self.model.armature = self.J_a
-        a = pin.aba(self.model, self.data, self.q, v, tau)
-        self.qd = v + h * a
-        self.q = self.q + h * self.qd
-        self.theta = self.q
-        self.thetad = self.qd
-
-    def _substep_elastic(self, tau_m, c):
-        # Backward-Euler spring: tau_s+ = s + C (dw - dv), C = h K + D_g, s = K(theta-q) + C(w - v).
-        # The motor row is diagonal, so it is eliminated and the link row is one ABA whose
-        # armature holds the Schur complement h C + h D_j - h^2 C^2 / P_m.
-        h, C, hC = c["h"], c["C"], c["hC"]
-        v, w = self.qd, self.thetad
-        s = self.K * (self.theta - self.q) + C * (w - v)
-        if self._friction is None:
-            Fj = Dj = Fm = Dm = 0.0
-        elif self._friction_on_link:
-            Fj, Dj, Fm, Dm = self._friction.elastic(v, w)  # Fm, Dm joint side: eta F_m(eta w)
-        else:  # all friction on the gear side: F_j(w) + eta F_m(eta w)
-            Fm, Dm = self._friction.rigid(w)
-            Fj = Dj = 0.0
-        r_m = tau_m - s - Fm
-        P_m = c["Pm0"] + h * Dm
-        g = hC / P_m
-        self.model.armature = (hC - hC * g + h * Dj) if self._friction_on_link else (hC - hC * g)
-        tau = (s - Fj - self.tau_load) + g * r_m
-        a = pin.aba(self.model, self.data, self.q, v, tau)
-        dv = h * a
-        self.qd = v + dv
-        self.thetad = w + (h * r_m + hC * dv) / P_m
-        self.q = self.q + h * self.qd
-        self.theta = self.theta + h * self.thetad
+            for _ in range(self.config.substeps):
+                _k.rigid_pre(self._i, kt, self._qd, self.J_a, h, fr, hf, tl, arm, tau)
+                model.armature = arm
+                a = pin.aba(model, data, self._q, self._qd, tau)
+                _k.rigid_post(a, h, self._q, self._qd, self._i, i_c, decay)
 
     # ------------------------------------------------------------------ checks
     def energy(self) -> float:
@@ -359,53 +355,3 @@ class Plant:
             "i_peak": self.i_peak.tolist(),
         }
 
-
-class _FusedFriction:
-    """Joint and motor friction evaluated together, joint side, with their derivatives.
-
-    The same law as :class:`adrcarm.robot.Friction` (tested equal), written once over a stacked
-    ``2n`` vector so a substep pays for one set of NumPy calls instead of four. Motor friction
-    ``F_m`` at the motor speed ``eta w`` is carried to the joint side as ``eta F_m(eta w)``, i.e.
-    the same law with Coulomb/static levels times eta, viscous times eta^2 and the Stribeck and
-    smoothing speeds divided by eta.
-    """
-
-    def __init__(self, fj, fm, eta):
-        n = len(eta)
-        self.n = n
-        stack = lambda a, b: np.concatenate([np.broadcast_to(np.asarray(a, float), (n,)),
-                                            np.broadcast_to(np.asarray(b, float), (n,))])
-        self.Fc = stack(fj.coulomb, eta * fm.coulomb)
-        self.ds = stack(fj.static - fj.coulomb, eta * (fm.static - fm.coulomb))
-        self.inv_vs = stack(1.0 / np.asarray(fj.stribeck_velocity, float),
-                            eta / np.asarray(fm.stribeck_velocity, float))
-        self.inv_eps = stack(1.0 / np.asarray(fj.smoothing_velocity, float),
-                             eta / np.asarray(fm.smoothing_velocity, float))
-        self.Fv = stack(fj.viscous, eta * eta * fm.viscous)
-        self._m2inv_vs = -2.0 * self.inv_vs
-        self._w = np.empty(2 * n)
-
-    def _eval(self, w):
-        x = w * self.inv_vs
-        dse = self.ds * np.exp(-(x * x))
-        th = np.tanh(w * self.inv_eps)
-        level = self.Fc + dse
-        F = level * th + self.Fv * w
-        D = th * (self._m2inv_vs * x * dse) + (level - level * th * th) * self.inv_eps + self.Fv
-        return F, D
-
-    def rigid(self, v):
-        """Total friction ``F_j(v) + eta F_m(eta v)`` and its derivative."""
-        n, w = self.n, self._w
-        w[:n] = v
-        w[n:] = v
-        F, D = self._eval(w)
-        return F[:n] + F[n:], D[:n] + D[n:]
-
-    def elastic(self, v, thetad):
-        """``F_j(v), dF_j/dv`` on the link and ``eta F_m(eta thetad)``, its derivative, on the motor."""
-        n, w = self.n, self._w
-        w[:n] = v
-        w[n:] = thetad
-        F, D = self._eval(w)
-        return F[:n], D[:n], F[n:], D[n:]

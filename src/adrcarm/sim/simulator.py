@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
+from ._check import NONFINITE, OK, TOO_FAST, state_status
 from .controller import Controller
 from .result import SimResult
 
@@ -95,7 +96,7 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
 
     q_ref, qd_ref = reference.q, reference.qd
     N_ref = len(reference)
-    speed_limit = opt.max_speed_factor * np.asarray(getattr(plant.robot, "qd_max", np.full(n, 10.0)))
+    speed_limit = np.ascontiguousarray(opt.max_speed_factor * np.asarray(getattr(plant.robot, "qd_max", np.full(n, 10.0)), dtype=float))
     t_wall = _time.perf_counter()
     every = max(1, N // 100)
     r = 0
@@ -153,19 +154,16 @@ def _peek(plant) -> np.ndarray:
 
 def _check(plant, reference, kr, t, speed_limit, opt, i_cmd) -> None:
     q, qd = plant.q, plant.qd
-    total = q.sum() + qd.sum() + plant.theta.sum()
-    if not math.isfinite(total):
-        bad = np.flatnonzero(~(np.isfinite(q) & np.isfinite(qd) & np.isfinite(plant.theta)))
-        j = int(bad[0])
+    status, j = state_status(q, qd, plant.theta, reference.q[kr], speed_limit, opt.max_position_error)
+    if status == OK:
+        return
+    if status == NONFINITE:
         cause = "non-finite current command" if not np.isfinite(i_cmd[j]) else "non-finite state"
         raise SimulationDiverged(j, t, f"{cause} (q = {q[j]}, qd = {qd[j]}, i_cmd = {i_cmd[j]})")
-    if (np.abs(qd) > speed_limit).any():
-        j = int(np.argmax(np.abs(qd) / speed_limit))
+    if status == TOO_FAST:
         raise SimulationDiverged(j, t, f"joint speed {qd[j]:.3g} rad/s exceeds {speed_limit[j]:.3g} rad/s "
                                        f"({opt.max_speed_factor:g}x its limit): the loop is unstable; "
                                        f"check the gains and periods")
-    err = np.abs(q - reference.q[kr])
-    if err.max() > opt.max_position_error:
-        j = int(np.argmax(err))
-        raise SimulationDiverged(j, t, f"tracking error {err[j]:.3g} rad exceeds {opt.max_position_error} rad: "
-                                       f"the loop has lost the reference")
+    err = abs(q[j] - reference.q[kr][j])
+    raise SimulationDiverged(j, t, f"tracking error {err:.3g} rad exceeds {opt.max_position_error} rad: "
+                                   f"the loop has lost the reference")
