@@ -9,6 +9,24 @@ from __future__ import annotations
 
 import numpy as np
 
+try:  # the clip ufunc itself (np.clip's Python wrapper costs ~3 us on (6,) arrays)
+    from numpy._core.umath import clip as _uclip
+except ImportError:  # pragma: no cover - numpy < 2
+    try:
+        from numpy.core.umath import clip as _uclip
+    except ImportError:
+        _uclip = None
+
+
+def clip_into(x, lo, hi, out):
+    """``out = min(max(x, lo), hi)`` elementwise (all arrays), one ufunc call when available."""
+    if _uclip is not None:
+        _uclip(x, lo, hi, out)
+    else:
+        np.minimum(x, hi, out=out)
+        np.maximum(out, lo, out=out)
+    return out
+
 
 class FalGain:
     """``out = beta * fal(e, alpha, delta)`` (Eq. 16) into a preallocated array.
@@ -71,8 +89,7 @@ class LimitFilter:
         With ``track`` on, ``saturated |= (clip(x) != x)`` (cleared by the user)."""
         if self.filtered:
             t = self._t
-            np.minimum(x, self.lim, out=t)
-            np.maximum(t, self.nlim, out=t)
+            clip_into(x, self.nlim, self.lim, t)
             if self.track:
                 np.not_equal(t, x, self._b)
                 np.logical_or(self.saturated, self._b, self.saturated)
@@ -80,8 +97,7 @@ class LimitFilter:
             np.multiply(t, self.c, t)
             np.add(self.y, t, self.y)
         else:
-            np.minimum(x, self.lim, out=self.y)
-            np.maximum(self.y, self.nlim, out=self.y)
+            clip_into(x, self.nlim, self.lim, self.y)
             if self.track:
                 np.not_equal(self.y, x, self._b)
                 np.logical_or(self.saturated, self._b, self.saturated)

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.controller import Task
-from ._ops import FalGain, LimitFilter
+from ._ops import FalGain, LimitFilter, clip_into
 from .base import ControllerBase
 from .config import ADRC2Config, ADRCConfig, vff_mode
 from .eso import DiscreteESO, EulerESO, bandwidth_gains
@@ -190,8 +190,7 @@ class CascadeADRC(ControllerBase):
                 np.add(t_, self.u1_fb, t_)
             else:                                 # arranged command: its TD speed
                 np.add(self.qd_m, self.u1_fb, t_)
-            np.minimum(t_, self.v_max, out=t_)
-            np.maximum(t_, self._nv_max, out=self.u1_eso)
+            clip_into(t_, self._nv_max, self.v_max, self.u1_eso)
         else:
             self.u1_fb[:] = self.lim1(t_)
             self.u1[:] = self.u1_fb
@@ -208,8 +207,7 @@ class CascadeADRC(ControllerBase):
         if self.vff_mode == "velocity":           # u1 = sat(u1_fb + eta qd_ref(t_k))
             u1 = self.u1
             np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
-            np.minimum(u1, self.v_max, out=u1)
-            np.maximum(u1, self._nv_max, out=u1)
+            clip_into(u1, self._nv_max, self.v_max, u1)
         if self.aligned:
             eso.correct(self.y_vel)
         else:

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.controller import Task
-from ._ops import FalGain, LimitFilter
+from ._ops import FalGain, LimitFilter, clip_into
 from .base import ControllerBase
 from .config import PIConfig, vff_mode
 
@@ -154,8 +154,7 @@ class CascadePI(ControllerBase):
         if self.vff_mode == "velocity":                  # u1 = sat(u1_fb + eta qd_ref(t_k))
             u1 = self.u1
             np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
-            np.minimum(u1, self.v_max, out=u1)
-            np.maximum(u1, self._nv_max, out=u1)
+            clip_into(u1, self._nv_max, self.v_max, u1)
         np.subtract(self.u1, self.x2, self.e3)           # e3 = u1 - x2
         acc, tmp = self.u_acc, self._t
         self.law3(self.e3, acc)                          # beta3 fal(e3, 0.5, 1)

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._ops import clip_into
+
 __all__ = ["fal", "fsg", "fhan", "TrackingDifferentiator"]
 
 
@@ -174,7 +176,6 @@ class TrackingDifferentiator:
         np.copysign(u, y, u)                      # y inside |y| <= d, sign(y)(a1 - d)/2 outside
         add(u, a0, u)                             # a
         mul(u, self._k, u)                        # -h0 r a / d
-        np.maximum(u, self._nlim, out=u)
-        np.minimum(u, self._lim, out=u)              # h0 fh
+        clip_into(u, self._nlim, self._lim, u)   # h0 fh = -h0 r clip(a/d, -1, 1)
         add(self._X, self._D, self._X)            # x1 <- x1 + h0 x2,  x2 <- x2 + h0 fh
         return self.x1, self.x2
