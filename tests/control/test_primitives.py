@@ -148,3 +148,21 @@ def test_td_vectorised_channels_independent():
         td.update(np.array([1.0, -1.0]))
     assert td.x1[0] > 0 and td.x1[1] < 0
     assert abs(td.x1[1]) > abs(td.x1[0])
+
+
+def test_td_compiled_and_numpy_paths_agree():
+    rng = np.random.default_rng(5)
+    n = 400
+    x1 = rng.normal(size=n) * rng.choice([1e-7, 1e-3, 1.0], n)
+    x2 = rng.normal(size=n) * rng.choice([1e-3, 1.0, 30.0], n)
+    v = rng.normal(size=n) * 1e-3
+    r = 10 ** rng.uniform(0, 7, n)
+    a = TrackingDifferentiator(r, 2e-4, n)
+    b = TrackingDifferentiator(r, 2e-4, n)
+    b.use_compiled = False
+    for td in (a, b):
+        td.reset(x1, x2)
+        for _ in range(5):
+            td.update(v)
+    np.testing.assert_allclose(a.x1, b.x1, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(a.x2, b.x2, rtol=1e-12, atol=1e-12)

@@ -13,6 +13,11 @@ import numpy as np
 
 from ._ops import clip_into
 
+try:  # numba is a project dependency (the plant uses it); the numpy path stays as the fallback
+    import numba as _numba
+except ImportError:  # pragma: no cover
+    _numba = None
+
 __all__ = ["fal", "fsg", "fhan", "TrackingDifferentiator"]
 
 
@@ -96,6 +101,32 @@ def fhan(x1, x2, r, h0):
     return out[()] if np.ndim(out) == 0 else out
 
 
+def _td_step_py(X, v, r, h0, d):  # pragma: no cover - compiled below
+    """One Eq. 17/18 step for every channel, in place on ``X = [x1; x2]`` (compiled kernel)."""
+    n = X.shape[1]
+    for j in range(n):
+        x1 = X[0, j]
+        x2 = X[1, j]
+        dj = d[j]
+        a0 = h0 * x2
+        y = x1 - v[j] + a0
+        ay = abs(y)
+        if ay <= dj:
+            a = a0 + y
+        else:
+            a1 = np.sqrt(dj * (dj + 8.0 * ay))
+            a = a0 + np.copysign(0.5 * (a1 - dj), y)
+        if abs(a) <= dj:
+            fh = -r[j] * a / dj
+        else:
+            fh = -r[j] * np.copysign(1.0, a)
+        X[0, j] = x1 + a0
+        X[1, j] = x2 + h0 * fh
+
+
+_td_step = _numba.njit(cache=True, nogil=True)(_td_step_py) if _numba is not None else None
+
+
 class TrackingDifferentiator:
     """Tracking differentiator of Eq. 18 (vectorised over ``n`` channels).
 
@@ -155,13 +186,21 @@ class TrackingDifferentiator:
         self.x1[:] = x1
         self.x2[:] = x2
 
+    use_compiled = _td_step is not None
+
     def update(self, v):
         """One step of Eq. 18 with the signal sample ``v`` (n,). Returns ``(x1, x2)`` (views).
+
+        With numba available one compiled call does the step (about 1 us for six channels);
+        otherwise the numpy form below (16 vector calls).
 
         Uses the equivalent forms of Eq. 17: ``(a1 - d)/2 = sqrt(d^2/4 + 2 d |y|) - d/2``, which
         is ``>= |y|`` exactly when ``|y| <= d`` (so ``min`` picks the branch of ``a``), and
         ``fh = -r clip(a/d, -1, 1)``; preallocated arrays, no allocation per call.
         """
+        if self.use_compiled:
+            _td_step(self._X, v, self.r, self.h0, self.d)
+            return self.x1, self.x2
         y, a0, t, u = self._y, self._a0, self._t, self._u
         mul, add = np.multiply, np.add
         mul(self.x2, self._h0, a0)                # a0 = h0 x2
