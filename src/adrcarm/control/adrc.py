@@ -8,20 +8,31 @@ Cascade, per sample (``eso_timing="aligned"``, the default)::
     position task, every h1 (Eq. 19):
         e = z11 - y_k                       z11 = ESO1 estimate of y at t_k
         e1 = q_m(t_k) - z11;  u_v = beta1 fal(e1, 0.5, 1.0)
-        u1 = sat(u_v - z12 + eta qd_ref(t_k))           velocity command, limited (+ low-pass)
+        u1_fb = sat(u_v - z12)                           feedback part, limited (+ low-pass)
+        ESO1 input u1 = u1_fb + mean reference speed over [t_k, t_k + h1]
         z11 += h1 (z12 - beta01 e + u1);  z12 -= h1 beta02 fal(e, 0.5, h1)   -> estimates at t_{k+1}
+        (z12 held while the current was limited: eso1_freeze_on_saturation)
     velocity task, every h2 (Eq. 20):
+        u1 = sat(u1_fb + eta qd_ref(t_k))                velocity feedforward at every h2
         e = z21 - x2_k
         e2 = u1 - z21;  u_a = beta2 fal(e2, 0.5, 1.0);  u_i = u_a - z22
         u = sat(u_i / b0 + u_ff(t_k))                    current command, limited (+ low-pass)
         u_i <- b0 (u - u_ff)                              the feedback part actually applied
-        z21 += h2 (z22 - beta03 e + u_i);  z22 -= h2 beta04 fal(e, 0.5, h2)
+        z21 += h2 (z22 - beta03 e + u_i + eta qdd_ref);  z22 -= h2 beta04 fal(e, 0.5, h2)
+
+(``velocity_feedforward = "position"`` adds ``eta qd_ref(t_k)`` to ``u1`` at h1 and holds it;
+``eta qdd_ref`` enters the observer only with ``feedforward = "full"``, see below.)
 
 The observer of the velocity channel sees ``b0 (u - u_ff)``: with ``u = u_m + u_ff`` and
 ``u_ff = I_pre``, Eq. 9-12 give ``x2' = B0 u + F1 + F2 = B0 (u - I_pre) + F2``, so the input that
 drives ``x2`` beyond what the feedforward cancels is ``b0 (u - u_ff) = u_i`` (after limits), and
 ``z22`` estimates ``F2``. Eq. 20's ``b0 u_i - b0 u_ff`` multiplies ``u_i`` (already an
 acceleration) by ``b0`` a second time; we read it as ``b0 (u_m + u_ff) - b0 u_ff``.
+
+Our ``u_ff`` comes from ``inverse_dynamics``, which also contains the rotor inertia
+``eta^2 J_m qdd``: part of ``u_ff`` accelerates the rotor along the reference, so
+``x2' = u_i + eta qdd_ref + F2`` and the observer input is ``u_i + eta qdd_ref``
+(``eso_reference_acceleration``). See docs/controllers.md.
 """
 
 from __future__ import annotations
