@@ -39,7 +39,7 @@ def test_summary_json_schema(quick_out):
     for r in s["runs"]:
         assert r["experiment"] == "circle"
         assert r["plant"] in ("paper", "rigid")
-        assert r["controller"] in ("adrc", "pi", "pi+ff", "adrc2")
+        assert r["controller"] in ("adrc", "pi", "pi+ff", "adrc-leso", "adrc2")
         assert isinstance(r["w"], float)
         for key in ("joint_max_error_rad", "joint_rms_error_rad"):
             assert len(r[key]) == 6 and all(isinstance(x, float) for x in r[key])

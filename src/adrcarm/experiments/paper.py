@@ -74,7 +74,9 @@ def robustness_cases(plan: Plan) -> list[tuple[str, dict]]:
     return cases[:3] if plan.quick else cases
 
 
-ROBUST_CONTROLLERS = ("adrc", "pi", "pi+ff")
+ROBUST_CONTROLLERS = ("adrc", "pi", "pi+ff", "adrc-leso")
+#: the controllers of the speed sweep and the ideal-plant contrast
+COMPARED = ("adrc", "pi", "pi+ff", "adrc-leso")
 
 
 def scenarios(name: str, plan: Plan, controller: str | None = None, w: float | None = None,
@@ -119,10 +121,10 @@ def reproduce_scenarios(plan: Plan) -> list[Scenario]:
     out: list[Scenario] = []
     for name in ("fig9", "fig10", "fig11", "table3", "robustness"):
         out += scenarios(name, plan)
-    for w in plan.speeds:  # Fig. 12 for ADRC, and the same speeds for the baselines
-        for c in ("adrc", "pi", "pi+ff"):
+    for w in plan.speeds:  # Fig. 12 for ADRC, and the same speeds for the others
+        for c in COMPARED:
             out.append(plan.base(controller=c, w=w))
-    for c in ("adrc", "pi", "pi+ff"):  # the ideal rigid plant for contrast
+    for c in COMPARED:  # the ideal rigid plant for contrast
         out.append(plan.base(controller=c, plant="rigid"))
     return unique(out)
 
@@ -231,7 +233,8 @@ def _eta(run: Run):
 
 
 def _label_kind(kind: str) -> str:
-    return {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc2": "ADRC (2nd order)"}[kind]
+    return {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
+            "adrc2": "ADRC (2nd order)"}[kind]
 
 
 def _label(run: Run) -> str:

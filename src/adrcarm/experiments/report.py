@@ -82,7 +82,15 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, Table 2 gains); "
       "**PI** = the paper's cascade PI baseline (Eq. 36-38) at the same loop bandwidths as the ADRC "
       "(docs/controllers.md); **PI + feedforward** = that PI given the ADRC's velocity and current "
-      "feedforward, to separate what the feedforward buys from what the observers buy.")
+      "feedforward, to separate what the feedforward buys from what the observers buy; **ADRC, linear "
+      "ESO** = the cascade ADRC with linear, exactly discretised observers instead of Table 2's fal "
+      "observers (beyond the paper).")
+    a("")
+
+    a("## Findings")
+    a("")
+    for line in _findings(summary, plan):
+        a(f"- {line}")
     a("")
 
     # Fig. 9
@@ -114,13 +122,15 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("")
     a("| controller | plant | max Cartesian error [mm] | RMS [mm] | max contour error [mm] | paper [mm] |")
     a("|---|---|---|---|---|---|")
-    for run, paper in ((adrc, P.PAPER["fig10_adrc_cartesian_mm"]), (pi, P.PAPER["fig11_pi_cartesian_mm"]), (piff, None)):
+    leso = _find(summary, "paper", "adrc-leso", w)
+    for run, paper in ((adrc, P.PAPER["fig10_adrc_cartesian_mm"]), (pi, P.PAPER["fig11_pi_cartesian_mm"]), (piff, None),
+                       (leso, None)):
         if run is None:
             continue
         a(f"| {_lbl(run['controller'])} | {run['plant']} | {run['cartesian_max_error_mm']:.4f} | "
           f"{run['cartesian_rms_error_mm']:.4f} | {run['contour_max_error_mm']:.4f} | "
           f"{'' if paper is None else paper} |")
-    for c in ("adrc", "pi", "pi+ff"):
+    for c in P.COMPARED:
         run = _find(summary, "rigid", c, w)
         if run:
             a(f"| {_lbl(c)} | rigid (ideal) | {run['cartesian_max_error_mm']:.4f} | "
@@ -141,6 +151,16 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
           f"comes from the velocity and current feedforward, not from the observers. The robustness "
           f"study below is where the observers show (or not).")
     a("")
+    rig = {c: _find(summary, "rigid", c, w) for c in P.COMPARED}
+    if rig["adrc"] and rig["pi+ff"]:
+        a(f"On the ideal rigid plant (exact model, exact sensing) the PI with feedforward has almost nothing "
+          f"left to correct ({rig['pi+ff']['cartesian_max_error_mm']:.4f} mm), while the ADRC's observers "
+          f"add their own estimation error ({rig['adrc']['cartesian_max_error_mm']:.4f} mm): with nothing "
+          f"unknown to estimate, an observer can only cost accuracy. The Table 2 fal observers (delta = h) "
+          f"are much stiffer near zero error than away from it, which is why the ADRC does worse on the "
+          f"noiseless plant than on the realistic one; the linear observer does not have this "
+          f"({rig['adrc-leso']['cartesian_max_error_mm']:.4f} mm)." if rig["adrc-leso"] else "")
+        a("")
     if adrc:
         a(f"The true tool point (link angles, not encoders) is off by up to "
           f"{adrc['link_cartesian_max_error_mm']:.3f} mm with ADRC: the gears' elastic deflection under "
@@ -152,10 +172,10 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("")
     a("![Fig. 12](fig12.png)")
     a("")
-    a("| w [rad/s] | tool speed [mm/s] | ADRC max [mm] | PI max [mm] | PI + feedforward max [mm] |")
-    a("|---|---|---|---|---|")
+    a("| w [rad/s] | tool speed [mm/s] | " + " | ".join(f"{_lbl(c)} max [mm]" for c in P.COMPARED) + " |")
+    a("|---|---|" + "---|" * len(P.COMPARED))
     for x in plan.speeds:
-        row = [_find(summary, "paper", c, x) for c in ("adrc", "pi", "pi+ff")]
+        row = [_find(summary, "paper", c, x) for c in P.COMPARED]
         a(f"| {x:g} | {20 * x:g} | " + " | ".join(f"{r['cartesian_max_error_mm']:.4f}" if r else "-" for r in row) + " |")
     a("")
     a("The paper shows Fig. 12 without numbers (\"high-quality trajectory follow-up and robustness\" at "
@@ -205,12 +225,17 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     for cs in cases:
         a(f"| {cs} | " + " | ".join(_fmt(val.get((cs, c))) for c in ctrls) + " |")
     a("")
-    a(_robust_sentence(val, cases))
+    a(_robust_sentence(val, cases, "adrc"))
+    if any(c == "adrc-leso" for c in ctrls):
+        a("")
+        a(_robust_sentence(val, cases, "adrc-leso"))
     a("")
     a("## What differs from the paper, and why")
     a("")
     a("- Table 2's TD speed factor R = 40, PI gains beta1 = 1000 / beta3 = 10000 and zeta < 1 are read "
-      "as docs/controllers.md explains; both controllers share the same loop bandwidths.")
+      "as docs/controllers.md explains; both controllers share the same loop bandwidths. Table 2's "
+      "velocity gain beta2 = 5000 on joints 1-2 is lowered to 4000: with beta03 = 5000 it puts the Euler "
+      "ESO2 pole at -1 (a 2.5 kHz oscillation of the current).")
     a("- The paper gives no friction, gear stiffness, current loop or encoder data; ours are documented "
       "assumptions (docs/plant.md, src/adrcarm/data/jr605.toml).")
     a("- The paper's circle centre O is printed equal to B; the centre of the circle through A, B, C is "
@@ -223,21 +248,59 @@ def _fmt(v):
     return "diverged" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4f}"
 
 
-def _robust_sentence(val, cases) -> str:
+def _robust_sentence(val, cases, ctrl) -> str:
     wins = []
     for cs in cases:
-        a, p = val.get((cs, "adrc")), val.get((cs, "pi+ff"))
+        a, p = val.get((cs, ctrl)), val.get((cs, "pi+ff"))
         if a is not None and p is not None:
             wins.append((cs, a, p))
     if not wins:
         return ""
     better = [cs for cs, a, p in wins if a < 0.9 * p]
     worse = [cs for cs, a, p in wins if a > 1.1 * p]
-    s = "Against the PI with the same feedforward, ADRC is clearly better (by more than 10 %) in: " + \
-        (", ".join(better) if better else "no case")
-    s += "; clearly worse in: " + (", ".join(worse) if worse else "no case") + "."
+    beats_pi = all(val.get((cs, ctrl), np.inf) < val.get((cs, "pi"), -np.inf) for cs in cases)
+    s = (f"{_lbl(ctrl)} beats the paper's PI in {'every case' if beats_pi else 'some cases only'}. "
+         f"Against the PI with the same feedforward it is clearly better (by more than 10 %) in: "
+         + (", ".join(better) if better else "no case"))
+    s += "; clearly worse in: " + (", ".join(worse) if worse else "no case") + "; about equal in the rest."
     return s
 
 
 def _lbl(c):
     return P._label_kind(c)
+
+
+def _findings(summary, plan) -> list[str]:
+    w = plan.w_main
+    g = lambda p, c, x=w: _find(summary, p, c, x)
+    out = []
+    adrc, pi, piff, leso = g("paper", "adrc"), g("paper", "pi"), g("paper", "pi+ff"), g("paper", "adrc-leso")
+    if adrc and pi:
+        out.append(f"ADRC with dynamic feedforward tracks the circle at w = {w:g} rad/s to "
+                   f"{adrc['cartesian_max_error_mm']:.4f} mm (paper: {P.PAPER['fig10_adrc_cartesian_mm']} mm), "
+                   f"{pi['cartesian_max_error_mm'] / adrc['cartesian_max_error_mm']:.1f} times better than the "
+                   f"paper's PI ({pi['cartesian_max_error_mm']:.3f} mm; paper: {P.PAPER['fig11_pi_cartesian_mm']} mm). "
+                   f"The paper's ranking holds.")
+    if adrc and piff:
+        out.append(f"The PI given the same velocity and current feedforward reaches "
+                   f"{piff['cartesian_max_error_mm']:.4f} mm: the gain over the paper's PI comes from the "
+                   f"feedforward; the Table 2 observers add little on the nominal circle.")
+    if leso and adrc:
+        out.append(f"Linear observers (bandwidth-parameterised, exact discretisation) make the same ADRC "
+                   f"{leso['cartesian_max_error_mm']:.4f} mm, the best of all controllers here.")
+    rows = summary.get("robustness", [])
+    if rows:
+        worst = {}
+        for r in rows:
+            v = r["cartesian_max_error_mm"]
+            worst[r["controller"]] = max(worst.get(r["controller"], 0.0), v if v is not None else np.inf)
+        out.append("Worst case over the robustness study: " + ", ".join(
+            f"{_lbl(c)} {v:.4f} mm" for c, v in worst.items()) + ".")
+    rep = summary.get("repeatability")
+    if rep:
+        out.append(f"Repeatability at A over {rep['cycles']} cycles: mean t_i {rep['t_mean_mm']:.5f} mm, "
+                   f"Eq. 40 delta {rep['delta_eq40_mm']:.5f} mm, ISO 9283 RP {rep['rp_iso9283_mm']:.5f} mm "
+                   f"(paper's Table 3: mean t_i {rep['paper']['t_mean_of_table_mm']:.4f} mm, printed delta "
+                   f"{rep['paper']['delta_printed_mm']} mm). Our simulated arm has no backlash, gear "
+                   f"hysteresis or thermal drift, the usual sources of a real arm's spread.")
+    return out

@@ -175,7 +175,7 @@ def render_all(runs: dict[str, Run], plan: P.Plan, folder: Path) -> dict:
     files += _save_figs(figs, folder)
     figs, sec["robustness"] = P.render_robustness([get(s) for s in P.scenarios("robustness", plan)], plan)
     files += _save_figs(figs, folder)
-    err_runs = [get(plan.base(controller=c, plant=p)) for p in ("paper", "rigid") for c in ("adrc", "pi", "pi+ff")]
+    err_runs = [get(plan.base(controller=c, plant=p)) for p in ("paper", "rigid") for c in P.COMPARED]
     files += _save_figs(P.render_errors(err_runs, f"Cartesian error along the circle, w = {plan.w_main:g} rad/s",
                                         "cartesian_error"), folder)
     sec["files"] = files

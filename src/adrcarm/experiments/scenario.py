@@ -26,7 +26,9 @@ TICK = 2e-4
 
 #: Controllers a scenario can name. "pi+ff" is the paper's PI given the same velocity and current
 #: feedforward as the ADRC: it separates what the feedforward buys from what the observers buy.
-CONTROLLERS = ("adrc", "pi", "pi+ff", "adrc2")
+#: "adrc-leso" is the cascade ADRC with linear, exactly discretised observers (bandwidths of the
+#: controllers TOML) in place of the Table 2 fal observers: the linear variant beyond the paper.
+CONTROLLERS = ("adrc", "pi", "pi+ff", "adrc-leso", "adrc2")
 PLANTS = ("paper", "rigid")
 
 #: The controller's nominal model against the plant's true one on the "paper" plant: what an
@@ -179,10 +181,14 @@ def make_controller(kind: str, nominal, ref, config_path: str | None = None, ff_
 
     if kind not in CONTROLLERS:
         raise ConfigError(None, "controller", kind, f"one of {', '.join(CONTROLLERS)}")
-    cls = {"adrc": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI, "pi+ff": CascadePI}[kind]
-    cfg = load_controller_config(config_path, "pi" if kind == "pi+ff" else kind, tick=TICK, n=nominal.n)
+    cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI,
+           "pi+ff": CascadePI}[kind]
+    base = {"pi+ff": "pi", "adrc-leso": "adrc"}.get(kind, kind)
+    cfg = load_controller_config(config_path, base, tick=TICK, n=nominal.n)
     if kind == "pi+ff":
         cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
+    elif kind == "adrc-leso":
+        cfg = dataclasses.replace(cfg, eso="linear_exact")
     u_ff = _feedforward_table(ff_key, cfg.feedforward) if ff_key is not None else None
     return cls(cfg, nominal, ref, u_ff=u_ff)
 
