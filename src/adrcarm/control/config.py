@@ -27,7 +27,6 @@ slope ``beta delta^(alpha-1)`` is largest):
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..tomlfile import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
 
 __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK"]
@@ -208,16 +208,6 @@ def _defaults_path():
     return resources.files("adrcarm") / "data" / "controllers.toml"
 
 
-def _read_toml(path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(path, "<file>", str(path), "an existing TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(path, "<syntax>", str(exc), "valid TOML") from None
-
-
 def _convert(file, kind, key, value, spec, n, tick):
     k = spec["kind"]
     name = f"{kind}.{key}"
@@ -302,7 +292,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     cls = _KINDS[kind]
     specs = _specs(cls)
     dpath = _defaults_path()
-    defaults = _read_toml(dpath)
+    defaults = read_toml(dpath)
     raw = dict(defaults.get(kind, {}))
     missing = set(specs) - set(raw)
     if missing:
@@ -311,7 +301,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     user = {}
     if path is not None:
         file = Path(path)
-        data = _read_toml(file)
+        data = read_toml(file)
         for top in data:
             if top not in _KINDS:
                 raise ConfigError(file, top, data[top], f"a table named one of {', '.join(_KINDS)}")

@@ -114,7 +114,22 @@ def euler_stable(h: float, betas, alphas=None, deltas=None, margin: float = 1.0)
     return rho < margin
 
 
-class EulerESO:
+class _ObserverState:
+    """The state ``z`` (one row per observer state) and error ``e`` shared by both ESO forms."""
+
+    z: np.ndarray
+    e: np.ndarray
+
+    def reset(self, y0, *rest) -> None:
+        """Start at ``z1 = y0``, other states ``rest`` (default 0)."""
+        self.z[:] = 0.0
+        self.z[0] = y0
+        for i, v in enumerate(rest):
+            self.z[i + 1] = v
+        self.e[:] = 0.0
+
+
+class EulerESO(_ObserverState):
     """Nonlinear (or linear) ESO of order 1 or 2 in the paper's Euler form, Eq. 19/20/30/32.
 
     Parameters
@@ -173,14 +188,6 @@ class EulerESO:
         self._chan = [
             (self._g[i], self._nhb[i], self._linear[i], self.deltas[i], self._am1[i]) for i in range(s)
         ]
-
-    def reset(self, y0, *rest) -> None:
-        """Start at ``z1 = y0``, other states ``rest`` (default 0)."""
-        self.z[:] = 0.0
-        self.z[0] = y0
-        for i, v in enumerate(rest):
-            self.z[i + 1] = v
-        self.e[:] = 0.0
 
     def correct(self, y) -> None:
         """Observer error ``e = z1 - y_k`` (z unchanged: it already is the estimate of t_k)."""
@@ -241,7 +248,7 @@ def SecondOrderESO(h, beta01, beta02, beta03, n, alpha=(1.0, 0.5, 0.25), delta=N
     return EulerESO(h, [beta01, beta02, beta03], list(alpha), list(delta), n)
 
 
-class DiscreteESO:
+class DiscreteESO(_ObserverState):
     """Linear ESO, exact ZOH discretisation, current-estimator form (order 1 or 2).
 
     Parameters
@@ -306,14 +313,6 @@ class DiscreteESO:
         self.use_live = False
         self._hvec = np.full(self.n, h)
         self._h2 = np.full(self.n, h * h / 2)
-
-    def reset(self, y0, *rest) -> None:
-        """Start at ``z1 = y0``, other states ``rest`` (default 0)."""
-        self.z[:] = 0.0
-        self.z[0] = y0
-        for i, v in enumerate(rest):
-            self.z[i + 1] = v
-        self.e[:] = 0.0
 
     def correct(self, y) -> None:
         """``z <- z + L (y_k - z1)``: z becomes the estimate at t_k."""

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from ..tomlfile import read_toml
 from .description import (DHJoint, Drives, Friction, KinematicDescription, LinkInertia, Payload,
                           frozen_array)
 from .model import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix
@@ -121,19 +121,6 @@ def _scalar(ctx, table, key, path, *, default=None, positive=False, nonneg=False
     if nonneg and v < 0:
         raise ctx.error(full, table[key], "must be >= 0")
     return v * scale
-
-
-def read_toml(path) -> dict:
-    """Read a TOML file; syntax errors and missing files become :class:`ConfigError`."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(path, "<file>", str(path), "file not found; check the path") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(path, "<syntax>", str(exc),
-                          "TOML syntax error (line/column above); fix the file") from None
 
 
 def _units(ctx, doc):
