@@ -27,7 +27,7 @@ def test_help_says_what_each_command_does():
     (["run", "fig9", "--controller", "pid", "--out", "x"], "pid"),
     (["run", "fig9", "--w", "fast", "--out", "x"], "--w"),
     (["run", "fig9", "--w", "-1", "--out", "x"], "--w"),
-    (["reproduce"], "--out"),
+    (["reproduce", "--quick", "--bogus"], "--bogus"),
     (["reproduce", "--out", "x", "--workers", "0"], "--workers"),
 ])
 def test_bad_command_lines_stop_with_one_message(args, needle, tmp_path, capsys):

@@ -57,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run Figs. 9-12, Table 3 and the robustness study on the paper and ideal "
                        "plants; write PNG/SVG figures, summary.md (ours beside the paper's), summary.json, "
                        "the raw time series (runs/*.npz) and config.json into --out.")
-    r.add_argument("--out", required=True, type=Path, help="output folder (created; files inside are replaced)")
+    r.add_argument("--out", type=Path, default=Path("out"),
+                   help="output folder (default: out; created; files of the same name inside are replaced)")
     r.add_argument("--quick", action="store_true", help="short runs that check the pipeline (not the paper's numbers)")
     r.add_argument("--config", type=Path, help="controller TOML overriding the default gains ([adrc], [pi] tables)")
     r.add_argument("--workers", type=_workers, default=2, help="processes to run scenarios in (default 2)")
@@ -100,8 +101,8 @@ def main(argv=None) -> int:
             s = reproduce(args.out, quick=args.quick, workers=args.workers,
                           controller_config=str(args.config) if args.config else None,
                           progress=not args.no_progress)
-            print(f"wrote {len(s['files'])} figure files, summary.md, summary.json, config.json and "
-                  f"{len(s['runs'])}+ runs into {args.out} in {s['wall_time_s']:.1f} s")
+            print(f"wrote {len(s['files'])} figure files, summary.md, summary.json, config.json and the "
+                  f"runs/ of every simulation into {args.out} in {s['wall_time_s']:.1f} s")
         elif args.command == "run":
             from .experiments import run_one
 

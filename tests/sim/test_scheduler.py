@@ -137,3 +137,22 @@ def test_record_every_decimates():
     res = simulate(ScriptedPlant(log), LoggingController(log), ref, options=SimOptions(record_every=5))
     np.testing.assert_allclose(res.time, np.arange(0, 25, 5) * 2e-4)
     np.testing.assert_array_equal(res["y_motor"][:, 0], np.arange(0, 25, 5))
+
+
+def test_an_unstable_loop_on_the_real_plant_stops_with_a_diagnosis():
+    import adrcarm
+    from adrcarm.plant import Plant, PlantConfig
+    from adrcarm.sim import JointPD
+
+    robot = adrcarm.load_robot("jr605")
+    ref = JointReference.hold(robot.q_home, 2.0, 2e-4)
+    ref.q[1:, 2] += 0.01  # a 0.01 rad step on joint 3 after the start
+    kp = np.zeros(6)
+    kp[2] = -5.0  # positive feedback on joint 3 [A per motor rad]
+    g = robot.gravity(robot.q_home) / (robot.drives.eta * robot.drives.k_m)
+    ctrl = JointPD(ref, robot.drives.eta, kp=kp, kd=0.0, i_bias=g)
+    with pytest.raises(SimulationDiverged) as exc:
+        simulate(Plant(robot, PlantConfig(elastic=False)), ctrl, ref)
+    assert exc.value.joint == 2
+    assert 0 < exc.value.time < 2.0
+    assert "joint 3" in str(exc.value) and "lost the reference" in str(exc.value)

@@ -156,7 +156,12 @@ def render_fig9(runs: list[Run], joint: int = 1):
     title = f"Fig. 9: joint {joint + 1} tracking, w = {runs[0].scenario.w:g} rad/s ({runs[0].scenario.plant} plant)"
     fig = plots.joint_tracking_figure(runs[0].result.time, data, joint + 1, title)
     nums = {_label(r): r.metrics["joint_max_error_rad"][joint] for r in runs}
-    return {"fig9": fig}, {"joint": joint + 1, "max_error_rad": nums}
+    out = {"joint": joint + 1, "max_error_rad": nums,
+           "peak_speed_rad_s": float(np.abs(runs[0].result["qd_ref"][:, joint]).max())}
+    for r in runs:
+        if r.scenario.controller == "pi":
+            out["pi_beta1"] = float(np.asarray(r.result.config["controller"]["beta1"])[joint])
+    return {"fig9": fig}, out
 
 
 def render_path(run: Run, name: str):

@@ -106,11 +106,15 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
         a(f"| {label} | {v:.3g} | {paper} |")
     a("")
     if "PI" in f9["max_error_rad"]:
+        b1 = f9.get("pi_beta1")
+        speed = f9.get("peak_speed_rad_s")
+        lag = f"{speed / b1:.1e} rad" if b1 and speed else "small"
         a(_ratio_sentence(f9["max_error_rad"]["PI"], P.PAPER["fig9_pi_joint2_error_rad"],
                           "PI joint-2 error [rad]") +
-          " A proportional position loop lags a ramp by speed / beta1; at joint 2's peak speed of about "
-          "0.11 rad/s and beta1 = 400 1/s that is about 3e-4 rad, so the paper's 0.005 rad would need a "
-          "position gain near 20 1/s or a much slower inner loop than Table 2 gives.")
+          f" A proportional position loop lags a ramp by speed / beta1; at joint {f9['joint']}'s peak speed "
+          f"of {speed:.3f} rad/s and beta1 = {b1:g} 1/s that is {lag}, so the paper's 0.005 rad would need a "
+          f"position gain near {speed / P.PAPER['fig9_pi_joint2_error_rad']:.0f} 1/s or a much slower inner "
+          f"loop than Table 2 gives.")
     a("")
 
     # Figs. 10-11
