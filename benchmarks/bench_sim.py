@@ -39,7 +39,7 @@ def main(argv=None):
         res = simulate(plant, ctrl, ref)
         wall = time.perf_counter() - t0
         ticks = res.meta["ticks"]
-        nsub = plant.config.substeps
+        nsub = plant.substeps
         # the Pinocchio calls the tick makes: one ABA per substep
         m = pin.Model(robot.model)
         d = m.createData()
@@ -49,13 +49,13 @@ def main(argv=None):
             m.armature = plant.J_a
             pin.aba(m, d, q, v, tau)
         t_pin = time.perf_counter() - t1
-        rows.append((("elastic" if elastic else "rigid"), args.seconds / wall, wall / ticks * 1e6,
+        rows.append((("elastic" if elastic else "rigid"), nsub, args.seconds / wall, wall / ticks * 1e6,
                      wall / t_pin, np.abs(res["q_motor"][-1] / robot.drives.eta - robot.q_home).max()))
-    print(f"JR605 holding q_home under a joint PD at 200 us, {args.seconds:g} s simulated, "
-          f"{PlantConfig().substeps} substeps per tick")
-    print(f"{'plant':8s} {'real-time factor':>17s} {'us per tick':>12s} {'tick / pinocchio':>17s} {'motor drift [rad]':>18s}")
-    for name, rtf, us, ratio, drift in rows:
-        print(f"{name:8s} {rtf:17.2f} {us:12.1f} {ratio:17.2f} {drift:18.2e}")
+    print(f"JR605 holding q_home under a joint PD at 200 us, {args.seconds:g} s simulated")
+    print(f"{'plant':8s} {'substeps':>8s} {'real-time factor':>17s} {'us per tick':>12s} {'tick / pinocchio':>17s} "
+          f"{'motor drift [rad]':>18s}")
+    for name, nsub, rtf, us, ratio, drift in rows:
+        print(f"{name:8s} {nsub:8d} {rtf:17.2f} {us:12.1f} {ratio:17.2f} {drift:18.2e}")
 
 
 if __name__ == "__main__":

@@ -33,6 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -40,6 +42,9 @@ from ..errors import ConfigError
 from . import _kernels as _k
 
 LoadFunction = Callable[[float], np.ndarray]
+
+#: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md)
+OMEGA_H_MAX = 0.5
 
 
 @dataclass(frozen=True)
@@ -74,12 +79,16 @@ class PlantConfig:
     current_loop : first-order current loop at the drives' bandwidth; ``False`` makes it ideal
         (the current equals the saturated command at once).
     friction : apply joint and motor friction.
-    substeps : integration steps per simulator tick (2: a 100 us step at the 200 us tick).
+    substeps : integration steps per simulator tick; ``None`` (default) chooses them: 2 for a
+        rigid arm (100 us at the 200 us tick), and for an elastic one enough that the stiffest gear
+        mode ``omega`` (link against rotor through the spring, at the reset pose) has
+        ``omega h <= 0.5`` (5 for the JR605: its joint-6 link mode is at 1.7 kHz). docs/plant.md
+        shows the convergence behind the rule.
     sensors : the encoder model.
     joint_friction_side : elastic joints only: ``"gear"`` (default) the joint friction acts on the
         motor/gear side of the compliance, as the gear's own friction does; ``"link"`` on the link
         side (bearing friction). On the link side a light wrist link (joint 6: 2e-5 kg m^2)
-        makes Coulomb friction far stiffer than the 100 us step resolves: raise ``substeps``.
+        makes Coulomb friction far stiffer than a 40 us step resolves: raise ``substeps``.
     current_noise_std : standard deviation [A] of white noise on the actual current (current-sensor
         noise and torque ripple the current loop passes on), drawn once per tick; 0: none.
     start_holding : at reset the drive already holds the arm against gravity (current and gear
@@ -90,7 +99,7 @@ class PlantConfig:
     elastic: bool | None = None
     current_loop: bool = True
     friction: bool = True
-    substeps: int = 2
+    substeps: int | None = None
     sensors: SensorConfig = field(default_factory=SensorConfig)
     current_noise_std: float = 0.0
     joint_friction_side: str = "gear"
@@ -127,8 +136,10 @@ class Plant:
         self.config = config
         self.n = n = robot.n
         self.tau_load_fn = tau_load
-        if int(config.substeps) != config.substeps or config.substeps < 1:
-            raise ConfigError("plant", "substeps", config.substeps, "a whole number >= 1")
+        if config.substeps is not None and (int(config.substeps) != config.substeps or config.substeps < 1):
+            raise ConfigError("plant", "substeps", config.substeps, "a whole number >= 1, or None (automatic)")
+        self.omega_gear_max = 0.0  # the stiffest gear mode [rad/s], set at reset
+        self.substeps = config.substeps
 
         dr = robot.drives
         self.eta = np.asarray(dr.eta, dtype=float)
@@ -243,6 +254,11 @@ class Plant:
             self.i = np.clip(hold / (self.eta * self.k_m), -self.i_peak, self.i_peak)
         else:
             self.i = np.zeros(n)
+        if self.elastic:
+            M = pin.crba(self._model0, self._data0, self.q)
+            m_link = np.diag(M)  # the link inertia each spring sees (no armature in _model0)
+            self.omega_gear_max = float(np.max(np.sqrt(self.K * (1.0 / m_link + 1.0 / self.J_a))))
+        self._const_dt = None  # recompute the step constants (and automatic substeps)
         y = self.eta * self.theta
         self._delay_buf[:] = y
         self._delay_pos = 0
@@ -283,7 +299,9 @@ class Plant:
     def _constants(self, dt: float):
         """Step constants, computed once per tick length (they depend on h only)."""
         if self._const_dt != dt:
-            h = dt / self.config.substeps
+            if self.config.substeps is None:
+                self.substeps = max(2, math.ceil(dt * self.omega_gear_max / OMEGA_H_MAX)) if self.elastic else 2
+            h = dt / self.substeps
             C = h * self.K + self.D_g
             self._const = {
                 "h": h,
@@ -308,7 +326,7 @@ class Plant:
         model, data, fr, hf = self.model, self.data, self._fr, self._has_friction
         if self.elastic:
             C, hC, Pm0, r_m, P_m = c["C"], c["hC"], c["Pm0"], self._r_m, self._P_m
-            for _ in range(self.config.substeps):
+            for _ in range(self.substeps):
                 _k.elastic_pre(self._i, kt, self._q, self._qd, self._theta, self._thetad, self.K, C, hC, Pm0, h,
                                fr, hf, self._friction_on_link, tl, arm, tau, r_m, P_m)
                 model.armature = arm
@@ -316,7 +334,7 @@ class Plant:
                 _k.elastic_post(a, h, hC, r_m, P_m, self._q, self._qd, self._theta, self._thetad, self._i, i_c,
                                 decay)
         else:
-            for _ in range(self.config.substeps):
+            for _ in range(self.substeps):
                 _k.rigid_pre(self._i, kt, self._qd, self.J_a, h, fr, hf, tl, arm, tau)
                 model.armature = arm
                 a = pin.aba(model, data, self._q, self._qd, tau)
@@ -341,7 +359,7 @@ class Plant:
             "elastic": self.elastic,
             "current_loop": self.config.current_loop,
             "friction": self.config.friction,
-            "substeps": self.config.substeps,
+            "substeps": self.substeps,
             "start_holding": self.config.start_holding,
             "current_noise_std": self.config.current_noise_std,
             "joint_friction_side": self.config.joint_friction_side if self.elastic else None,
