@@ -200,3 +200,22 @@ def test_rigid_step_with_friction_matches_the_implicit_formula(robot):
     v1 = v0 + h * np.linalg.solve(M + h * D, rhs)
     np.testing.assert_allclose(plant.qd, v1, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(plant.q, q0 + h * v1, rtol=0, atol=1e-14)
+
+
+def test_automatic_substeps_resolve_the_stiffest_gear_mode(robot):
+    # omega = sqrt(K (1/M_jj + 1/J_a)) from the robot's own mass matrix (armature removed)
+    M_link = np.diag(robot.mass_matrix(robot.q_home)) - robot.drives.armature
+    K = robot.drives.gear_stiffness
+    omega = np.max(np.sqrt(K * (1 / M_link + 1 / robot.drives.armature)))
+    assert 6e3 < omega < 2e4  # joint 6's link mode, ~1.7 kHz for the JR605 data
+    elastic = Plant(robot, PlantConfig(elastic=True))
+    elastic.reset(robot.q_home)
+    elastic.step(elastic.i, 0.0, 2e-4)
+    h = 2e-4 / elastic.substeps
+    assert omega * h <= 0.5 < omega * 2e-4 / (elastic.substeps - 1)  # the fewest that satisfy it
+    assert elastic.resolved_config()["substeps"] == elastic.substeps
+    rigid = Plant(robot, PlantConfig(elastic=False))
+    rigid.reset(robot.q_home)
+    rigid.step(rigid.i, 0.0, 2e-4)
+    assert rigid.substeps == 2
+    assert Plant(robot, PlantConfig(substeps=7)).substeps == 7
