@@ -34,7 +34,7 @@ def main():
     t_aba = best(lambda: pin.aba(m, d, q, v, tau), 20000)
     period = 2e-4
     run_scenario(Scenario(controller="pi", w=8.0))  # warm-up: compiled kernels, caches
-    print(f"one pin.aba call: {t_aba * 1e6:.2f} us (the plant makes 2 per tick)")
+    print(f"one pin.aba call: {t_aba * 1e6:.2f} us (the plant makes one per substep: 5 per tick elastic, 2 rigid)")
     print(f"{'controller':22s} {'velocity tick':>14s} {'/ period':>9s} {'/ aba':>7s} "
           f"{'position task':>14s} {'/ aba':>7s} {'closed-loop RTF':>16s}")
     for kind in ("adrc", "adrc-leso", "pi", "pi+ff", "adrc2"):
