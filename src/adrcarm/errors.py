@@ -23,6 +23,10 @@ class ConfigError(AdrcarmError, ValueError):
     def __init__(self, file: Any, key: str, value: Any, expected: str):
         self.file = str(file) if file is not None else "<config>"
         self.key = key
+        if getattr(value, "shape", None) == () and hasattr(value, "item"):
+            value = value.item()  # a NumPy scalar reads as a plain number
+        elif hasattr(value, "tolist"):
+            value = value.tolist()
         self.value = value
         self.expected = expected
         shown = repr(value)

@@ -219,3 +219,48 @@ def test_automatic_substeps_resolve_the_stiffest_gear_mode(robot):
     rigid.step(rigid.i, 0.0, 2e-4)
     assert rigid.substeps == 2
     assert Plant(robot, PlantConfig(substeps=7)).substeps == 7
+
+
+def test_command_delay_applies_the_command_of_d_ticks_ago(robot):
+    plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, command_delay_ticks=2))
+    plant.reset(robot.q_home)
+    hold = plant.i.copy()
+    cmds = [hold + 0.1 * (k + 1) for k in range(5)]
+    applied = []
+    for k, c in enumerate(cmds):
+        plant.step(c, k * 2e-4, 2e-4)
+        applied.append(plant.i.copy())  # ideal current loop: i is the command applied over the tick
+    np.testing.assert_allclose(applied[0], hold)
+    np.testing.assert_allclose(applied[1], hold)
+    np.testing.assert_allclose(applied[2], cmds[0])
+    np.testing.assert_allclose(applied[4], cmds[2])
+    assert plant.measure()[0] == pytest.approx(plant.eta[0] * plant.theta[0], abs=plant.encoder_resolution[0])
+
+
+def test_elastic_step_solves_the_linearised_implicit_system(robot):
+    # One substep against a direct 12 x 12 solve built from the robot's own functions:
+    #   [M + hC, -hC; -hC, J_a + hC + h D_F] [dv; dw] = h [s - C qd - g - tau_load; tau_m - s - F(w)]
+    # with C = h K + D_g, s = K (theta - q) + C (w - v), F the gear-side friction at the motor speed.
+    plant = Plant(robot, PlantConfig(elastic=True, current_loop=False, substeps=1))
+    plant.reset(robot.q_home + np.array([0.1, 0.2, -0.1, 0.3, 0.2, -0.2]))
+    rng = np.random.default_rng(4)
+    plant.qd = 0.05 * rng.standard_normal(6)
+    plant.thetad = plant.qd + 0.01 * rng.standard_normal(6)
+    plant.theta = plant.theta + 1e-4 * rng.standard_normal(6)
+    q, v, th, w, i = (x.copy() for x in (plant.q, plant.qd, plant.theta, plant.thetad, plant.i))
+    h = 2e-4
+    plant.step(i, 0.0, h)
+    K, Dg, Ja = robot.drives.gear_stiffness, robot.drives.gear_damping, robot.drives.armature
+    C = h * K + Dg
+    s = K * (th - q) + C * (w - v)
+    M = robot.mass_matrix(q) - np.diag(Ja)
+    nle = robot.coriolis(q, v) + robot.gravity(q)
+    tau_m = robot.drives.eta * robot.drives.k_m * i
+    A = np.block([[M + np.diag(h * C), -np.diag(h * C)],
+                  [-np.diag(h * C), np.diag(Ja + h * C + h * robot.friction_derivative(w))]])
+    b = h * np.concatenate([s - nle, tau_m - s - robot.friction(w)])
+    dx = np.linalg.solve(A, b)
+    np.testing.assert_allclose(plant.qd, v + dx[:6], rtol=1e-9, atol=1e-13)
+    np.testing.assert_allclose(plant.thetad, w + dx[6:], rtol=1e-9, atol=1e-13)
+    np.testing.assert_allclose(plant.q, q + h * (v + dx[:6]), atol=1e-15)
+    np.testing.assert_allclose(plant.theta, th + h * (w + dx[6:]), atol=1e-15)

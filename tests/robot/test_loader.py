@@ -44,6 +44,9 @@ BAD = {
                            ["drives.k_m", "missing"]),
     "bad unit": (_sub('length = "mm"', 'length = "cm"'), ["units.length", "mm"]),
     "syntax error": (_sub("eta = [81.0,", "eta = [81.0,,"), ["<syntax>", "line"]),
+    "fractional encoder counts": (_sub("encoder_counts = [131072,", "encoder_counts = [0.5,"),
+                                  ["drives.encoder_counts[0]", "0.5", "whole number"]),
+    "numbers read as numbers": (_sub("eta = [81.0,", "eta = [-81.0,"), ["= -81.0:"]),
 }
 
 

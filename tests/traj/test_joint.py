@@ -165,3 +165,13 @@ def test_refuse_branch_jump(robot):
 
     with pytest.raises(TrajectoryError, match=POINT + r": IK branch jump on joint"):
         joint_reference(Flipper(robot), paper_circle(2.0, dt=1e-3), use_newton=False)
+
+
+def test_trajectory_without_segments_is_refused(robot):
+    from dataclasses import replace
+
+    from adrcarm.traj import paper_circle
+
+    bare = replace(paper_circle(8.0, dwell=0.1), segments=())
+    with pytest.raises(TrajectoryError, match="segments cover"):
+        joint_reference(robot, bare)

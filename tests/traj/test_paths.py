@@ -56,7 +56,12 @@ def test_circle_through_general_and_orientation():
         arc = Arc.through(A, B, C)
         assert np.allclose(arc.end, C)
         assert 0 < arc.angle_of(B) < arc.angle
-        assert np.allclose(arc.normal, n)
+        # the normal is a unit vector orthogonal to the plane of the three points, oriented so that
+        # A -> B -> C turns counter-clockwise about it (right-hand rule, a hand check)
+        assert np.linalg.norm(arc.normal) == pytest.approx(1.0)
+        assert abs(np.dot(arc.normal, B - A)) < 1e-9 and abs(np.dot(arc.normal, C - A)) < 1e-9
+        turn = np.dot(np.cross(A - centre, B - centre), arc.normal)
+        assert np.sign(turn) == np.sign(np.pi - arc.angle_of(B))
 
 
 def test_collinear_points_refused():

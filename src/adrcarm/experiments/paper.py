@@ -57,13 +57,15 @@ class Plan:
         return Scenario(controller_config=self.controller_config, robot=self.robot, **kw)
 
 
-def robustness_cases(plan: Plan) -> list[tuple[str, dict]]:
+def robustness_cases(plan: Plan, w: float | None = None) -> list[tuple[str, dict]]:
     """The robustness study (the paper's claim: ADRC is more robust to uncertain disturbance).
 
-    Each case changes the *plant* (or the controller's model) and leaves the gains alone.
+    Each case changes the *plant* (or the controller's model) and leaves the gains alone. The
+    torque pulse starts half-way through the revolution at the speed ``w`` actually run.
     """
-    _, ref = circle_reference(plan.robot, plan.w_main, 1, 0.5)
-    t_mid = 0.5 * float(ref.t[-1])
+    cart, _ = circle_reference(plan.robot, plan.w_main if w is None else float(w), 1, 0.5)
+    t0, t1 = cart.move_times[0]
+    t_mid = 0.5 * (t0 + t1)
     cases = [
         ("nominal", {}),
         ("payload 5 kg", {"payload_mass": 5.0}),           # the JR605's rated payload; model: 3.6 kg
@@ -109,7 +111,7 @@ def scenarios(name: str, plan: Plan, controller: str | None = None, w: float | N
     # robustness
     ctrls = [controller] if controller else list(ROBUST_CONTROLLERS)
     out = []
-    for label, change in robustness_cases(plan):
+    for label, change in robustness_cases(plan, wm):
         for c in ctrls:
             out.append(plan.base(controller=c, plant=pl, w=wm, label="" if label == "nominal" else _slug(label),
                                  **change))
@@ -208,7 +210,8 @@ def render_table3(run: Run):
 def render_robustness(runs: list[Run], plan: Plan):
     from .. import plots
 
-    cases = [label for label, _ in robustness_cases(plan)]
+    w, plant = runs[0].scenario.w, runs[0].scenario.plant
+    cases = [label for label, _ in robustness_cases(plan, w)]
     by = {(r.scenario.label or "nominal", r.scenario.controller): r for r in runs}
     ctrls = [c for c in ROBUST_CONTROLLERS if any(k[1] == c for k in by)]
     values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_max_error_mm"]
@@ -216,7 +219,7 @@ def render_robustness(runs: list[Run], plan: Plan):
               for c in ctrls}
     labels = {c: _label_kind(c) for c in ctrls}
     fig = plots.robustness_figure(cases, {labels[c]: v for c, v in values.items()},
-                                  f"Robustness at w = {plan.w_main:g} rad/s (paper plant)")
+                                  f"Robustness at w = {w:g} rad/s ({plant} plant)")
     rows = [{"case": cs, "controller": c, "cartesian_max_error_mm": values[c][i],
              "cartesian_rms_error_mm": by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_rms_error_mm"]}
             for i, cs in enumerate(cases) for c in ctrls]

@@ -9,6 +9,7 @@ model are documented in docs/plant.md; nothing here is tuned per controller.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -41,14 +42,14 @@ def plant_config(kind: str, seed: int = 0) -> PlantConfig:
 
     ``"paper"``: what a real arm of this class has and the paper does not give -- elastic gears
     (stiffness from jr605.toml), friction with stiction, a 1 kHz current loop saturating at the
-    peak current, 17-bit motor encoders, one tick of sensing/computation delay, and current
-    noise of 0.5 % of the rated current. ``"rigid"``: the ideal contrast -- rigid gears, ideal
+    peak current, 17-bit motor encoders, one tick of computation delay (a command acts one tick
+    after the sample it was computed from), and 0.01 A of noise on the current reference. ``"rigid"``: the ideal contrast -- rigid gears, ideal
     current loop, exact unquantised encoders without delay (friction stays: it is part of Eq. 4).
     """
     if kind == "paper":
         return PlantConfig(elastic=True, current_loop=True, friction=True,
-                           sensors=SensorConfig(quantize=True, delay_ticks=1, seed=seed),
-                           current_noise_std=0.01)
+                           sensors=SensorConfig(quantize=True, delay_ticks=0, seed=seed),
+                           command_delay_ticks=1, current_noise_std=0.01)
     if kind == "rigid":
         return PlantConfig(elastic=False, current_loop=False, friction=True,
                            sensors=SensorConfig(quantize=False, delay_ticks=0, seed=seed))
@@ -102,12 +103,25 @@ class Scenario:
     label: str = ""
 
     def key(self) -> str:
+        """A file-friendly name that identifies the run: readable fields, plus a short hash of
+        every other field that differs from its default (so two different runs never share it)."""
         parts = [self.plant, self.controller, f"w{self.w:g}"]
         if self.cycles > 1:
             parts.append(f"{self.cycles}cycles")
         if self.label:
             parts.append(self.label)
+        named = {"plant", "controller", "w", "cycles", "label"}
+        default = Scenario()
+        rest = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name not in named and getattr(self, f.name) != getattr(default, f.name)
+                and f.name not in _KEY_NEUTRAL}
+        if rest:
+            parts.append(hashlib.sha1(repr(sorted(rest.items())).encode()).hexdigest()[:8])
         return "_".join(p.replace("+", "") for p in parts)
+
+
+#: fields that change how a run is recorded or named, not what is simulated
+_KEY_NEUTRAL = {"record_every"}
 
 
 @dataclass

@@ -23,7 +23,7 @@ joint; on an elastic joint it acts at the gear, before the compliance -- ``joint
 
 Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Friction and the
 gear spring-damper enter implicitly through their derivatives, so Stribeck friction with a narrow
-smoothing band and stiff harmonic-drive gears stay stable at the 100 us default step; positions are
+smoothing band and stiff harmonic-drive gears stay stable at any step; positions are
 then advanced with the new velocities (symplectic Euler), which keeps the energy of a frictionless,
 unforced arm bounded.
 """
@@ -89,8 +89,13 @@ class PlantConfig:
         motor/gear side of the compliance, as the gear's own friction does; ``"link"`` on the link
         side (bearing friction). On the link side a light wrist link (joint 6: 2e-5 kg m^2)
         makes Coulomb friction far stiffer than a 40 us step resolves: raise ``substeps``.
-    current_noise_std : standard deviation [A] of white noise on the actual current (current-sensor
-        noise and torque ripple the current loop passes on), drawn once per tick; 0: none.
+    command_delay_ticks : the current command computed at tick ``k`` is applied over
+        ``[t_{k+d}, t_{k+d+1}]`` (a drive applies what it computed from the previous sample: d = 1).
+        Unlike a sensor delay, the encoder sample of tick ``k`` is still the angle at ``t_k``, so a
+        logged sample compares with the reference of the same instant.
+    current_noise_std : standard deviation [A] of white noise on the current loop's reference
+        (current-sensor noise, torque ripple), drawn once per tick; the 1 kHz loop filters it to
+        about 0.75 of this at its output. 0: none.
     start_holding : at reset the drive already holds the arm against gravity (current and gear
         deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
         from zero current.
@@ -101,6 +106,7 @@ class PlantConfig:
     friction: bool = True
     substeps: int | None = None
     sensors: SensorConfig = field(default_factory=SensorConfig)
+    command_delay_ticks: int = 0
     current_noise_std: float = 0.0
     joint_friction_side: str = "gear"
     start_holding: bool = True
@@ -181,6 +187,12 @@ class Plant:
         if int(sens.delay_ticks) != sens.delay_ticks or sens.delay_ticks < 0:
             raise ConfigError("plant", "sensors.delay_ticks", sens.delay_ticks, "a whole number of ticks >= 0")
         self.delay_ticks = int(sens.delay_ticks)
+        d = config.command_delay_ticks
+        if int(d) != d or d < 0:
+            raise ConfigError("plant", "command_delay_ticks", d, "a whole number of ticks >= 0")
+        self.command_delay_ticks = int(d)
+        self._cmd_buf = np.zeros((self.command_delay_ticks + 1, n))
+        self._cmd_pos = 0
         self._rng = np.random.default_rng(sens.seed)
         if not config.current_noise_std >= 0:
             raise ConfigError("plant", "current_noise_std", config.current_noise_std, "a standard deviation >= 0 A")
@@ -259,6 +271,8 @@ class Plant:
             m_link = np.diag(M)  # the link inertia each spring sees (no armature in _model0)
             self.omega_gear_max = float(np.max(np.sqrt(self.K * (1.0 / m_link + 1.0 / self.J_a))))
         self._const_dt = None  # recompute the step constants (and automatic substeps)
+        self._cmd_buf[:] = self.i  # the drive was holding: its past commands were the holding current
+        self._cmd_pos = 0
         y = self.eta * self.theta
         self._delay_buf[:] = y
         self._delay_pos = 0
@@ -316,9 +330,14 @@ class Plant:
         c = self._constants(dt)
         if self.tau_load_fn is not None:
             self.tau_load = self._load(t)
-        i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
+        if self.command_delay_ticks:
+            buf = self._cmd_buf
+            self._cmd_pos = (self._cmd_pos + 1) % buf.shape[0]
+            buf[self._cmd_pos] = i_cmd
+            i_cmd = buf[(self._cmd_pos + 1) % buf.shape[0]]  # computed d ticks ago
         if self.config.current_noise_std:
-            i_c = i_c + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
+            i_cmd = i_cmd + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
+        i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
         if not self.elastic and self._theta is not self._q:  # a rigid joint: theta is q
             self._theta, self._thetad = self._q, self._qd
         h, decay, kt = c["h"], c["decay"], c["torque_per_amp"]
@@ -366,6 +385,7 @@ class Plant:
             "encoder_resolution_motor_rad": self.encoder_resolution.tolist(),
             "noise_std_motor": self.noise_std.tolist(),
             "delay_ticks": self.delay_ticks,
+            "command_delay_ticks": self.command_delay_ticks,
             "quantize": self.config.sensors.quantize,
             "gear_stiffness": self.K.tolist() if self.elastic else None,
             "gear_damping": self.D_g.tolist() if self.elastic else None,

@@ -206,7 +206,7 @@ def _drives(ctx, doc, n) -> Drives:
         J_m=_array(ctx, t, "J_m", "drives", n, positive=True),
         i_peak=_array(ctx, t, "i_peak", "drives", n, positive=True),
         current_bandwidth=_array(ctx, t, "current_bandwidth", "drives", n, positive=True),
-        encoder_counts=_array(ctx, t, "encoder_counts", "drives", n, positive=True),
+        encoder_counts=_counts(ctx, _array(ctx, t, "encoder_counts", "drives", n, positive=True)),
         gear_stiffness=_array(ctx, t, "gear_stiffness", "drives", n, default=math.inf,
                               allow_inf=True, positive=True),
         gear_damping=_array(ctx, t, "gear_damping", "drives", n, default=0.0, nonneg=True),
@@ -238,6 +238,14 @@ def _check_limits(ctx, q_min, q_max, path):
         if not lo < hi:
             raise ctx.error(f"{path}[{i}].q_min" if path == "joints" else f"q_min[{i}]",
                             lo, f"q_min must be < q_max (q_max = {hi} rad); swap them")
+
+
+def _counts(ctx, counts):
+    for i, v in enumerate(counts):
+        if v != round(v) or v < 1:
+            raise ctx.error(f"drives.encoder_counts[{i}]", v, "a whole number of counts per motor "
+                            "revolution >= 1 (e.g. 131072 for a 17-bit encoder)")
+    return counts
 
 
 def _check_home(ctx, q_home, q_min, q_max, A):

@@ -6,6 +6,7 @@ import csv
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,7 +86,7 @@ class SimResult:
                 signals = {k[len("signal/"):]: z[k] for k in z.files if k.startswith("signal/")}
                 config = json.loads(str(z["config_json"]))
                 meta = json.loads(str(z["meta_json"]))
-        except (KeyError, ValueError, OSError) as exc:
+        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
             raise ConfigError(path, "result file", str(path),
                               f"an .npz written by adrcarm's SimResult.save ({exc})") from None
         return cls(time=time, signals=signals, config=config, meta=meta)

@@ -153,6 +153,7 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
     xdd = np.hstack([traj.v, traj.w])
     add = np.hstack([traj.a, traj.alpha])
     scale = np.array([1 / length_scale] * 3 + [1.0] * 3)[:, None]
+    _check_segments(traj)
     q = np.empty((N, n))
     qd = np.empty((N, n))
     qdd = np.empty((N, n))
@@ -254,6 +255,21 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
     _check_limits(robot, traj, q, qd, limit_margin, speed_margin)
     return JointReference(t=traj.t.copy(), q=q, qd=qd, qdd=qdd, x=traj.x.copy(), R=R,
                           info=stats)
+
+
+def _check_segments(traj) -> None:
+    """The segments must cover every sample, in order: they decide what is solved (a segment
+    ``[k0, k1)`` also fixes sample ``k1``, the start of the next one or the final rest)."""
+    k = 0
+    for seg in traj.segments:
+        if seg.k0 != k or seg.k1 <= seg.k0:
+            break
+        k = seg.k1
+    last = len(traj.t) - 1
+    if k < last:
+        raise TrajectoryError(f"the trajectory's segments cover samples 0..{k} of 0..{last}: "
+                              f"build it with circle_trajectory, path_trajectory or concatenate, whose "
+                              f"holds and moves cover every sample")
 
 
 def _check_limits(robot, traj, q, qd, margin, speed_margin):
