@@ -242,3 +242,19 @@ def test_td_arranges_the_transition_of_a_step_command():
     assert abs(Q[k_T + 500, 0] - 50.0) < 1e-3
     assert Q[:, 0].max() < 50.0 * 1.001                # no overshoot
     assert abs(Q[int((0.01 + T / 2) / DT), 0] - 25.0) < 1.0
+
+
+def test_ramp_tracking_does_not_depend_on_the_simulator_tick():
+    """At a 100 us tick (h1, h2 unchanged) the reference table has two rows per h2: the ESO1 speed
+    window must still span h1, or z12 absorbs half the speed (a lag of speed / (2 beta1))."""
+    dt = 1e-4
+    N = 12000
+    t = np.arange(N) * dt
+    q = np.where(t > 0.2, 0.1 * (t - 0.2), 0.0)[:, None]
+    ref = JointReference(t=t, q=q, qd=np.where(t > 0.2, 0.1, 0.0)[:, None], qdd=np.zeros_like(q))
+    c = load_controller_config(None, "adrc", tick=dt, n=1)
+    c = dataclasses.replace(c, eso="linear_exact")
+    ctrl = CascadeADRC(c, FakeRobot(1, eta=ETA), ref, dt)
+    Q, _, _, P = run(ctrl, MotorPlant(1), N, dt)
+    assert abs(ETA * ref.q[-1, 0] - Q[-1, 0]) < 1e-6       # no steady ramp lag (was 1.25e-2)
+    assert abs(P["z12"][-1, 0]) < 1e-3                      # and no speed "disturbance" (was 5.0)

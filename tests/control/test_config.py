@@ -59,6 +59,11 @@ def test_override_scalar_and_list(tmp_path):
     ("[pi]\nbeta3 = [10000, 10000, 8000, 8000, 5000, 5000]\n", "pi.beta3", "h2 * slope < 2"),
     ("[pi]\nbeta1 = [1000, 1000, 800, 500, 500, 500]\n", "pi.beta1", "h1 * slope < 2"),
     ("[adrc2]\nkp = 1e9\n", "adrc2.kp", "spectral radius"),
+    # b0 = zeta b: zeta = 0.45 makes the Table 2 loops oscillate on an exact motor
+    ("[adrc]\nzeta = 0.45\n", "adrc.zeta", ">= 0.6"),
+    ("[pi]\nzeta = 1e-320\n", "pi.zeta", ">= 0.6"),
+    # a misspelt key in another table of the same file is not ignored
+    ("[adrc]\nbeta01 = 500.0\n[pi]\nbta1 = 400.0\n", "pi.bta1", "known key"),
 ])
 def test_bad_values_refused_with_clear_message(tmp_path, text, key, words):
     f = write(tmp_path, text)
@@ -68,6 +73,12 @@ def test_bad_values_refused_with_clear_message(tmp_path, text, key, words):
     msg = str(ei.value)
     assert str(f) in msg and key in msg and words in msg, msg
     assert ei.value.key == key
+
+
+def test_tick_must_be_positive():
+    for tick in (0.0, -2e-4, float("nan")):
+        with pytest.raises(ConfigError, match="tick"):
+            load_controller_config(None, "adrc", tick=tick)
 
 
 def test_tick_is_an_argument(tmp_path):

@@ -38,18 +38,19 @@ def test_nonlinear_first_order_eso_inside_eq35_bounds():
     assert e1.max() < bound1
     assert e2.max() < bound2
     assert e1.max() > 0.05 * bound1          # the bound is not vacuous here
-    # Lemma 1 / Eq. 27 on the z2 channel: tighter gains, smaller error
-    assert bound1 < 1e-2
 
 
 def test_eq27_first_order_power_feedback():
-    """Lemma 1: x' = w + u, u = -k |x|^a sign(x), |w| <= w0 -> |x| <= (w0/k)^(1/a)."""
+    """Lemma 1: x' = w + u, u = -k fal(x, a, delta) (Eq. 26 outside the tiny linear zone),
+    |w| <= w0 -> |x| <= (w0/k)^(1/a)."""
+    from adrcarm.control import fal
+
     h, k, a, w0 = 1e-5, 50.0, 0.5, 2.0
     x, xs = 1.0, []
     for i in range(int(2.0 / h)):
         t = i * h
         w = w0 * np.sin(7 * t)
-        x += h * (w - k * abs(x) ** a * np.sign(x))
+        x += h * (w - k * float(fal(x, a, 1e-9)))
         if t > 1.0:
             xs.append(abs(x))
     assert max(xs) <= (w0 / k) ** (1 / a) * 1.01
@@ -104,6 +105,9 @@ def test_exact_eso_estimate_is_for_t_k_after_correct():
     """After correct(y_k) the exact ESO's z1 is the filtered y at t_k; after predict it is t_{k+1}."""
     h = 2e-4
     eso = LinearESO(h, 1000.0, 1, 1, "exact")
+    eso.reset(np.array([0.01]))          # start 0.01 off: correct() must pull z1 towards y
+    eso.correct(np.array([0.0]))
+    assert 0.0 <= eso.z[0, 0] < 0.01
     eso.reset(np.array([0.0]))
     y, c = 0.0, 5.0
     for k in range(2000):

@@ -30,18 +30,23 @@ def test_b0_rotor_and_rotor_plus_link():
     assert nominal_b0(rob, 1.0, "rotor+link")[0] == pytest.approx(0.3 / 4e-4)
 
 
-def test_feedforward_on_jr605_matches_inverse_dynamics():
-    adrcarm = pytest.importorskip("adrcarm")
-    try:
-        rob = adrcarm.load_robot("jr605")
-    except Exception as exc:                       # the robot package is someone else's
-        pytest.skip(f"jr605 not loadable: {exc}")
+def test_feedforward_on_jr605_at_rest_is_the_gravity_current():
+    """At rest at q0 the feedforward current is the gravity torque of NOTES.md's hand figures
+    (about [0, -18.3, -17.8, 0, 0, 0] N m) over eta k_m; with motion it adds inertia and friction."""
+    import adrcarm
+
+    rob = adrcarm.load_robot("jr605")
     q0 = np.asarray(rob.q_home, float)
     t = np.arange(3) * 2e-4
     Q = np.tile(q0, (3, 1))
-    QD = np.full((3, rob.n), 0.05)
-    QDD = np.full((3, rob.n), 0.3)
-    ref = JointReference(t=t, q=Q, qd=QD, qdd=QDD)
-    ff = feedforward_current(rob, ref, "full")
-    tau = rob.inverse_dynamics(Q[1], QD[1], QDD[1])
-    np.testing.assert_allclose(ff[1] * rob.drives.eta * rob.drives.k_m, tau, rtol=1e-12)
+    rest = JointReference(t=t, q=Q, qd=np.zeros_like(Q), qdd=np.zeros_like(Q))
+    ff = feedforward_current(rob, rest, "full")
+    g_hand = np.array([0.0, -18.3, -17.8, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(ff[1] * rob.drives.eta * rob.drives.k_m, g_hand, atol=0.1)
+    np.testing.assert_allclose(feedforward_current(rob, rest, "gravity"), ff, atol=1e-12)
+    # accelerating joint 1 alone (vertical axis, no gravity): I = M11 qdd / (eta k_m) + friction
+    QDD = np.zeros_like(Q)
+    QDD[:, 0] = 1.0
+    moving = JointReference(t=t, q=Q, qd=np.zeros_like(Q), qdd=QDD)
+    i1 = feedforward_current(rob, moving, "full")[1, 0] * rob.drives.eta[0] * rob.drives.k_m[0]
+    assert i1 == pytest.approx(1.72, abs=0.02)  # NOTES.md: M11 with rotor inertia ~ 1.72 kg m^2

@@ -105,3 +105,19 @@ def test_pi_feedforward_optional():
     Qon, *_ = run(on, MotorPlant(1), N, DT, load)
     assert abs(Qon[-1, 0]) < 1e-9               # gravity known: no error
     assert abs(Qoff[-1, 0]) > 1e-5              # the paper's PI (no integral): a static error
+
+
+def test_clamping_judges_saturation_before_the_low_pass_filter():
+    """A current filter's lag is not a saturation: with the limit never reached, clamping must
+    integrate exactly as no anti-windup does (it used to block most steps behind the filter)."""
+    N = 6000
+    ref = ramp(N)
+    errs = {}
+    for mode in ("clamp", "none"):
+        c = cfg(beta0=np.array([2000.0]), beta2=np.array([4e5]), anti_windup=mode,
+                u_filter_hz=np.array([300.0]), current_limit_scale=1e4)
+        ctrl = CascadePI(c, FakeRobot(1, eta=ETA), ref, DT)
+        Q, V, U, P = run(ctrl, MotorPlant(1), N, DT)
+        assert np.abs(U).max() < 0.5 * 1e4 * FakeRobot(1, eta=ETA).drives.i_peak[0]  # never limited
+        errs[mode] = ETA * ref.q[:, 0] - Q[:, 0]
+    np.testing.assert_allclose(errs["clamp"], errs["none"], rtol=0, atol=1e-12)

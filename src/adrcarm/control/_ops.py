@@ -79,6 +79,9 @@ class LimitFilter:
         self.track = False                    # accumulate "saturated" flags when True
         self.saturated = np.zeros(n, dtype=bool)
         self._b = np.zeros(n, dtype=bool)
+        # the limited value before the filter: what saturation is judged on (a filter's lag is
+        # not a saturation); without a filter it is the output itself
+        self.clipped = np.zeros(n) if self.filtered else self.y
 
     def reset(self, y0) -> None:
         self.y[:] = np.minimum(np.maximum(y0, self.nlim), self.lim)
@@ -89,11 +92,11 @@ class LimitFilter:
         With ``track`` on, ``saturated |= (clip(x) != x)`` (cleared by the user)."""
         if self.filtered:
             t = self._t
-            clip_into(x, self.nlim, self.lim, t)
+            clip_into(x, self.nlim, self.lim, self.clipped)
             if self.track:
-                np.not_equal(t, x, self._b)
+                np.not_equal(self.clipped, x, self._b)
                 np.logical_or(self.saturated, self._b, self.saturated)
-            np.subtract(t, self.y, t)
+            np.subtract(self.clipped, self.y, t)
             np.multiply(t, self.c, t)
             np.add(self.y, t, self.y)
         else:

@@ -105,7 +105,7 @@ class CascadeADRC(ControllerBase):
         # velocity feedforward eta qd_ref: "velocity" = added in the velocity loop at every h2 (the
         # default), "position" = added to u1 at h1 and held, "off"
         self.vff_mode = vff_mode(c.velocity_feedforward)
-        self._P = int(round(c.h1 / c.h2))
+        self._P = int(round(c.h1 / tick))  # rows of the reference table (one per tick) in h1
         self._inv_h1 = np.full(n, 1.0 / c.h1)
         self._nv_max = -self.v_max
         self.aligned = c.eso_timing == "aligned"

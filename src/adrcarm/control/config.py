@@ -41,6 +41,10 @@ from .eso import bandwidth_gains, euler_error_matrix
 __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK"]
 
 DEFAULT_TICK = 2e-4
+#: b0 = zeta b: the loops' true gain is beta / zeta, which the h beta rules below do not see. With
+#: the Table 2 gains zeta = 0.45 already gives a sustained 4 A oscillation on an exact motor
+#: (0.6 decays), so smaller values are refused rather than checked loop by loop.
+ZETA_MIN = 0.6
 
 # kinds of fields: ("joint", lo, lo_inclusive) per-joint arrays; ("period",); ("float", lo, incl);
 # ("bool",); ("choice", options)
@@ -103,7 +107,7 @@ class ADRCConfig:
     beta2: np.ndarray = _f(_J(), "velocity P gain [1/s]")
     law_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent of the P laws")
     law_delta: np.ndarray = _f(_J(), "fal delta of the P laws")
-    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J (Eq. 13)")
+    zeta: np.ndarray = _f(_J(ZETA_MIN, True), "b0 = zeta k_m / J (Eq. 13), >= 0.6")
     b0_inertia: str = _f(_C(*_B0), "J in b0: rotor J_m or J_m + M_ii(q_home)/eta^2")
     feedforward: str = _f(_C(*_FF), "current feedforward u_ff")
     velocity_feedforward: str = _f(_C("velocity", "position", "off"),
@@ -144,7 +148,7 @@ class ADRC2Config:
     law_alpha1: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the position error")
     law_alpha2: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent on the velocity error")
     law_delta: np.ndarray = _f(_J(), "fal delta of the PD law")
-    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J")
+    zeta: np.ndarray = _f(_J(ZETA_MIN, True), "b0 = zeta k_m / J, >= 0.6")
     b0_inertia: str = _f(_C(*_B0), "J in b0")
     feedforward: str = _f(_C(*_FF), "current feedforward")
     current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
@@ -174,7 +178,7 @@ class PIConfig:
     prop_alpha: np.ndarray = _f(_J(0.0, False, 1.0), "fal exponent of the P terms (0.5)")
     fal_delta: np.ndarray = _f(_J(), "fal delta of all PI terms (1.0)")
     anti_windup: str = _f(_C("clamp", "none"), "integrator anti-windup")
-    zeta: np.ndarray = _f(_J(), "b0 = zeta k_m / J")
+    zeta: np.ndarray = _f(_J(ZETA_MIN, True), "b0 = zeta k_m / J, >= 0.6")
     b0_inertia: str = _f(_C(*_B0), "J in b0")
     feedforward: str = _f(_C(*_FF), "current feedforward (off = the paper's PI)")
     velocity_feedforward: str = _f(_C("velocity", "position", "off"),
@@ -289,6 +293,8 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     """
     if kind not in _KINDS:
         raise ConfigError(path, "kind", kind, f"one of {', '.join(_KINDS)}")
+    if not (isinstance(tick, (int, float)) and np.isfinite(tick) and tick > 0):
+        raise ConfigError(path, "tick", tick, "the simulator tick, a time > 0 s (e.g. 2e-4)")
     cls = _KINDS[kind]
     specs = _specs(cls)
     dpath = _defaults_path()
@@ -308,12 +314,14 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
             if not isinstance(data[top], dict):
                 raise ConfigError(file, top, data[top], "a table")
         user = data.get(kind, {})
-        for key in user:
-            if key not in specs:
-                close = [s for s in specs if s.split("_")[0] == key.split("_")[0]]
-                hint = f" (did you mean {', '.join(close)}?)" if close else ""
-                raise ConfigError(file, f"{kind}.{key}", user[key],
-                                  f"a known key{hint}; known: {', '.join(specs)}")
+        for top, table in data.items():  # every table of the file, not only the one asked for
+            known = _specs(_KINDS[top])
+            for key in table:
+                if key not in known:
+                    close = [s for s in known if s.split("_")[0] == key.split("_")[0]]
+                    hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                    raise ConfigError(file, f"{top}.{key}", table[key],
+                                      f"a known key{hint}; known: {', '.join(known)}")
     values = {}
     for key, spec in specs.items():
         src, v = (file, user[key]) if key in user else (dpath, raw[key])

@@ -146,7 +146,7 @@ class CascadePI(ControllerBase):
         self.u1_fb[:] = self.lim1(raw)
         if self.vff_mode != "velocity":
             self.u1[:] = self.u1_fb
-        self._integrate(self.e0, self.e1, self._h1, raw, self.u1_fb, self.has_i1)
+        self._integrate(self.e0, self.e1, self._h1, raw, self.lim1.clipped, self.has_i1)
 
     def _velocity(self, k, t, y):
         """Eq. 38 at tick k (period h2); current = u / b0 (+ u_ff)."""
@@ -166,5 +166,5 @@ class CascadePI(ControllerBase):
         if self.ff_on:
             self.u_ff[:] = self.u_ff_table[kr]
             np.add(raw, self.u_ff, raw)
-        u = self.lim2(raw)
-        self._integrate(self.e2, self.e3, self._h2, raw, u, self.has_i2)
+        self.lim2(raw)
+        self._integrate(self.e2, self.e3, self._h2, raw, self.lim2.clipped, self.has_i2)
