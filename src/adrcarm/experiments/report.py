@@ -147,23 +147,28 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
           " The PI's error is its position-loop lag (no velocity feedforward), which no plant parameter "
           "within reason changes; we did not detune the baseline to reach the paper's number.")
     if adrc and pi and piff:
-        better = pi["cartesian_max_error_mm"] / adrc["cartesian_max_error_mm"]
         a("")
-        a(f"ADRC beats the paper's PI by a factor {better:.1f}, as the paper reports. Given the same "
-          f"feedforward, the PI reaches {piff['cartesian_max_error_mm']:.4f} mm against the ADRC's "
-          f"{adrc['cartesian_max_error_mm']:.4f} mm: on the nominal circle most of the ADRC's advantage "
-          f"comes from the velocity and current feedforward, not from the observers. The robustness "
-          f"study below is where the observers show (or not).")
+        a(_ranking_sentence(adrc, pi) + " " + _feedforward_sentence(adrc, piff) +
+          " The robustness study below is where the observers show (or not).")
     a("")
     rig = {c: _find(summary, "rigid", c, w) for c in P.COMPARED}
     if rig["adrc"] and rig["pi+ff"]:
-        a(f"On the ideal rigid plant (exact model, exact sensing) the PI with feedforward has almost nothing "
-          f"left to correct ({rig['pi+ff']['cartesian_max_error_mm']:.4f} mm), while the ADRC's observers "
-          f"add their own estimation error ({rig['adrc']['cartesian_max_error_mm']:.4f} mm): with nothing "
-          f"unknown to estimate, an observer can only cost accuracy. The Table 2 fal observers (delta = h) "
-          f"are much stiffer near zero error than away from it, which is why the ADRC does worse on the "
-          f"noiseless plant than on the realistic one; the linear observer does not have this "
-          f"({rig['adrc-leso']['cartesian_max_error_mm']:.4f} mm)." if rig["adrc-leso"] else "")
+        ra, rp = rig["adrc"]["cartesian_max_error_mm"], rig["pi+ff"]["cartesian_max_error_mm"]
+        if ra > 1.5 * rp:
+            text = (f"On the ideal rigid plant (exact model, exact sensing) the PI with feedforward has almost "
+                    f"nothing left to correct ({rp:.4f} mm), while the ADRC's observers add their own "
+                    f"estimation error ({ra:.4f} mm): with nothing unknown to estimate, an observer can only "
+                    f"cost accuracy.")
+        else:
+            text = (f"On the ideal rigid plant (exact model, exact sensing) the ADRC ({ra:.4f} mm) and the PI "
+                    f"with feedforward ({rp:.4f} mm) end up close: the ideal plant hides the difference.")
+        if adrc and ra > adrc["cartesian_max_error_mm"]:
+            text += (f" The Table 2 ADRC does worse there than on the realistic plant "
+                     f"({adrc['cartesian_max_error_mm']:.4f} mm): its fal observers (delta = h) are much "
+                     f"stiffer near zero error than away from it, and a noiseless plant keeps them near zero.")
+        if rig["adrc-leso"]:
+            text += f" The linear observer reaches {rig['adrc-leso']['cartesian_max_error_mm']:.4f} mm there."
+        a(text)
         a("")
     if adrc:
         a(f"The true tool point (link angles, not encoders) is off by up to "
@@ -282,16 +287,17 @@ def _findings(summary, plan) -> list[str]:
     if adrc and pi:
         out.append(f"ADRC with dynamic feedforward tracks the circle at w = {w:g} rad/s to "
                    f"{adrc['cartesian_max_error_mm']:.4f} mm (paper: {P.PAPER['fig10_adrc_cartesian_mm']} mm), "
-                   f"{pi['cartesian_max_error_mm'] / adrc['cartesian_max_error_mm']:.1f} times better than the "
-                   f"paper's PI ({pi['cartesian_max_error_mm']:.3f} mm; paper: {P.PAPER['fig11_pi_cartesian_mm']} mm). "
-                   f"The paper's ranking holds.")
+                   f"the paper's PI to {pi['cartesian_max_error_mm']:.3f} mm (paper: "
+                   f"{P.PAPER['fig11_pi_cartesian_mm']} mm). " + _ranking_sentence(adrc, pi))
     if adrc and piff:
-        out.append(f"The PI given the same velocity and current feedforward reaches "
-                   f"{piff['cartesian_max_error_mm']:.4f} mm: the gain over the paper's PI comes from the "
-                   f"feedforward; the Table 2 observers add little on the nominal circle.")
+        out.append(_feedforward_sentence(adrc, piff))
     if leso and adrc:
+        everyone = [r for r in (adrc, pi, piff, leso) if r]
+        best = min(everyone, key=lambda r: r["cartesian_max_error_mm"])
+        verdict = ("the best of the controllers compared here" if best is leso else
+                   f"against {_lbl(best['controller'])}'s {best['cartesian_max_error_mm']:.4f} mm, the best here")
         out.append(f"Linear observers (bandwidth-parameterised, exact discretisation) make the same ADRC "
-                   f"{leso['cartesian_max_error_mm']:.4f} mm, the best of all controllers here.")
+                   f"{leso['cartesian_max_error_mm']:.4f} mm, {verdict}.")
     rows = summary.get("robustness", [])
     if rows:
         worst = {}
@@ -308,3 +314,21 @@ def _findings(summary, plan) -> list[str]:
                    f"{rep['paper']['delta_printed_mm']} mm). Our simulated arm has no backlash, gear "
                    f"hysteresis or thermal drift, the usual sources of a real arm's spread.")
     return out
+
+
+def _ranking_sentence(adrc, pi) -> str:
+    r = pi["cartesian_max_error_mm"] / adrc["cartesian_max_error_mm"]
+    if r > 1.1:
+        return f"ADRC beats the paper's PI by a factor {r:.1f}: the paper's ranking holds."
+    if r < 0.9:
+        return f"The paper's PI beats the ADRC by a factor {1 / r:.1f}: the paper's ranking does not hold here."
+    return "ADRC and the paper's PI are within 10 % of each other: no ranking."
+
+
+def _feedforward_sentence(adrc, piff) -> str:
+    a, p = adrc["cartesian_max_error_mm"], piff["cartesian_max_error_mm"]
+    head = f"The PI given the ADRC's velocity and current feedforward reaches {p:.4f} mm against the ADRC's {a:.4f} mm"
+    if p <= 1.25 * a:
+        return (f"{head}: within 25 % or better, so on the nominal circle the gain over the paper's PI comes "
+                f"from the feedforward, not from the Table 2 observers.")
+    return f"{head}: the ADRC is {p / a:.1f} times better, its observers add accuracy beyond the feedforward."
