@@ -27,8 +27,10 @@ def _worker(s: Scenario) -> Run:
     return run_scenario(s)
 
 
-def execute(scens: list[Scenario], workers: int = 2, progress: bool = True) -> dict[str, Run]:
-    """Run scenarios (in ``workers`` processes); returns runs by scenario key."""
+def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_run=None) -> dict[str, Run]:
+    """Run scenarios (in ``workers`` processes); returns runs by scenario key.
+
+    ``on_run(runs)`` is called in this process after each run arrives (e.g. to draw figures)."""
     scens = P.unique(scens)
     bar = None
     if progress:
@@ -42,6 +44,8 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True) -> d
         if workers <= 1 or len(order) == 1:
             for s in order:
                 runs[s.key()] = run_scenario(s)
+                if on_run is not None:
+                    on_run(runs)
                 if bar:
                     bar.set_postfix_str(s.key())
                     bar.update()
@@ -54,6 +58,8 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True) -> d
                 for f in as_completed(futs):
                     s = futs[f]
                     runs[s.key()] = f.result()
+                    if on_run is not None:
+                        on_run(runs)
                     if bar:
                         bar.set_postfix_str(s.key())
                         bar.update()
@@ -144,13 +150,17 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
     _validate_config(controller_config)
     t0 = time.perf_counter()
     with _Staging(out) as st:
-        runs = execute(P.reproduce_scenarios(plan), workers=workers, progress=progress)
+        renderer = _Renderer(plan, st.tmp)
+        runs = execute(P.reproduce_scenarios(plan), workers=workers, progress=progress, on_run=renderer)
         t1 = time.perf_counter()
-        sections = render_all(runs, plan, st.tmp)
+        renderer(runs)
+        sections = renderer.sections
+        if renderer.jobs:  # a figure whose runs never came: a bug, not a user error
+            raise RuntimeError(f"figures not drawn: {[j[0] for j in renderer.jobs]}")
         t2 = time.perf_counter()
         summary = summary_json(runs, sections, plan)
         summary["wall_time_s"] = t2 - t0
-        summary["timings_s"] = {"simulate_and_measure": t1 - t0, "figures": t2 - t1,
+        summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
                                 "simulated_time": sum(float(r.result.time[-1]) for r in runs.values())}
         (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=_jd))
         (st.tmp / "summary.md").write_text(summary_markdown(summary, sections, plan))
@@ -160,26 +170,47 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
     return summary
 
 
+def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Scenario], object]]:
+    """``(section, scenarios it needs, render(runs) -> (figures, numbers))`` for every figure."""
+    sc = lambda name: P.scenarios(name, plan)
+    err = [plan.base(controller=c, plant=p) for p in ("paper", "rigid") for c in P.COMPARED]
+    return [
+        ("table3", sc("table3"), lambda rs: P.render_table3(rs[0])),
+        ("fig9", sc("fig9"), P.render_fig9),
+        ("fig10", sc("fig10"), lambda rs: P.render_path(rs[0], "fig10")),
+        ("fig11", sc("fig11"), lambda rs: P.render_path(rs[0], "fig11")),
+        ("fig12", sc("fig12"), P.render_fig12),
+        ("robustness", sc("robustness"), lambda rs: P.render_robustness(rs, plan)),
+        ("cartesian_error", err, lambda rs: (P.render_errors(
+            rs, f"Cartesian error along the circle, w = {plan.w_main:g} rad/s", "cartesian_error"), None)),
+    ]
+
+
+class _Renderer:
+    """Draws each figure as soon as all its runs are in, so drawing overlaps the simulations still
+    running in the workers (the 20-cycle repeatability run is much the longest)."""
+
+    def __init__(self, plan: P.Plan, folder: Path):
+        self.jobs = figure_jobs(plan)
+        self.folder = folder
+        self.sections: dict = {"files": []}
+
+    def __call__(self, runs: dict[str, Run]) -> None:
+        for job in list(self.jobs):
+            name, scens, render = job
+            if all(s.key() in runs for s in scens):
+                figs, numbers = render([runs[s.key()] for s in scens])
+                self.sections["files"] += _save_figs(figs, self.folder)
+                if numbers is not None:
+                    self.sections[name] = numbers
+                self.jobs.remove(job)
+
+
 def render_all(runs: dict[str, Run], plan: P.Plan, folder: Path) -> dict:
     """Figures of every experiment into ``folder``; returns their numbers by section."""
-    get = lambda s: runs[s.key()]
-    sec = {}
-    figs, sec["fig9"] = P.render_fig9([get(s) for s in P.scenarios("fig9", plan)])
-    files = _save_figs(figs, folder)
-    for name in ("fig10", "fig11"):
-        figs, sec[name] = P.render_path(get(P.scenarios(name, plan)[0]), name)
-        files += _save_figs(figs, folder)
-    figs, sec["fig12"] = P.render_fig12([get(s) for s in P.scenarios("fig12", plan)])
-    files += _save_figs(figs, folder)
-    figs, sec["table3"] = P.render_table3(get(P.scenarios("table3", plan)[0]))
-    files += _save_figs(figs, folder)
-    figs, sec["robustness"] = P.render_robustness([get(s) for s in P.scenarios("robustness", plan)], plan)
-    files += _save_figs(figs, folder)
-    err_runs = [get(plan.base(controller=c, plant=p)) for p in ("paper", "rigid") for c in P.COMPARED]
-    files += _save_figs(P.render_errors(err_runs, f"Cartesian error along the circle, w = {plan.w_main:g} rad/s",
-                                        "cartesian_error"), folder)
-    sec["files"] = files
-    return sec
+    r = _Renderer(plan, folder)
+    r(runs)
+    return r.sections
 
 
 def run_one(experiment: str, out, controller: str | None = None, w: float | None = None,
