@@ -121,3 +121,20 @@ def test_clamping_judges_saturation_before_the_low_pass_filter():
         assert np.abs(U).max() < 0.5 * 1e4 * FakeRobot(1, eta=ETA).drives.i_peak[0]  # never limited
         errs[mode] = ETA * ref.q[:, 0] - Q[:, 0]
     np.testing.assert_allclose(errs["clamp"], errs["none"], rtol=0, atol=1e-12)
+
+
+def test_position_integrator_does_not_wind_up_behind_the_velocity_feedforward_limit():
+    """With the reference speed added in the velocity task, u1 can hit its limit there; the
+    position integrator must stop, as it does when its own limit is hit."""
+    N = 4000
+    t = np.arange(N) * DT
+    speed = 40.0  # joint rad/s: eta * speed far above the velocity limit
+    q = np.where(t > 0.1, speed * (t - 0.1), 0.0)[:, None]
+    ref = JointReference(t=t, q=q, qd=np.where(t > 0.1, speed, 0.0)[:, None], qdd=np.zeros_like(q))
+    e0 = {}
+    for mode in ("clamp", "none"):
+        c = cfg(beta0=np.array([2000.0]), velocity_feedforward=True, anti_windup=mode)
+        ctrl = CascadePI(c, FakeRobot(1, eta=ETA), ref, DT)
+        run(ctrl, MotorPlant(1), N, DT)
+        e0[mode] = abs(ctrl.e0[0])
+    assert e0["clamp"] < 0.05 * e0["none"], e0

@@ -91,6 +91,9 @@ class CascadePI(ControllerBase):
         self.u1, self.u1_fb, self.u_acc, self.u_ff = (np.zeros(n) for _ in range(4))
         self.u = self.lim2.y
         self._t, self._p, self._raw = np.zeros(n), np.zeros(n), np.zeros(n)
+        # what the velocity task's clip of u1_fb + eta qd_ref cut off (vff "velocity"): the
+        # position integrator must see it too, or e0 winds up while u1 sits at its limit
+        self._v_excess = np.zeros(n)
         self._probes = {"x1": self.x1, "x2": self.x2, "e0": self.e0, "e2": self.e2,
                         "u1": self.u1, "u_acc": self.u_acc, "u_ff": self.u_ff, "u": self.u,
                         "q_m": self.q_m}
@@ -146,6 +149,8 @@ class CascadePI(ControllerBase):
         self.u1_fb[:] = self.lim1(raw)
         if self.vff_mode != "velocity":
             self.u1[:] = self.u1_fb
+        elif self.has_i1:
+            np.add(raw, self._v_excess, raw)   # the total excess over the limits of u1
         self._integrate(self.e0, self.e1, self._h1, raw, self.lim1.clipped, self.has_i1)
 
     def _velocity(self, k, t, y):
@@ -154,7 +159,11 @@ class CascadePI(ControllerBase):
         if self.vff_mode == "velocity":                  # u1 = sat(u1_fb + eta qd_ref(t_k))
             u1 = self.u1
             np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
+            if self.has_i1:
+                self._v_excess[:] = u1
             clip_into(u1, self._nv_max, self.v_max, u1)
+            if self.has_i1:
+                np.subtract(self._v_excess, u1, self._v_excess)
         np.subtract(self.u1, self.x2, self.e3)           # e3 = u1 - x2
         acc, tmp = self.u_acc, self._t
         self.law3(self.e3, acc)                          # beta3 fal(e3, 0.5, 1)
