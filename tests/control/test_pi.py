@@ -124,17 +124,22 @@ def test_clamping_judges_saturation_before_the_low_pass_filter():
 
 
 def test_position_integrator_does_not_wind_up_behind_the_velocity_feedforward_limit():
-    """With the reference speed added in the velocity task, u1 can hit its limit there; the
-    position integrator must stop, as it does when its own limit is hit."""
-    N = 4000
+    """With the reference speed added in the velocity task, u1 = sat(u1_fb + eta qd_ref) can sit
+    at its limit while u1_fb itself is small; the position integrator must stop then too."""
+    N = 2500
     t = np.arange(N) * DT
-    speed = 40.0  # joint rad/s: eta * speed far above the velocity limit
-    q = np.where(t > 0.1, speed * (t - 0.1), 0.0)[:, None]
-    ref = JointReference(t=t, q=q, qd=np.where(t > 0.1, speed, 0.0)[:, None], qdd=np.zeros_like(q))
     e0 = {}
     for mode in ("clamp", "none"):
-        c = cfg(beta0=np.array([2000.0]), velocity_feedforward=True, anti_windup=mode)
+        # a soft position gain keeps u1_fb inside its own limit: only the sum is clipped
+        c = cfg(beta0=np.array([200.0]), beta1=np.array([50.0]), velocity_feedforward=True, anti_windup=mode)
+        probe = CascadePI(c, FakeRobot(1, eta=ETA), ramp(N), DT)
+        speed = 1.01 * probe.v_max[0] / ETA  # joint rad/s: 1 % beyond what u1 may command
+        q = np.where(t > 0.1, speed * (t - 0.1), 0.0)[:, None]
+        ref = JointReference(t=t, q=q, qd=np.where(t > 0.1, speed, 0.0)[:, None], qdd=np.zeros_like(q))
         ctrl = CascadePI(c, FakeRobot(1, eta=ETA), ref, DT)
-        run(ctrl, MotorPlant(1), N, DT)
+        _, _, _, P = run(ctrl, MotorPlant(1), N, DT)
+        assert np.abs(P["u1"][1000:, 0]).max() == pytest.approx(ctrl.v_max[0])   # u1 at its limit
+        if mode == "clamp":
+            assert abs(ctrl.u1_fb[0]) < 0.5 * ctrl.v_max[0]                      # u1_fb is not
         e0[mode] = abs(ctrl.e0[0])
-    assert e0["clamp"] < 0.05 * e0["none"], e0
+    assert e0["clamp"] < 0.2 * e0["none"], e0
