@@ -40,15 +40,19 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
     runs: dict[str, Run] = {}
     # longest first, so the 20-cycle run does not start last
     order = sorted(scens, key=lambda s: -s.cycles / s.w)
+
+    def arrived(s: Scenario, run: Run) -> None:
+        runs[s.key()] = run
+        if on_run is not None:
+            on_run(runs)
+        if bar:
+            bar.set_postfix_str(s.key())
+            bar.update()
+
     try:
         if workers <= 1 or len(order) == 1:
             for s in order:
-                runs[s.key()] = run_scenario(s)
-                if on_run is not None:
-                    on_run(runs)
-                if bar:
-                    bar.set_postfix_str(s.key())
-                    bar.update()
+                arrived(s, run_scenario(s))
         else:
             import multiprocessing as mp
 
@@ -56,13 +60,7 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
                 futs = {pool.submit(_worker, s): s for s in order}
                 for f in as_completed(futs):
-                    s = futs[f]
-                    runs[s.key()] = f.result()
-                    if on_run is not None:
-                        on_run(runs)
-                    if bar:
-                        bar.set_postfix_str(s.key())
-                        bar.update()
+                    arrived(futs[f], f.result())
     finally:
         if bar:
             bar.close()
