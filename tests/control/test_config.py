@@ -62,6 +62,9 @@ def test_override_scalar_and_list(tmp_path):
     # b0 = zeta b: zeta = 0.45 makes the Table 2 loops oscillate on an exact motor
     ("[adrc]\nzeta = 0.45\n", "adrc.zeta", ">= 0.6"),
     ("[pi]\nzeta = 1e-320\n", "pi.zeta", ">= 0.6"),
+    # PI integral gains: the sampled PI loop has the first-order ESO's rule (h^2 beta_i < h beta_p)
+    ("[pi]\nbeta0 = 1e7\n", "pi.beta0", "stable sampled PI"),
+    ("[pi]\nbeta2 = 1e9\n", "pi.beta2", "stable sampled PI"),
     # a misspelt key in another table of the same file is not ignored
     ("[adrc]\nbeta01 = 500.0\n[pi]\nbta1 = 400.0\n", "pi.bta1", "known key"),
 ])
@@ -73,6 +76,12 @@ def test_bad_values_refused_with_clear_message(tmp_path, text, key, words):
     msg = str(ei.value)
     assert str(f) in msg and key in msg and words in msg, msg
     assert ei.value.key == key
+
+
+def test_fair_pi_integral_gains_of_the_docs_are_accepted(tmp_path):
+    # docs/controllers.md's recommended integral gains (zero a decade below each bandwidth)
+    cfg = load_controller_config(write(tmp_path, "[pi]\nbeta0 = 16000\nbeta2 = 1.6e6\n"), "pi")
+    assert cfg.beta0[0] == 16000 and cfg.beta2[0] == 1.6e6
 
 
 def test_tick_must_be_positive():

@@ -365,6 +365,26 @@ def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
                           f"delta^(alpha-1)); lower the gains")
 
 
+def _check_pi_integral(file, key, beta_i, beta_p, cfg, h, hname):
+    """A PI loop on an integrator, e' = -beta_p e - beta_i int(e), has the characteristic
+    polynomial of a first-order ESO (s^2 + beta_p s + beta_i): the same Euler rule applies, on
+    the joints that have an integral term (slopes in the linear zone of fal)."""
+    on = np.asarray(beta_i) > 0
+    if not np.any(on):
+        return
+    M = euler_error_matrix(h, [np.asarray(beta_p)[on], np.asarray(beta_i)[on]],
+                           [np.asarray(cfg.prop_alpha)[on], np.asarray(cfg.int_alpha)[on]],
+                           [np.asarray(cfg.fal_delta)[on]] * 2)
+    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    if np.any(rho >= 1.0):
+        j = int(np.flatnonzero(on)[np.argmax(rho >= 1.0)]) + 1
+        raise ConfigError(file, key, np.asarray(beta_i).tolist(),
+                          f"a stable sampled PI at {hname} = {h:g} s: with the proportional gain, "
+                          f"the spectral radius is {rho.max():.3f} >= 1 on joint {j} (need "
+                          f"h^2 beta_i < h beta_p, h beta_p - h^2 beta_i < 2, 4 - 2 h beta_p + "
+                          f"h^2 beta_i > 0 in the linear zone of fal); lower it")
+
+
 def _check_stability(cfg, file, kind):
     if kind in ("adrc", "pi"):
         if abs(cfg.h0 - cfg.h2) > 1e-12:
@@ -411,6 +431,8 @@ def _check_stability(cfg, file, kind):
                    _slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta), "h1")
         _check_law(file, "pi.beta3", cfg.beta3, cfg.h2,
                    _slope(cfg.beta3, cfg.prop_alpha, cfg.fal_delta), "h2")
+        _check_pi_integral(file, "pi.beta0", cfg.beta0, cfg.beta1, cfg, cfg.h1, "h1")
+        _check_pi_integral(file, "pi.beta2", cfg.beta2, cfg.beta3, cfg, cfg.h2, "h2")
     else:
         h = cfg.h
         if cfg.eso == "nonlinear":
