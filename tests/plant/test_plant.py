@@ -171,7 +171,7 @@ def test_elastic_without_stiffness_is_refused(robot):
 
 
 def test_compiled_friction_equals_the_robot_friction_law(robot):
-    from adrcarm.plant import _kernels as K
+    from adrcarm.robot import _friction as K
 
     eta = robot.drives.eta
     table = K.friction_table(robot.friction_joint, robot.friction_motor, eta)

@@ -3,36 +3,16 @@
 A substep of the plant is a handful of element-wise formulas over six joints; written with NumPy
 each formula is a separate call whose fixed overhead (about 0.5 us) dwarfs the arithmetic, so a
 substep cost ~30 NumPy calls. Numba compiles the same formulas into one call before and one after
-the ABA. The formulas are those of :mod:`adrcarm.plant.plant` (module docstring) and of
-:class:`adrcarm.robot.Friction`; tests check both against the robot's own functions.
+the ABA. The formulas are those of :mod:`adrcarm.plant.plant` (module docstring); the friction
+law is the robot's own compiled one (:mod:`adrcarm.robot._friction`); tests check both against
+the robot's functions.
 """
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 from numba import njit
 
-
-@njit(cache=True, inline="always")
-def stribeck(v, Fc, ds, inv_vs, inv_eps, Fv):
-    """Friction ``[Fc + ds exp(-(v/vs)^2)] tanh(v/eps) + Fv v`` and its derivative in ``v``."""
-    x = v * inv_vs
-    dse = ds * math.exp(-x * x)
-    th = math.tanh(v * inv_eps)
-    level = Fc + dse
-    F = level * th + Fv * v
-    D = -2.0 * inv_vs * x * dse * th + level * (1.0 - th * th) * inv_eps + Fv
-    return F, D
-
-
-@njit(cache=True)
-def friction_pair(v, fr, out_F, out_D):
-    """Stacked friction: ``fr`` is (5, 2n) = Fc, ds, inv_vs, inv_eps, Fv for [joint, motor]; the
-    joint law is evaluated at ``v[:n]`` and the motor law at ``v[n:]``."""
-    for j in range(v.size):
-        out_F[j], out_D[j] = stribeck(v[j], fr[0, j], fr[1, j], fr[2, j], fr[3, j], fr[4, j])
+from ..robot._friction import stribeck
 
 
 @njit(cache=True)
@@ -101,16 +81,3 @@ def elastic_post(a, h, hC, r_m, P_m, q, v, theta, w, i, i_c, decay):
         q[j] += h * v[j]
         theta[j] += h * w[j]
         i[j] = i_c[j] + (i[j] - i_c[j]) * decay[j]
-
-
-def friction_table(fj, fm, eta) -> np.ndarray:
-    """The (5, 2n) parameter table of ``friction_pair``: joint law, then the motor law carried to
-    the joint side (``eta F_m(eta v)``: levels x eta, viscous x eta^2, speeds / eta)."""
-    n = len(eta)
-    b = lambda x: np.broadcast_to(np.asarray(x, float), (n,))
-    Fc = np.concatenate([b(fj.coulomb), eta * b(fm.coulomb)])
-    ds = np.concatenate([b(fj.static) - b(fj.coulomb), eta * (b(fm.static) - b(fm.coulomb))])
-    inv_vs = np.concatenate([1.0 / b(fj.stribeck_velocity), eta / b(fm.stribeck_velocity)])
-    inv_eps = np.concatenate([1.0 / b(fj.smoothing_velocity), eta / b(fm.smoothing_velocity)])
-    Fv = np.concatenate([b(fj.viscous), eta * eta * b(fm.viscous)])
-    return np.ascontiguousarray(np.vstack([Fc, ds, inv_vs, inv_eps, Fv]))

@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from ..robot._friction import friction_table
 from . import _kernels as _k
 
 LoadFunction = Callable[[float], np.ndarray]
@@ -167,12 +168,10 @@ class Plant:
         self.K = np.where(finite, K, 0.0)
         self.D_g = _per_joint(dr.gear_damping, n, "gear_damping") if self.elastic else np.zeros(n)
 
-        self.friction_joint = robot.friction_joint if config.friction else None
-        self.friction_motor = robot.friction_motor if config.friction else None
         if config.joint_friction_side not in ("gear", "link"):
             raise ConfigError("plant", "joint_friction_side", config.joint_friction_side, '"gear" or "link"')
         self._friction_on_link = config.joint_friction_side == "link"
-        self._fr = _k.friction_table(robot.friction_joint, robot.friction_motor, self.eta)
+        self._fr = friction_table(robot.friction_joint, robot.friction_motor, self.eta)
         self._has_friction = bool(config.friction)
 
         sens = config.sensors

@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from ..errors import ConfigError
 from .description import Drives, Friction, KinematicDescription, Payload, frozen_array
+from ._friction import friction_pair, friction_table
 from .model import add_payload
 
 __all__ = ["Robot"]
@@ -110,15 +111,11 @@ class Robot:
         self._model_arm = pin.Model(self.model)
         self._model_arm.armature = self._armature.copy()
         self._data_arm = self._model_arm.createData()
-        # joint + reflected motor friction evaluated in one vectorised pass over 2n entries
-        fj, fm, eta = friction_joint, friction_motor, self._eta
-        self._f_scale = np.concatenate([np.ones(self.n), eta])  # v = scale*qd, tau += scale*F
-        self._f_fc = np.concatenate([fj.coulomb, fm.coulomb])
-        self._f_ds = np.concatenate([fj.static - fj.coulomb, fm.static - fm.coulomb])
-        self._f_ivs = np.concatenate([1.0 / fj.stribeck_velocity, 1.0 / fm.stribeck_velocity])
-        self._f_ieps = np.concatenate([np.full(self.n, 1.0 / fj.smoothing_velocity),
-                                       np.full(self.n, 1.0 / fm.smoothing_velocity)])
-        self._f_fv = np.concatenate([fj.viscous, fm.viscous])
+        # joint + reflected motor friction: one compiled pass over 2n entries (robot/_friction.py)
+        self._fr_table = friction_table(friction_joint, friction_motor, self._eta)
+        self._fr_v = np.empty(2 * self.n)
+        self._fr_F = np.empty(2 * self.n)
+        self._fr_D = np.empty(2 * self.n)
         self.flange_frame_id = int(self.model.getFrameId("flange")) if \
             self.model.existFrame("flange") else self.tool_frame_id
 
@@ -229,25 +226,22 @@ class Robot:
         return pin.rnea(self.model, self.data, q, np.asarray(qd, dtype=float), self._zero) - \
             pin.computeGeneralizedGravity(self.model, self.data, q)
 
+    def _friction_pair(self, qd):
+        n, v = self.n, self._fr_v
+        v[:n] = qd
+        v[n:] = qd
+        friction_pair(v, self._fr_table, self._fr_F, self._fr_D)
+        return self._fr_F, self._fr_D
+
     def friction(self, qd) -> np.ndarray:
         """Total friction at the joint ``F_joint(qd) + eta F_motor(eta qd)`` [N m], ``(n,)``."""
-        n = self.n
-        v = np.tile(np.asarray(qd, dtype=float), 2)
-        v *= self._f_scale
-        x = v * self._f_ivs
-        f = np.exp(-x * x)
-        f *= self._f_ds
-        f += self._f_fc
-        f *= np.tanh(v * self._f_ieps)
-        f += self._f_fv * v
-        f *= self._f_scale
-        return f[:n] + f[n:]
+        F, _ = self._friction_pair(qd)
+        return F[: self.n] + F[self.n:]
 
     def friction_derivative(self, qd) -> np.ndarray:
         """``d friction / d qd`` [N m s/rad], ``(n,)``."""
-        qd = np.asarray(qd, dtype=float)
-        return self.friction_joint.derivative(qd) + self._eta**2 * self.friction_motor.derivative(
-            self._eta * qd)
+        _, D = self._friction_pair(qd)
+        return D[: self.n] + D[self.n:]
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """Joint torque [N m] for ``(q, qd, qdd)``.
