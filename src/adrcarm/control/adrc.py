@@ -140,9 +140,6 @@ class CascadeADRC(ControllerBase):
         self._zr2 = (self.eso2.z[0], self.eso2.z[1])
 
     # --- Controller protocol -------------------------------------------------------------
-    def tasks(self) -> list[Task]:
-        return list(self._tasks)
-
     def reset(self, y_motor0) -> None:
         """Start at rest at the encoder value ``y_motor0``: ESO1 at ``(y0, 0)``, ESO2 at ``(0, 0)``,
         ``u1 = 0``, ``u = u_ff[0]``."""
@@ -158,14 +155,6 @@ class CascadeADRC(ControllerBase):
         self.u_ff[:] = self.u_ff_table[0]
         self.lim2.reset(self.u_ff)
         self.lim2.saturated[:] = False
-
-    @property
-    def command(self) -> np.ndarray:
-        """Current command [A] ``(n,)`` (held by the simulator until the next velocity sample)."""
-        return self.u
-
-    def probes(self) -> dict[str, np.ndarray]:
-        return self._probes
 
     # --- loops -----------------------------------------------------------------------------
     def _position(self, k, t, y):
@@ -289,10 +278,8 @@ class SecondOrderADRC(ControllerBase):
         self._t = np.zeros(n)
         self._probes = {"z1": self.z1, "z2": self.z2, "z3": self.z3, "u_ff": self.u_ff, "u": self.u,
                         "q_m": self.q_m}
+        self._tasks = [Task("position", c.h, self._update)]
         self._zr = tuple(self.eso.z[i] for i in range(3))
-
-    def tasks(self) -> list[Task]:
-        return [Task("position", self.config.h, self._update)]
 
     def reset(self, y_motor0) -> None:
         self._reset_common(y_motor0)
@@ -303,13 +290,6 @@ class SecondOrderADRC(ControllerBase):
         self.z1[:] = y0
         self.u_ff[:] = self.u_ff_table[0]
         self.lim.reset(self.u_ff)
-
-    @property
-    def command(self) -> np.ndarray:
-        return self.u
-
-    def probes(self) -> dict[str, np.ndarray]:
-        return self._probes
 
     def _update(self, k, t, y):
         kr = self._position_inputs(k, y)

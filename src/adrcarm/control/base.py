@@ -34,6 +34,19 @@ class ControllerBase:
     first in that tick; every task of the tick then sees the same values.
     """
 
+    # --- Controller protocol: a subclass sets self._tasks, self.u (the held command, a view of
+    # its output limiter) and self._probes (views of preallocated arrays) -----------------------
+    def tasks(self) -> list:
+        return list(self._tasks)
+
+    @property
+    def command(self) -> np.ndarray:
+        """Current command [A] ``(n,)``, held by the simulator until the next update."""
+        return self.u
+
+    def probes(self) -> dict[str, np.ndarray]:
+        return self._probes
+
     def _setup_common(self, config, robot, reference, tick, u_ff, period_fast, with_velocity=True):
         if reference.n != config.n:
             raise ConfigError("reference", "q", reference.q.shape, f"(N, {config.n}) references")

@@ -99,9 +99,6 @@ class CascadePI(ControllerBase):
                         "q_m": self.q_m}
         self._tasks = [Task("position", c.h1, self._position), Task("velocity", c.h2, self._velocity)]
 
-    def tasks(self) -> list[Task]:
-        return list(self._tasks)
-
     def reset(self, y_motor0) -> None:
         """Start at rest at ``y_motor0``: integrators zero, ``u1 = 0``, current = ``u_ff[0]``."""
         self._reset_common(y_motor0)
@@ -110,13 +107,6 @@ class CascadePI(ControllerBase):
         self.lim1.reset(np.zeros(self.n))
         self.u_ff[:] = self.u_ff_table[0] if self.ff_on else 0.0
         self.lim2.reset(self.u_ff)
-
-    @property
-    def command(self) -> np.ndarray:
-        return self.u
-
-    def probes(self) -> dict[str, np.ndarray]:
-        return self._probes
 
     def _integrate(self, e_int, e, h, raw, sat, has):
         """Advance an integrator after the output ``raw`` was limited to ``sat``."""
