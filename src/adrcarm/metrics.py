@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 __all__ = [
     "CartesianError", "ContourError", "JointError", "Repeatability", "TABLE3", "Table3",
     "Transient", "cartesian_error", "cartesian_error_points", "contour_error",
-    "encoder_points", "joint_error", "polyline_distance", "repeatability", "startup_transient",
+    "encoder_points", "joint_error", "tool_points", "polyline_distance", "repeatability", "startup_transient",
 ]
 
 
@@ -109,7 +109,12 @@ def encoder_points(robot, y_motor, eta=None, stride: int = 1) -> np.ndarray:
     """
     y = np.atleast_2d(np.asarray(y_motor, dtype=float))[::stride]
     eta = np.asarray(robot.drives.eta if eta is None else eta, dtype=float)
-    q = y / eta
+    return tool_points(robot, y / eta)
+
+
+def tool_points(robot, q, stride: int = 1) -> np.ndarray:
+    """Tool points [m] of joint angles ``q`` (N, n) through ``robot.fk``: (ceil(N / stride), 3)."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))[::stride]
     return np.array([robot.fk(qk)[:3, 3] for qk in q])
 
 

@@ -7,7 +7,7 @@ a small dictionary of numbers for ``summary.json`` / ``summary.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -247,7 +247,3 @@ def _label_kind(kind: str) -> str:
 
 def _label(run: Run) -> str:
     return _label_kind(run.scenario.controller)
-
-
-def with_plan_config(s: Scenario, plan: Plan) -> Scenario:
-    return replace(s, controller_config=plan.controller_config)

@@ -14,10 +14,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import AdrcarmError, ConfigError
 from ..sim import SimResult
+from ..sim.result import json_default
 from . import paper as P
 from .report import summary_json, summary_markdown
 from .scenario import Run, Scenario, run_scenario
@@ -160,9 +160,8 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
         summary["wall_time_s"] = t2 - t0
         summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
                                 "simulated_time": sum(float(r.result.time[-1]) for r in runs.values())}
-        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=_jd))
+        _write_json(st.tmp, summary, runs, plan)
         (st.tmp / "summary.md").write_text(summary_markdown(summary, sections, plan))
-        (st.tmp / "config.json").write_text(json.dumps(_resolved_config(runs, plan), indent=2, default=_jd))
         _save_runs(runs, st.tmp)
         st.commit()
     return summary
@@ -204,13 +203,6 @@ class _Renderer:
                 self.jobs.remove(job)
 
 
-def render_all(runs: dict[str, Run], plan: P.Plan, folder: Path) -> dict:
-    """Figures of every experiment into ``folder``; returns their numbers by section."""
-    r = _Renderer(plan, folder)
-    r(runs)
-    return r.sections
-
-
 def run_one(experiment: str, out, controller: str | None = None, w: float | None = None,
             plant: str | None = None, controller_config: str | None = None, quick: bool = False,
             workers: int = 2, progress: bool = True, csv: bool = True) -> dict:
@@ -238,8 +230,7 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
         files = _save_figs(figs, st.tmp)
         summary = {"experiment": experiment, "numbers": nums, "files": files,
                    "runs": [r.metrics for r in lst]}
-        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=_jd))
-        (st.tmp / "config.json").write_text(json.dumps(_resolved_config(runs, plan), indent=2, default=_jd))
+        _write_json(st.tmp, summary, runs, plan)
         _save_runs(runs, st.tmp, csv=csv)
         st.commit()
     return summary
@@ -257,14 +248,9 @@ def _validate_config(path):
         load_controller_config(path, kind)
 
 
-def _jd(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, float) and not np.isfinite(o):
-        return None
-    return str(o)
+def _write_json(folder: Path, summary: dict, runs: dict[str, Run], plan: P.Plan) -> None:
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+    (folder / "config.json").write_text(json.dumps(_resolved_config(runs, plan), indent=2, default=json_default))
 
 
-__all__ = ["AdrcarmError", "execute", "render_all", "reproduce", "run_one"]
+__all__ = ["AdrcarmError", "execute", "reproduce", "run_one"]

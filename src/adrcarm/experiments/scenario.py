@@ -251,8 +251,8 @@ def measure(run: Run, cart, ref) -> dict:
     q_ref = ref.q[np.minimum(idx, len(ref) - 1)]
     je = M.joint_error(q_meas, q_ref)
     x_ref = ref.x[np.minimum(idx, len(ref) - 1)]
-    x_meas = np.array([robot.fk(q)[:3, 3] for q in q_meas])
-    x_link = np.array([robot.fk(q)[:3, 3] for q in res["q"]])
+    x_meas = M.tool_points(robot, q_meas)     # as the paper: encoders through FK
+    x_link = M.tool_points(robot, res["q"])   # the true tool point (gear deflection included)
     ce = M.cartesian_error_points(x_meas, x_ref)
     le = M.cartesian_error_points(x_link, x_ref)
     circle = Circle.through(PAPER_A, PAPER_B, PAPER_C)

@@ -61,8 +61,8 @@ class SimResult:
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {f"signal/{k}": v for k, v in self.signals.items()}
         arrays["time"] = self.time
-        arrays["config_json"] = np.array(json.dumps(self.config, default=_json_default))
-        arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
+        arrays["config_json"] = np.array(json.dumps(self.config, default=json_default))
+        arrays["meta_json"] = np.array(json.dumps(self.meta, default=json_default))
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.part")
         os.close(fd)
         try:
@@ -111,7 +111,8 @@ class SimResult:
         return path
 
 
-def _json_default(obj):
+def json_default(obj):
+    """``json.dumps(default=...)`` for NumPy arrays and scalars and paths (anything else: str)."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer)):

@@ -15,7 +15,6 @@ Controllers never run inside the integrator.
 
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass
 from typing import Callable
