@@ -88,12 +88,11 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
     rec = opt.record_every
     n_rec = (N - 1) // rec + 1
     probes = controller.probes()
-    store = {name: np.empty((n_rec, n)) for name in ("q_ref", "qd_ref", *PLANT_SIGNALS)}
+    store = {name: np.empty((n_rec, n)) for name in PLANT_SIGNALS}
     store.update({f"ctrl.{k}": np.empty((n_rec, np.size(v))) for k, v in probes.items()})
     probe_store = [(k, store[f"ctrl.{k}"]) for k in probes]
-    t_rec = np.empty(n_rec)
+    s_q, s_qd, s_qm, s_qdm, s_y, s_icmd, s_i, s_tl = (store[k] for k in PLANT_SIGNALS)
 
-    q_ref, qd_ref = reference.q, reference.qd
     N_ref = len(reference)
     speed_limit = np.ascontiguousarray(opt.max_speed_factor * np.asarray(getattr(plant.robot, "qd_max", np.full(n, 10.0)), dtype=float))
     t_wall = _time.perf_counter()
@@ -107,18 +106,14 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
                 update(k, t, y)
         i_cmd = np.array(controller.command, dtype=float)     # 3 hold
         if k % rec == 0:                                      # record the state at t_k
-            kr = min(k, N_ref - 1)
-            t_rec[r] = t
-            store["q_ref"][r] = q_ref[kr]
-            store["qd_ref"][r] = qd_ref[kr]
-            store["q"][r] = plant.q
-            store["qd"][r] = plant.qd
-            store["q_motor"][r] = plant.eta * plant.theta
-            store["qd_motor"][r] = plant.eta * plant.thetad
-            store["y_motor"][r] = y
-            store["i_cmd"][r] = i_cmd
-            store["i"][r] = plant.i
-            store["tau_load"][r] = plant.tau_load
+            s_q[r] = plant.q
+            s_qd[r] = plant.qd
+            s_qm[r] = plant.theta
+            s_qdm[r] = plant.thetad
+            s_y[r] = y
+            s_icmd[r] = i_cmd
+            s_i[r] = plant.i
+            s_tl[r] = plant.tau_load
             probes = controller.probes()  # asked every time: a controller may rebind its arrays
             for name, dst in probe_store:
                 dst[r] = probes[name]
@@ -132,6 +127,12 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
     if progress is not None:
         progress(1.0)
     wall = _time.perf_counter() - t_wall
+    # what follows from the recorded ticks alone is filled in after the loop
+    ticks = np.arange(r) * rec
+    s_qm[:r] *= plant.eta                                     # motor side: eta theta
+    s_qdm[:r] *= plant.eta
+    kr = np.minimum(ticks, N_ref - 1)
+    store = {"q_ref": reference.q[kr], "qd_ref": reference.qd[kr], **store}
     cfg = {"simulator": {"dt": dt, "duration": T, "record_every": rec,
                          "tasks": [{"name": tk.name, "period": tk.period} for tk in tasks]},
            "plant": plant.resolved_config(),
@@ -139,7 +140,7 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
                      "eta": np.asarray(plant.eta).tolist()}}
     if config:
         cfg.update(config)
-    return SimResult(time=t_rec[:r], signals={k: v[:r] for k, v in store.items()}, config=cfg,
+    return SimResult(time=ticks * dt, signals={k: v[:r] for k, v in store.items()}, config=cfg,
                      meta={"wall_time_s": wall, "ticks": N, "real_time_factor": T / wall if wall > 0 else None})
 
 
