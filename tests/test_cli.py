@@ -31,11 +31,10 @@ def test_help_says_what_each_command_does():
     (["reproduce", "--out", "x", "--workers", "0"], "--workers"),
 ])
 def test_bad_command_lines_stop_with_one_message(args, needle, tmp_path, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(args)
-    assert exc.value.code == 2
+    assert main(args) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1, err
 
 
 def test_bad_config_key_names_file_key_and_fix(tmp_path, capsys):

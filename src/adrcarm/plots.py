@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -144,32 +143,37 @@ def _no_data(ax, text: str = "no finite data") -> None:
 # saving
 # --------------------------------------------------------------------------------------------
 
+#: What makes saved figures byte-stable run to run: a fixed seed for the ids matplotlib puts in an
+#: SVG (``svg.hashsalt``; otherwise random per run) and no creation date in the metadata.
+_STABLE_RC = {"svg.hashsalt": "adrcarm", "svg.fonttype": "path"}
+_SAVE = (("png", {"dpi": 150, "metadata": {"Software": None}}),
+         ("svg", {"metadata": {"Date": None, "Creator": None}}))
+
+
 def save_figure(fig: Figure, path_stem: str | os.PathLike) -> list[Path]:
     """Write ``<path_stem>.png`` (150 dpi) and ``<path_stem>.svg``; return both paths.
 
     Each file is written to a temporary name in the target directory and then moved into place
-    with ``os.replace`` (so a reader never sees a half-written file). The directory is created.
-    A trailing ``.png``/``.svg`` on ``path_stem`` is ignored. Nothing is closed.
+    with ``os.replace`` (so a reader never sees a half-written file), with the user's umask. The
+    directory is created. A trailing ``.png``/``.svg`` on ``path_stem`` is ignored. Nothing is
+    closed. The bytes depend on the figure alone: the same figure saved twice, in one process or
+    two, gives identical files (no date, no matplotlib version, fixed SVG ids).
     """
+    from matplotlib import rc_context
+
+    from ._files import atomic_write
+
     stem = Path(path_stem)
     if stem.suffix.lower() in (".png", ".svg"):
         stem = stem.with_suffix("")
     stem.parent.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    for fmt, kwargs in (("png", {"dpi": 150}), ("svg", {})):
-        final = Path(f"{stem}.{fmt}")
-        fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
+    with rc_context(_STABLE_RC):
+        for fmt, kwargs in _SAVE:
+            final = Path(f"{stem}.{fmt}")
+            with atomic_write(final, "wb") as fh:
                 fig.savefig(fh, format=fmt, facecolor="white", **kwargs)
-            os.replace(tmp, final)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        written.append(final)
+            written.append(final)
     return written
 
 

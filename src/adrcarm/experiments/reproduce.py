@@ -1,20 +1,18 @@
 """``adrcarm reproduce`` and ``adrcarm run``: execute scenarios, write figures, data and summaries.
 
-Output is built in a temporary folder beside ``out`` and moved in only when everything
-succeeded, so a failed or interrupted run leaves nothing half-written in ``out``.
+Output is built in a staging folder inside ``out`` (locked against a second run) and moved in only
+when everything succeeded, replacing the previous run's files; a failed or interrupted run leaves
+``out`` as it was (:mod:`adrcarm._outdir`).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-
+from .._outdir import OutputFolder
+from .._process import map_unordered
 from ..errors import AdrcarmError, ConfigError
 from ..sim import SimResult
 from ..sim.result import json_default
@@ -23,14 +21,11 @@ from .report import summary_json, summary_markdown
 from .scenario import Run, Scenario, run_scenario
 
 
-def _worker(s: Scenario) -> Run:
-    return run_scenario(s)
-
-
 def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_run=None) -> dict[str, Run]:
     """Run scenarios (in ``workers`` processes); returns runs by scenario key.
 
-    ``on_run(runs)`` is called in this process after each run arrives (e.g. to draw figures)."""
+    ``on_run(runs)`` is called in this process after each run arrives (e.g. to draw figures).
+    Ctrl-C, SIGTERM or a failed run stops the other workers at once (:mod:`adrcarm._process`)."""
     scens = P.unique(scens)
     bar = None
     if progress:
@@ -54,52 +49,15 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
             for s in order:
                 arrived(s, run_scenario(s))
         else:
-            import multiprocessing as mp
-
-            ctx = mp.get_context("fork") if hasattr(os, "fork") else mp.get_context()
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futs = {pool.submit(_worker, s): s for s in order}
-                for f in as_completed(futs):
-                    arrived(futs[f], f.result())
+            map_unordered(run_scenario, order, workers, arrived)
     finally:
         if bar:
             bar.close()
     return runs
 
 
-class _Staging:
-    """A temporary folder beside ``out``; ``commit()`` moves its files into ``out``."""
-
-    def __init__(self, out: Path):
-        self.out = Path(out)
-        if self.out.exists() and not self.out.is_dir():
-            raise ConfigError(None, "--out", str(out), "a folder (this path is a file)")
-        parent = self.out.resolve().parent
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-            self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=parent))
-        except OSError as exc:
-            raise ConfigError(None, "--out", str(out), f"a folder adrcarm can write ({exc.strerror})") from None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            shutil.rmtree(self.tmp, ignore_errors=True)
-        return False
-
-    def commit(self) -> list[Path]:
-        self.out.mkdir(parents=True, exist_ok=True)
-        moved = []
-        for src in sorted(self.tmp.rglob("*")):
-            if src.is_file():
-                dst = self.out / src.relative_to(self.tmp)
-                dst.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(src, dst)
-                moved.append(dst)
-        shutil.rmtree(self.tmp, ignore_errors=True)
-        return moved
+#: the output folder: checked before any work, locked, built in a staging folder, replaced whole
+_Staging = OutputFolder
 
 
 def _save_figs(figs: dict, folder: Path) -> list[str]:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
 from ..errors import ConfigError
 
 
@@ -63,15 +62,8 @@ class SimResult:
         arrays["time"] = self.time
         arrays["config_json"] = np.array(json.dumps(self.config, default=json_default))
         arrays["meta_json"] = np.array(json.dumps(self.meta, default=json_default))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.part")
-        os.close(fd)
-        try:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        with atomic_write(path, "wb") as fh:  # the user's umask, not mkstemp's 0600
+            np.savez_compressed(fh, **arrays)
         return path
 
     @classmethod
@@ -102,12 +94,10 @@ class SimResult:
             header += [f"{name}[{j + 1}]" for j in range(a.shape[1])]
             cols.append(a)
         table = np.hstack(cols)
-        tmp = path.with_suffix(path.suffix + ".part")
-        with open(tmp, "w", newline="") as fh:
+        with atomic_write(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(header)
             w.writerows(table.tolist())
-        os.replace(tmp, path)
         return path
 
 
