@@ -156,8 +156,9 @@ def save_figure(fig: Figure, path_stem: str | os.PathLike) -> list[Path]:
     Each file is written to a temporary name in the target directory and then moved into place
     with ``os.replace`` (so a reader never sees a half-written file), with the user's umask. The
     directory is created. A trailing ``.png``/``.svg`` on ``path_stem`` is ignored. Nothing is
-    closed. The bytes depend on the figure alone: the same figure saved twice, in one process or
-    two, gives identical files (no date, no matplotlib version, fixed SVG ids).
+    closed, but the figure's layout is fixed at the first save (constrained layout would move the
+    axes a little at each draw). The bytes depend on the figure alone: the same figure saved twice,
+    in one process or two, gives identical files (no date, no matplotlib version, fixed SVG ids).
     """
     from matplotlib import rc_context
 
@@ -169,6 +170,12 @@ def save_figure(fig: Figure, path_stem: str | os.PathLike) -> list[Path]:
     stem.parent.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     with rc_context(_STABLE_RC):
+        if fig.get_layout_engine() is not None and not getattr(fig, "_adrcarm_layout_fixed", False):
+            # constrained layout moves the axes a little at every draw: lay out once, then keep
+            # those positions so the PNG, the SVG and any later save show the same layout
+            fig.draw_without_rendering()
+            fig.set_layout_engine("none")
+            fig._adrcarm_layout_fixed = True
         for fmt, kwargs in _SAVE:
             final = Path(f"{stem}.{fmt}")
             with atomic_write(final, "wb") as fh:
@@ -291,96 +298,237 @@ def auto_magnification(ref_xyz_mm, xyz_list, target_fraction: float = 0.15) -> f
     return float(best)
 
 
+def circle_errors(ref_xyz_mm, xyz_mm) -> dict | None:
+    """The end-point error on a circular path, split where it lives; ``None`` if not a circle.
+
+    The circle (centre ``c``, unit normal ``n``, radius ``R``) is fitted to the moving samples
+    of the reference (a plane by SVD, then an algebraic least-squares circle in it). With ``u``
+    pointing from ``c`` to the first moving reference point and ``v = n x u`` the direction of
+    travel, each sample gives: ``angle_deg`` the reference's path angle from that start point
+    (0-360, NaN while the reference stands still and at each wrap); ``radial_mm`` the actual
+    point's distance from the axis minus the reference's (> 0: outside the circle); ``axial_mm``
+    ``(p - p_ref) . n`` (out of the plane); ``along_mm`` ``R`` times the angle the actual point
+    is ahead of the reference (< 0: lagging). A fit whose points leave the circle or the plane by
+    more than 2 % of ``R`` returns ``None``.
+    """
+    ref = np.asarray(ref_xyz_mm, dtype=float)
+    act = np.asarray(xyz_mm, dtype=float)
+    if ref.shape != act.shape or ref.ndim != 2 or ref.shape[1] != 3 or len(ref) < 10:
+        return None
+    fin = np.all(np.isfinite(ref), axis=1)
+    step = np.zeros(len(ref))
+    step[1:] = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+    extent = float(np.max(np.ptp(ref[fin], axis=0))) if fin.sum() > 1 else 0.0
+    if not extent > 0:
+        return None
+    moving = fin & ((step > 1e-9 * extent) | (np.roll(step, -1) > 1e-9 * extent))
+    moving &= np.isfinite(step) & np.isfinite(np.roll(step, -1))
+    pts = ref[moving]
+    if len(pts) < 10:
+        return None
+    c0 = pts.mean(axis=0)
+    _, s, vt = np.linalg.svd(pts - c0, full_matrices=False)
+    e1, e2, n = vt
+    xy = np.column_stack([(pts - c0) @ e1, (pts - c0) @ e2])
+    A = np.column_stack([2 * xy, np.ones(len(xy))])
+    (a, b, cc), *_ = np.linalg.lstsq(A, (xy ** 2).sum(axis=1), rcond=None)
+    R = math.sqrt(max(cc + a * a + b * b, 0.0))
+    if not R > 0:
+        return None
+    centre = c0 + a * e1 + b * e2
+    rad = np.linalg.norm(xy - [a, b], axis=1)
+    out_of_plane = np.abs((pts - c0) @ n)
+    if np.max(np.abs(rad - R)) > 0.02 * R or np.max(out_of_plane) > 0.02 * R:
+        return None
+    first = pts[0] - centre
+    u = first - (first @ n) * n
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    ahead = pts[min(len(pts) - 1, max(1, len(pts) // 20))] - centre
+    if ahead @ v < 0:  # travel the other way round: flip the normal so v points along the path
+        n, v = -n, -v
+
+    def polar(p):
+        d = p - centre
+        x, y = d @ u, d @ v
+        return np.hypot(x, y), np.arctan2(y, x), d @ n
+
+    r_ref, th_ref, z_ref = polar(ref)
+    r_act, th_act, z_act = polar(act)
+    th = np.full(len(ref), np.nan)
+    th[moving] = np.unwrap(th_ref[moving])
+    th -= th[moving][0]  # the start point is angle 0 by construction of u; remove its rounding
+    th[(th < 0) & (th > -1e-9)] = 0.0
+    angle = np.degrees(np.mod(th, 2 * np.pi))
+    wraps = np.zeros(len(ref), dtype=bool)
+    wraps[1:] = np.abs(np.diff(angle)) > 180
+    angle[wraps] = np.nan
+    angle[~moving] = np.nan
+    dth = np.angle(np.exp(1j * (th_act - th_ref)))
+    return {"angle_deg": angle, "radial_mm": r_act - r_ref, "axial_mm": z_act - z_ref,
+            "along_mm": R * dth, "centre_mm": centre, "normal": n, "radius_mm": R, "moving": moving}
+
+
+_COMPONENTS = (("radial_mm", "radial", "outward > 0"), ("axial_mm", "axial", "along the circle's normal"),
+               ("along_mm", "along the path", "ahead > 0, lag < 0"))
+
+
+def _error_scale(values) -> tuple[float, str]:
+    m = _finite_max(*[np.abs(v) for v in values])
+    return (1e3, "µm") if not np.isfinite(m) or m < 1.0 else (1.0, "mm")
+
+
 def _paths_figure(ref_xyz_mm, runs, title, magnify, colors, name_fmt) -> Figure:
+    """The error along a circular path, per run: radial, axial and along-track against the path
+    angle, the path itself at true scale as a small view, and the peaks in a table."""
     ref = np.asarray(ref_xyz_mm, dtype=float)
     if ref.ndim != 2 or ref.shape[1] != 3:
         raise ValueError(f"ref_xyz_mm must be (N, 3), got {ref.shape}")
+    if isinstance(magnify, str) and magnify != "auto":
+        raise ValueError(f"magnify must be 'auto' or a positive number, got {magnify!r}")
+    if not isinstance(magnify, str) and not (float(magnify) > 0 and np.isfinite(float(magnify))):
+        raise ValueError(f"magnify must be 'auto' or a positive number, got {magnify!r}")
     runs = list(runs)
-    pairs = []
+    if not runs:
+        raise ValueError("no runs")
+    data = []
     for run in runs:
         r = np.asarray(run.get("ref_xyz_mm", ref), dtype=float)
         a = np.asarray(run["xyz_mm"], dtype=float)
         if a.shape != r.shape:
             raise ValueError(f"run {run['label']!r}: xyz_mm {a.shape} does not match its "
                              f"reference {r.shape} (give the run its own 'ref_xyz_mm')")
-        pairs.append((r, a))
-    if isinstance(magnify, str):
-        if magnify != "auto":
-            raise ValueError(f"magnify must be 'auto' or a positive number, got {magnify!r}")
-        k = auto_magnification(ref, pairs)
-    else:
-        k = float(magnify)
-        if not (k > 0 and np.isfinite(k)):
-            raise ValueError(f"magnify must be 'auto' or a positive number, got {magnify!r}")
+        data.append((str(run["label"]), r, a, circle_errors(r, a)))
+    on_circle = all(d[3] is not None for d in data)
 
-    fig = _new_figure(10.0, 9.0, title)
-    fig.adrcarm_magnification = k
-    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
-    axp = [fig.add_subplot(2, 2, i) for i in (2, 3, 4)]
+    fig = _new_figure(12.0, 8.2, title)
+    fig.adrcarm_magnification = 1.0  # every path is drawn at true scale; the errors get their own axes
+    gs = fig.add_gridspec(3, 2, width_ratios=[3.0, 1.25])
+    axes = [fig.add_subplot(gs[0, 0])]
+    axes += [fig.add_subplot(gs[i, 0], sharex=axes[0]) for i in (1, 2)]
+    ax_path, ax_tab = fig.add_subplot(gs[0:2, 1]), fig.add_subplot(gs[2, 1])
 
-    drawn = [(str(run["label"]), r, r + k * (a - r)) for run, (r, a) in zip(runs, pairs)]
-
-    # (a) 3D
-    ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], color=REF_COLOR, ls="--", lw=1.3, label="reference")
-    for (label, _r, d), c in zip(drawn, colors):
-        ax3.plot(d[:, 0], d[:, 1], d[:, 2], color=c, lw=1.6, label=name_fmt(label))
-    fin = np.all(np.isfinite(ref), axis=1)
-    if fin.any():
-        p0 = ref[fin][0]
-        ax3.scatter([p0[0]], [p0[1]], [p0[2]], color=REF_COLOR, s=22, marker="o", zorder=5)
-        lo, hi = ref[fin].min(axis=0), ref[fin].max(axis=0)
-        for (_l, _r, d) in drawn:
-            fd = np.all(np.isfinite(d), axis=1)
-            if fd.any():
-                lo, hi = np.minimum(lo, d[fd].min(axis=0)), np.maximum(hi, d[fd].max(axis=0))
-        centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-6) * 1.05
-        ax3.set_xlim(centre[0] - half, centre[0] + half)
-        ax3.set_ylim(centre[1] - half, centre[1] + half)
-        ax3.set_zlim(centre[2] - half, centre[2] + half)
-        ax3.set_box_aspect((1, 1, 1))
-    ax3.tick_params(labelsize=TICK_SIZE - 1)
-    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
-    ax3.set_xlabel("x [mm]", fontsize=LABEL_SIZE)
-    ax3.set_ylabel("y [mm]", fontsize=LABEL_SIZE)
-    ax3.set_zlabel("z [mm]", fontsize=LABEL_SIZE)
-    ax3.set_title("(a) 3D", fontsize=TITLE_SIZE, loc="left")
-    for pane in (ax3.xaxis.pane, ax3.yaxis.pane, ax3.zaxis.pane):
-        pane.set_facecolor((0.97, 0.97, 0.97, 1.0))
-        pane.set_edgecolor("#cccccc")
-
-    # (b)-(d) projections, equal aspect
-    for ax, (i, j), name, letter in zip(axp, ((0, 1), (0, 2), (1, 2)), ("XOY", "XOZ", "YOZ"),
-                                        "bcd"):
-        ax.plot(ref[:, i], ref[:, j], color=REF_COLOR, ls="--", lw=1.3, label="reference",
-                zorder=3)
-        for (label, _r, d), c in zip(drawn, colors):
-            ax.plot(d[:, i], d[:, j], color=c, lw=1.6, label=name_fmt(label), zorder=2)
-        if fin.any():
-            ax.plot([ref[fin][0, i]], [ref[fin][0, j]], "o", color=REF_COLOR, ms=4, zorder=4)
-        ax.set_aspect("equal", adjustable="datalim")
+    if on_circle:
+        comps = [[d[3][key] for d in data] for key, _, _ in _COMPONENTS]
+        xs = [d[3]["angle_deg"] for d in data]
+        xlabel = "path angle φ from the start point [deg]"
+        names = _COMPONENTS
+    else:  # not a circle: the error's base-frame components against time, over the whole run
+        comps = [[(a - r)[:, i] for (_l, r, a, _c) in data] for i in range(3)]
+        xs = [np.arange(len(r), dtype=float) for (_l, r, _a, _c) in data]
+        xlabel = "sample"
+        names = (("x", "x", "base frame"), ("y", "y", "base frame"), ("z", "z", "base frame"))
+    scale, unit = _error_scale([v for comp in comps for v in comp])
+    width = 360.0 / ANGLE_BINS if on_circle else max(1.0, max(len(x) for x in xs) / ANGLE_BINS)
+    alpha = 0.35 if len(data) == 1 else 0.16
+    for i, (ax, comp, (_key, name, hint)) in enumerate(zip(axes, comps, names)):
+        ax.axhline(0.0, color="#999999", lw=0.8)
+        for (label, *_), x, e, c in zip(data, xs, comp, colors):
+            centre, lo, hi, mean = _binned(x, e * scale, width)
+            ax.fill_between(centre, lo, hi, color=c, alpha=alpha, lw=0, step="mid")
+            ax.plot(centre, mean, color=c, lw=1.5, label=name_fmt(label))
         _style(ax)
-        axn = "xyz"
-        _label(ax, f"{axn[i]} [mm]", f"{axn[j]} [mm]", f"({letter}) {name} projection")
-        ax.ticklabel_format(useOffset=False, style="plain")
+        _label(ax, xlabel if i == 2 else None, f"{name} [{unit}]", f"({LETTERS[i]}) {name} error ({hint})")
+        if i < 2:
+            ax.tick_params(labelbottom=False)
+        if not np.isfinite(_finite_max(*[np.abs(e) for e in comp])):
+            _no_data(ax)
+    if on_circle:
+        axes[2].set_xlim(0, 360)
+        axes[2].set_xticks(np.arange(0, 361, 45))
+    handles, labels = axes[0].get_legend_handles_labels()
+    per = f"{width:g}° of path" if on_circle else f"{width:g} samples"
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 5),
+               fontsize=LEGEND_SIZE, frameon=False,
+               title=f"line: mean error over each {per}; band: its range (min to max)",
+               title_fontsize=LEGEND_SIZE)
 
-    handles, labels = ax3.get_legend_handles_labels()
-    ncols = len(labels) if len(labels) <= 5 else math.ceil(len(labels) / 2)
-    fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=LEGEND_SIZE,
-               frameon=False, title=None if k == 1 else f"actual paths drawn as ref + {_fmt_k(k)}"
-               f" × (actual − ref):  error ×{_fmt_k(k)}", title_fontsize=LEGEND_SIZE)
+    # the path at true scale, in the base-frame plane closest to the circle's
+    n = data[0][3]["normal"] if on_circle else np.array([0.0, 0.0, 1.0])
+    drop = int(np.argmax(np.abs(n)))
+    i, j = [k for k in range(3) if k != drop]
+    axn = "xyz"
+    ax_path.plot(ref[:, i], ref[:, j], color=REF_COLOR, ls="--", lw=1.2, label="reference", zorder=3)
+    for (label, _r, a, _c), c in zip(data, colors):
+        ax_path.plot(a[:, i], a[:, j], color=c, lw=1.0, zorder=2)
+    if on_circle:
+        cd = data[0][3]
+        mv = np.flatnonzero(cd["moving"])
+        p0, p1 = ref[mv[0]], ref[mv[min(len(mv) - 1, len(mv) // 12)]]
+        ax_path.plot([p0[i]], [p0[j]], "o", color=REF_COLOR, ms=5, zorder=4)
+        ax_path.annotate("φ = 0", (p0[i], p0[j]), xytext=(6, -12), textcoords="offset points",
+                         fontsize=TICK_SIZE)
+        ax_path.annotate("", xy=(p1[i], p1[j]), xytext=(p0[i], p0[j]),
+                         arrowprops=dict(arrowstyle="->", color=REF_COLOR, lw=1.2))
+        ax_path.plot([cd["centre_mm"][i]], [cd["centre_mm"][j]], "+", color="#777777", ms=8)
+    ax_path.set_aspect("equal", adjustable="datalim")
+    _style(ax_path)
+    _label(ax_path, f"{axn[i]} [mm]", f"{axn[j]} [mm]",
+           f"(d) {axn[i].upper()}O{axn[j].upper()} projection, true scale")
+    ax_path.ticklabel_format(useOffset=False, style="plain")
+    ax_path.tick_params(labelsize=TICK_SIZE - 1)
+
+    # peaks
+    ax_tab.axis("off")
+    head = ["", *[nm[1].split()[0] for nm in names], "|e|"]
+    rows = []
+    for (label, r, a, _c), *vals in zip(data, *comps):
+        e3 = np.linalg.norm(a - r, axis=1)
+        rows.append([name_fmt(label)] + [_peak(v, scale) for v in vals] + [_peak(e3, scale)])
+    table = ax_tab.table(cellText=rows, colLabels=head, loc="upper center", cellLoc="right",
+                         colLoc="right", edges="horizontal")
+    table.auto_set_font_size(False)
+    table.set_fontsize(TICK_SIZE - 1)
+    table.scale(1.0, 1.25)
+    ax_tab.set_title(f"(e) max |error| [{unit}]", fontsize=TITLE_SIZE, loc="left")
     return fig
+
+
+#: panels (a)-(c) summarise the error in this many bins of path angle (2 degrees each)
+ANGLE_BINS = 180
+
+
+def _binned(x, y, width):
+    """Bin centres and the min, max and mean of the finite ``y`` in each bin of ``x``."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if not ok.any():
+        return np.array([np.nan]), np.array([np.nan]), np.array([np.nan]), np.array([np.nan])
+    k = np.floor(x[ok] / width).astype(int)
+    k -= k.min()
+    nb = int(k.max()) + 1
+    cnt = np.bincount(k, minlength=nb)
+    mean = np.bincount(k, weights=y[ok], minlength=nb) / np.maximum(cnt, 1)
+    lo = np.full(nb, np.inf)
+    hi = np.full(nb, -np.inf)
+    np.minimum.at(lo, k, y[ok])
+    np.maximum.at(hi, k, y[ok])
+    empty = cnt == 0
+    for a in (mean, lo, hi):
+        a[empty] = np.nan
+    centre = (np.arange(nb) + np.floor(np.min(x[ok]) / width) + 0.5) * width
+    return centre, lo, hi, mean
+
+
+def _peak(v, scale) -> str:
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    return f"{np.max(np.abs(v)) * scale:.3g}" if v.size else "–"
 
 
 def cartesian_path_figure(ref_xyz_mm, runs: Sequence[Mapping], title: str,
                           magnify="auto") -> Figure:
-    """Figs. 10-11: end-point path, (a) 3D, (b) XOY, (c) XOZ, (d) YOZ projections.
+    """Figs. 10-11: the end-point error along the circle, where it lives.
 
     ``ref_xyz_mm`` (N,3) mm; runs ``{"label": str, "xyz_mm": (N,3)}`` (a run may carry its own
-    ``"ref_xyz_mm"``). Actual paths are drawn as ``ref + k (actual - ref)``; ``magnify="auto"``
-    picks ``k`` with :func:`auto_magnification` (common to all runs), a number forces it,
-    ``magnify=1`` draws the true path. Returns the Figure; ``fig.adrcarm_magnification`` is ``k``.
-    A dot marks the start of the reference.
+    ``"ref_xyz_mm"``). Panels (a)-(c): the radial, axial and along-path error (see
+    :func:`circle_errors`) against the path angle from the start point, in µm (mm when an error
+    reaches 1 mm); (d) the paper's projection of the path in the base plane closest to the
+    circle, at true scale, with the start point and the direction of travel; (e) the peaks. A
+    reference that is not a circle gets the x, y, z error components against the sample index.
+    ``magnify`` is accepted for compatibility and checked, but nothing is magnified:
+    ``fig.adrcarm_magnification`` is 1.
     """
     runs = list(runs)
     colors = _run_colors([r["label"] for r in runs])
@@ -388,11 +536,9 @@ def cartesian_path_figure(ref_xyz_mm, runs: Sequence[Mapping], title: str,
 
 
 def speeds_figure(ref_xyz_mm, runs: Sequence[Mapping], title: str, magnify="auto") -> Figure:
-    """Fig. 12: one reference and several runs (labels like "w = 2 rad/s"), same four panels.
-
-    Same inputs/conventions as :func:`cartesian_path_figure` (one common magnification stored in
-    ``fig.adrcarm_magnification``); runs are coloured along a sequential colour map in the given
-    order (pass them slowest first). Runs with a different sample count need their own
+    """Fig. 12: one run per speed (labels like "w = 2 rad/s"), the same panels as
+    :func:`cartesian_path_figure`, coloured along a sequential colour map in the given order
+    (pass them slowest first). Runs with a different sample count need their own
     ``"ref_xyz_mm"``.
     """
     runs = list(runs)
@@ -404,26 +550,33 @@ def speeds_figure(ref_xyz_mm, runs: Sequence[Mapping], title: str, magnify="auto
 # Cartesian error vs time
 # --------------------------------------------------------------------------------------------
 
-def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto") -> Figure:
-    """Cartesian error norm vs time [mm] for several runs, plus per-joint max errors if given.
+_SECOND_COLORS = ("#222222", "#777777", "#aaaaaa")
+
+
+def _split_label(label: str) -> tuple[str, str]:
+    """"ADRC (paper)" -> ("ADRC", "paper"); a label without a trailing "(...)" is its own panel."""
+    label = str(label)
+    if label.endswith(")") and " (" in label:
+        head, tail = label.rsplit(" (", 1)
+        return head, tail[:-1]
+    return label, ""
+
+
+def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y=False) -> Figure:
+    """Cartesian error norm vs time, one panel per controller, plus per-joint peak errors.
 
     ``t`` (N,) [s]; runs ``{"label": str, "error_mm": (N,) norm or (N,3) vector}`` (optionally
-    their own ``"t"`` and ``"joint_max_error_rad": (n,)``). ``log_y``: True, False, or "auto"
-    (log when the largest error exceeds 30x the smallest run median). If any run has
-    ``joint_max_error_rad`` a second, narrower panel shows them as grouped bars in mrad.
+    their own ``"t"``, ``"panel"`` and ``"joint_max_error_rad": (n,)``). Runs share a panel when
+    they have the same ``"panel"``, by default the label without a trailing "(...)": so "ADRC
+    (paper)" and "ADRC (rigid)" are drawn together as "paper" and "rigid". Each panel has its own
+    linear y axis in µm (mm once an error reaches 1 mm) from 0, so a 0.1 mm PI error does not
+    flatten a 10 µm ADRC one; ``log_y=True`` makes them logarithmic (one decade per major tick)
+    instead. If any run has ``joint_max_error_rad`` a last panel shows them as grouped bars in
+    mrad with its legend below it.
     """
     runs = list(runs)
     if not runs:
         raise ValueError("cartesian_error_figure: no runs")
-    colors = _run_colors([r["label"] for r in runs])
-    has_bars = any(r.get("joint_max_error_rad") is not None for r in runs)
-    if has_bars:
-        fig = _new_figure(12.0, 4.8, title)
-        ax, axb = fig.subplots(1, 2, width_ratios=[2.6, 1.0])
-    else:
-        fig = _new_figure(9.0, 4.8, title)
-        ax, axb = fig.subplots(1, 1), None
-
     series = []
     for run in runs:
         tt = np.asarray(run.get("t", t), dtype=float).ravel()
@@ -433,48 +586,67 @@ def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto")
         e = e.ravel()
         if tt.shape != e.shape:
             raise ValueError(f"run {run['label']!r}: t {tt.shape} and error {e.shape} differ")
-        series.append((tt, e))
+        panel, sub = _split_label(run["label"])
+        series.append((str(run.get("panel", panel)), sub or str(run["label"]), tt, e))
+    panels = list(dict.fromkeys(s[0] for s in series))
+    pcolors = dict(zip(panels, _run_colors(panels)))
+    has_bars = any(r.get("joint_max_error_rad") is not None for r in runs)
 
-    if log_y == "auto":
-        gmax = _finite_max(*[e for _, e in series])
-        meds = [np.median(e[np.isfinite(e) & (e > 0)]) for _, e in series
-                if np.any(np.isfinite(e) & (e > 0))]
-        log_y = bool(meds) and np.isfinite(gmax) and gmax > 30 * min(meds)
-    for run, (tt, e), c in zip(runs, series, colors):
-        fin = np.isfinite(e)
-        peak = f", max {np.max(e[fin]):.3g} mm" if fin.any() else ", no data"
-        ax.plot(tt, e, color=c, lw=1.4, label=f"{run['label']}{peak}")
-    if log_y:
-        ax.set_yscale("log", nonpositive="mask")
-    else:
-        ax.set_ylim(bottom=0)
-    _style(ax)
-    ax.grid(True, which="minor", color="#eeeeee", linewidth=0.4) if log_y else None
-    _label(ax, "time [s]", "Cartesian error |p$_{ref}$ − p| [mm]",
-           "(a) end-point error" if has_bars else None)
-    ax.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.9)
-    if not np.isfinite(_finite_max(*[e for _, e in series])):
-        _no_data(ax)
+    ncol = min(len(panels), 2)
+    nrow = math.ceil(len(panels) / ncol)
+    fig = _new_figure(5.0 * ncol + (4.6 if has_bars else 0.0), 2.6 * nrow + 1.0, title)
+    gs = fig.add_gridspec(nrow, ncol + (1 if has_bars else 0),
+                          width_ratios=[1.0] * ncol + ([0.95] if has_bars else []))
+    first = None
+    styles = ("-", "--", ":", "-.")
+    for p, name in enumerate(panels):
+        ax = fig.add_subplot(gs[p // ncol, p % ncol], sharex=first)
+        first = first or ax
+        mine = [s for s in series if s[0] == name]
+        scale, unit = _error_scale([e for *_, e in mine])
+        for k, (_p, sub, tt, e) in enumerate(mine):
+            fin = np.isfinite(e)
+            peak = f"max {np.max(e[fin]) * scale:.3g} {unit}" if fin.any() else "no data"
+            # the first run of a panel in its controller's colour, further ones dark and thin on top
+            ax.plot(tt, e * scale, color=pcolors[name] if k == 0 else _SECOND_COLORS[(k - 1) % 3],
+                    ls=styles[k % len(styles)] if k > 1 else "-", lw=1.1 if k == 0 else 0.8,
+                    alpha=1.0 if k == 0 else 0.85, label=f"{sub}: {peak}", zorder=2 + k)
+        if log_y:
+            ax.set_yscale("log", nonpositive="mask")
+        else:
+            ax.set_ylim(bottom=0)
+        _style(ax)
+        bottom = p // ncol == nrow - 1 or p + ncol >= len(panels)
+        _label(ax, "time [s]" if bottom else None, f"|p$_{{ref}}$ − p| [{unit}]",
+               f"({LETTERS[p]}) {name}")
+        ax.legend(fontsize=LEGEND_SIZE - 1, loc="upper right", framealpha=0.9)
+        if not np.isfinite(_finite_max(*[e for *_, e in mine])):
+            _no_data(ax)
 
-    if axb is not None:
-        bar_runs = [(run, c) for run, c in zip(runs, colors)
-                    if run.get("joint_max_error_rad") is not None]
+    if has_bars:
+        axb = fig.add_subplot(gs[:, ncol])
+        bar_runs = [(run, s) for run, s in zip(runs, series) if run.get("joint_max_error_rad") is not None]
         n = max(len(np.asarray(r["joint_max_error_rad"]).ravel()) for r, _ in bar_runs)
         width = 0.8 / len(bar_runs)
         x = np.arange(n)
-        for i, (run, c) in enumerate(bar_runs):
+        subs = list(dict.fromkeys(s[1] for _, s in bar_runs))
+        hatches = ("", "////", "..", "xx")
+        for i, (run, (panel, sub, _t, _e)) in enumerate(bar_runs):
             v = np.full(n, np.nan)
             vals = np.asarray(run["joint_max_error_rad"], dtype=float).ravel() * 1e3
             v[: vals.size] = vals
             pos = x - 0.4 + width * (i + 0.5)
-            axb.bar(pos, np.nan_to_num(v, nan=0.0), width * 0.92, color=c, label=str(run["label"]))
-            for p in pos[~np.isfinite(v)]:
-                axb.text(p, 0, "×", ha="center", va="bottom", color=c, fontsize=LABEL_SIZE)
+            h = hatches[subs.index(sub) % len(hatches)]
+            axb.bar(pos, np.nan_to_num(v, nan=0.0), width * 0.92, color=pcolors[panel],
+                    hatch=h, edgecolor="white" if h else None, lw=0, label=str(run["label"]))
+            for q in pos[~np.isfinite(v)]:
+                axb.text(q, 0, "×", ha="center", va="bottom", color=pcolors[panel], fontsize=LABEL_SIZE)
         axb.set_xticks(x, [f"J{i + 1}" for i in range(n)])
         _style(axb)
         axb.grid(False, axis="x")
-        _label(axb, "joint", "max |joint error| [mrad]", "(b) per-joint max error")
-        axb.legend(fontsize=LEGEND_SIZE, loc="best", framealpha=0.9)
+        _label(axb, "joint", "max |joint error| [mrad]", f"({LETTERS[len(panels)]}) per-joint max error")
+        axb.legend(fontsize=LEGEND_SIZE - 1, loc="upper center", bbox_to_anchor=(0.5, -0.12),
+                   ncols=2, frameon=False)
     return fig
 
 
