@@ -53,7 +53,8 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
     finally:
         if bar:
             bar.close()
-    return runs
+    # in the order asked for, not the order the workers finished in: files listing runs are stable
+    return {s.key(): runs[s.key()] for s in scens}
 
 
 #: the output folder: checked before any work, locked, built in a staging folder, replaced whole

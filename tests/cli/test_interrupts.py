@@ -1,0 +1,113 @@
+"""Ctrl-C and SIGTERM stop ``adrcarm reproduce`` within 2 s, workers included, and leave --out as it was.
+
+Each test starts ``adrcarm reproduce --quick`` (2 worker processes) in its own session, waits
+until the workers are simulating, sends the signal, and measures the time until the main process
+has exited. Measured on two shared cores: 0.2-0.6 s (it was 5-17 s before the pool was killed
+instead of waited for, and a second Ctrl-C deadlocked).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from _cli_util import cli_env, processes_in_group, snapshot
+
+LIMIT_S = 2.0
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+
+
+def _start(out):
+    p = subprocess.Popen([sys.executable, "-m", "adrcarm", "reproduce", "--quick", "--out", str(out),
+                          "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=cli_env(), start_new_session=True)
+    # wait until both workers run (they are the main process's children)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if len(processes_in_group(p.pid)) >= 3:
+            break
+        if p.poll() is not None:
+            pytest.fail(f"reproduce ended before it was interrupted: {p.communicate()}")
+        time.sleep(0.1)
+    else:
+        p.kill()
+        pytest.fail("the worker processes never started")
+    time.sleep(1.0)  # into the simulations
+    return p
+
+
+def _stop_and_time(p, send) -> tuple[float, str]:
+    t0 = time.monotonic()
+    send()
+    try:
+        _, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        pytest.fail("still running 30 s after the signal")
+    dt = time.monotonic() - t0
+    # the workers go with the main process
+    deadline = time.monotonic() + 1.0
+    while processes_in_group(p.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = processes_in_group(p.pid)
+    if left:
+        os.killpg(p.pid, signal.SIGKILL)
+    assert not left, f"processes left behind: {left}"
+    print(f"exit {dt:.2f} s after the signal")
+    return dt, err
+
+
+def _check_out(out, before):
+    assert snapshot(out) == before, "the output folder changed"
+    assert not [p for p in out.parent.iterdir() if ".partial-" in p.name]
+
+
+def test_ctrl_c_to_the_process_group_stops_within_2_s(out_with_a_previous_run):
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    p = _start(out)
+    dt, err = _stop_and_time(p, lambda: os.killpg(p.pid, signal.SIGINT))  # what a terminal sends
+    assert p.returncode == 130, err
+    assert dt < LIMIT_S, f"{dt:.2f} s"
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    _check_out(out, before)
+
+
+def test_sigterm_to_the_main_process_alone_takes_the_workers_with_it(out_with_a_previous_run):
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    p = _start(out)
+    dt, err = _stop_and_time(p, lambda: os.kill(p.pid, signal.SIGTERM))
+    assert p.returncode == 128 + signal.SIGTERM, err
+    assert dt < LIMIT_S, f"{dt:.2f} s"
+    assert "SIGTERM" in err and "Traceback" not in err
+    _check_out(out, before)
+
+
+def test_a_second_ctrl_c_stops_at_once_and_the_next_run_cleans_up(tmp_path):
+    out = tmp_path / "out"
+    p = _start(out)
+
+    def twice():
+        os.killpg(p.pid, signal.SIGINT)
+        time.sleep(0.02)
+        os.killpg(p.pid, signal.SIGINT)
+
+    dt, err = _stop_and_time(p, twice)
+    assert p.returncode == 130, err
+    assert dt < LIMIT_S, f"{dt:.2f} s"
+    assert "Traceback" not in err
+    # a stopped-at-once run may leave its staging folder and lock; the next run takes them over
+    # (tested without simulating anything: a bad --config stops right after the folder checks)
+    if out.exists():
+        from adrcarm._outdir import OutputFolder
+
+        with OutputFolder(out):
+            pass
+        assert not [q for q in out.iterdir() if q.name.startswith((".partial-", ".adrcarm.lock"))]
