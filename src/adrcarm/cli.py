@@ -180,7 +180,7 @@ def _run_plot(args) -> int:
 
     check_input_file(args.result, "result", "a .npz result file written by adrcarm")
     out = args.out if args.out is not None else (args.result.parent if str(args.result.parent) else Path("."))
-    check_folder(out, "--out", create=True)
+    check_folder(out, "--out")  # created by replot only once the result file has passed its checks
     files = replot(args.result, out)
     print("wrote " + ", ".join(_show(f) for f in files))
     return 0

@@ -156,7 +156,8 @@ class _Renderer:
             name, scens, render = job
             if all(s.key() in runs for s in scens):
                 figs, numbers = render([runs[s.key()] for s in scens])
-                self.sections["files"] += _save_figs(figs, self.folder)
+                # sorted: the figures are drawn in the order their runs finish, which varies
+                self.sections["files"] = sorted(self.sections["files"] + _save_figs(figs, self.folder))
                 if numbers is not None:
                     self.sections[name] = numbers
                 self.jobs.remove(job)
