@@ -85,3 +85,76 @@ def test_robot_command_describes_the_jr605(capsys):
     assert main(["robot"]) == 0
     out = capsys.readouterr().out
     assert "376.5, 0.0, 331.0" in out
+
+
+def test_version_is_the_packages(capsys):
+    import tomllib
+    from pathlib import Path
+
+    import adrcarm
+
+    assert main(["--version"]) == 0
+    out = capsys.readouterr().out.strip()
+    assert out == f"adrcarm {adrcarm.__version__}"
+    pyproject = Path(adrcarm.__file__).parents[2] / "pyproject.toml"
+    if pyproject.is_file():  # a source checkout: the two version strings must agree
+        assert tomllib.loads(pyproject.read_text())["project"]["version"] == adrcarm.__version__
+
+
+def test_gains_template_is_the_defaults_commented_out(tmp_path, capsys):
+    """Uncommenting every key of the template must give a valid file equal to the defaults."""
+    import re
+    from dataclasses import asdict
+
+    from adrcarm.control import load_controller_config
+
+    assert main(["config", "--template"]) == 0
+    text = capsys.readouterr().out
+    assert "[adrc]" in text and "[pi]" in text and "--config" in text
+    keys = re.findall(r"^# ([a-z][a-z0-9_]*) = ", text, flags=re.M)
+    assert len(keys) >= 25
+    uncommented = re.sub(r"^# ([a-z][a-z0-9_]* = )", r"\1", text, flags=re.M)
+    f = tmp_path / "all.toml"
+    f.write_text(uncommented)
+    for kind in ("adrc", "pi"):
+        mine, default = asdict(load_controller_config(f, kind)), asdict(load_controller_config(None, kind))
+        mine.pop("source"), default.pop("source")
+        assert repr(mine) == repr(default), kind
+    assert main(["config", str(f)]) == 0
+    assert "no value differs" in capsys.readouterr().out
+    f.write_text("[adrc]\nbeta1 = 300.0\n")
+    assert main(["config", str(f)]) == 0
+    assert "[adrc] beta1" in capsys.readouterr().out
+
+
+def test_w_help_and_quick_agree(capsys):
+    from adrcarm.experiments import Plan, scenarios
+
+    assert main(["run", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"default {Plan().w_main:g}; {Plan(quick=True).w_main:g} with --quick" in text
+    assert scenarios("circle", Plan(quick=True))[0].w == Plan(quick=True).w_main
+
+
+def test_w_below_the_longest_run_names_the_duration(capsys):
+    assert main(["run", "circle", "--w", "1e-300", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert "6.28e+300 s" in err and "60 s" in err and len(err.strip().splitlines()) == 1
+
+
+def test_readme_set_up_names_every_dependency():
+    import tomllib
+    from pathlib import Path
+
+    import adrcarm
+
+    root = Path(adrcarm.__file__).parents[2]
+    if not (root / "README.md").is_file():
+        pytest.skip("not a source checkout")
+    readme = (root / "README.md").read_text()
+    setup = readme[readme.index("## Set-up"):readme.index("## The main job")]
+    assert "venv" in setup
+    names = {"pin": "Pinocchio", "numpy": "NumPy", "scipy": "SciPy"}
+    for dep in tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"]:
+        name = dep.split(">")[0].split("=")[0].split("<")[0].strip()
+        assert names.get(name, name).lower() in setup.lower(), name
