@@ -76,14 +76,14 @@ def check_input_file(path, option: str, what: str) -> Path:
     try:
         st = os.stat(text)
     except FileNotFoundError:
-        raise ConfigError(text, option, text, f"{what}; no such file, check the path") from None
+        raise ConfigError(None, option, text, f"{what}; no such file, check the path") from None
     except OSError as exc:
-        raise ConfigError(text, option, text, f"{what} adrcarm can reach ({exc.strerror})") from None
+        raise ConfigError(None, option, text, f"{what} adrcarm can reach ({exc.strerror})") from None
     if stat.S_ISDIR(st.st_mode):
-        raise ConfigError(text, option, text, f"{what}, not a folder")
+        raise ConfigError(None, option, text, f"{what}, not a folder")
     if not stat.S_ISREG(st.st_mode):
         kind = "a named pipe (FIFO)" if stat.S_ISFIFO(st.st_mode) else "a device or socket"
-        raise ConfigError(text, option, text, f"{what}; this is {kind}, not a regular file")
+        raise ConfigError(None, option, text, f"{what}; this is {kind}, not a regular file")
     try:
         fd = os.open(text, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
         try:
@@ -91,5 +91,5 @@ def check_input_file(path, option: str, what: str) -> Path:
         finally:
             os.close(fd)
     except OSError as exc:
-        raise ConfigError(text, option, text, f"{what} adrcarm can read ({exc.strerror})") from None
+        raise ConfigError(None, option, text, f"{what} adrcarm can read ({exc.strerror})") from None
     return Path(text)
