@@ -454,7 +454,9 @@ def _paths_figure(ref_xyz_mm, runs, title, magnify, colors, name_fmt) -> Figure:
     if on_circle:
         cd = data[0][3]
         mv = np.flatnonzero(cd["moving"])
-        p0, p1 = ref[mv[0]], ref[mv[min(len(mv) - 1, len(mv) // 12)]]
+        ahead = np.flatnonzero(cd["angle_deg"] >= 30.0)  # NaN compares False
+        r0 = data[0][1]  # the run whose circle cd describes (it may have its own sampling)
+        p0, p1 = r0[mv[0]], r0[ahead[0] if ahead.size else mv[-1]]
         ax_path.plot([p0[i]], [p0[j]], "o", color=REF_COLOR, ms=5, zorder=4)
         ax_path.annotate("φ = 0", (p0[i], p0[j]), xytext=(6, -12), textcoords="offset points",
                          fontsize=TICK_SIZE)
