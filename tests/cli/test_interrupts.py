@@ -111,3 +111,24 @@ def test_a_second_ctrl_c_stops_at_once_and_the_next_run_cleans_up(tmp_path):
         with OutputFolder(out):
             pass
         assert not [q for q in out.iterdir() if q.name.startswith((".partial-", ".adrcarm.lock"))]
+
+
+def test_workers_die_with_a_killed_main_process_and_the_next_run_cleans_up(tmp_path):
+    """SIGKILL cannot be handled: the workers go by PR_SET_PDEATHSIG, the leftovers by the next run."""
+    out = tmp_path / "out"
+    p = _start(out)
+    p.kill()
+    p.communicate(timeout=30)
+    deadline = time.monotonic() + 2.0
+    while processes_in_group(p.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = processes_in_group(p.pid)
+    if left:
+        os.killpg(p.pid, signal.SIGKILL)
+    assert not left, f"workers outlived their killed parent: {left}"
+    assert [q.name for q in out.iterdir() if q.name.startswith(".partial-")], "expected a stale staging folder"
+    from adrcarm._outdir import OutputFolder
+
+    with OutputFolder(out):  # the dead run's lock and staging folder are taken over and removed
+        assert len([q for q in out.iterdir() if q.name.startswith(".partial-")]) == 1
+    assert not [q for q in out.iterdir() if q.name.startswith((".partial-", ".adrcarm.lock"))]
