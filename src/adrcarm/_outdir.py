@@ -21,7 +21,6 @@
 from __future__ import annotations
 
 import contextlib
-import errno
 import os
 import secrets
 import shutil
@@ -278,10 +277,3 @@ class OutputFolder:
         except (OSError, UnicodeDecodeError):
             return set()
 
-
-def check_write_error(exc: OSError, option: str, value) -> ConfigError:
-    """An OSError while writing into an output folder as a one-line ConfigError."""
-    why = exc.strerror or str(exc)
-    if exc.errno == errno.ENOSPC:
-        return ConfigError(None, option, str(value), f"a folder on a file system with free space ({why})")
-    return ConfigError(None, option, str(value), f"a folder adrcarm can write ({why})")

@@ -21,7 +21,6 @@ import shlex
 import shutil
 import subprocess
 import sys
-import zipfile
 from collections import Counter
 
 import numpy as np
