@@ -1,0 +1,4 @@
+"""Frequency-domain analysis of the joint loops: linear models, measured responses, margins, tuning.
+
+See docs/analysis.md.
+"""
