@@ -1,7 +1,7 @@
 """Stability margins, bandwidths and peak sensitivity of a loop, with python-control.
 
-``gain_margin_db`` and ``phase_margin_deg`` are python-control's ``stability_margins`` (the
-smallest over all crossings); ``delay_margin_s = phase margin [rad] / gain crossover [rad/s]``
+``phase_margin_deg`` is the smallest of python-control's ``stability_margins`` over all gain
+crossovers; ``gain_margin_db`` the smallest upward one (see :func:`_upper_gain_margin`); ``delay_margin_s = phase margin [rad] / gain crossover [rad/s]``
 (the extra pure delay the loop tolerates); ``crossover_rad_s`` is the gain crossover, which we
 call the loop's bandwidth; ``peak_sensitivity_db = max |1/(1+L)|`` on the frequency grid.
 Margins read off a Bode plot only mean stability when the open loop is stable; the closed-loop
@@ -46,6 +46,20 @@ def _f(x) -> float:
     return float("nan") if x is None else float(x)
 
 
+def _upper_gain_margin(gms, wpcs):
+    """The gain margin a drive tuner reads: the smallest factor > 1 by which the gain may rise at a
+    phase crossover. Crossings where |L| > 1 (a loop with integrators crosses -180 degrees at low
+    frequency) only limit how far the gain may *fall*; they count only when no crossing gives an
+    upper margin."""
+    gms, wpcs = np.asarray(gms, float), np.asarray(wpcs, float)
+    if gms.size == 0:
+        return math.inf, math.nan
+    up = gms >= 1.0
+    pick = np.flatnonzero(up) if up.any() else np.arange(gms.size)
+    i = pick[np.argmin(gms[pick])] if up.any() else pick[np.argmax(gms[pick])]
+    return float(gms[i]), float(wpcs[i])
+
+
 def margins_of(L, omega=None, nyquist=None) -> Margins:
     """Margins of the open loop ``L``: a discrete ``StateSpace`` (margins by python-control, peak
     |S| on ``omega``) or a complex response sampled on ``omega`` (an FRD for python-control).
@@ -67,8 +81,14 @@ def margins_of(L, omega=None, nyquist=None) -> Margins:
         else:
             resp = np.asarray(L, complex)
             sys = ct.frd(resp, omega)
-        gm, pm, _sm, wpc, wgc, _wms = ct.stability_margins(sys)
-    gm, pm, wpc, wgc = _f(gm), _f(pm), _f(wpc), _f(wgc)
+        gms, pms, _sm, wpcs, wgcs, _wms = ct.stability_margins(sys, returnall=True)
+    gm, wpc = _upper_gain_margin(np.atleast_1d(gms), np.atleast_1d(wpcs))
+    pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
+    if pms.size:
+        i = int(np.argmin(pms))
+        pm, wgc = float(pms[i]), float(wgcs[i])
+    else:
+        pm, wgc = math.inf, math.nan
     if nyquist is not None:
         w_ny, v = nyquist[0], complex(nyquist[1])
         if abs(v.imag) <= 1e-6 * max(1e-12, abs(v)) and v.real < 0:

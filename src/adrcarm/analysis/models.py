@@ -57,6 +57,8 @@ The multi-rate loop (2 ms position task over 200 us velocity ticks)
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 from dataclasses import dataclass
 
 import control as ct
@@ -65,7 +67,7 @@ from scipy.linalg import expm
 
 from ..control.config import ADRC2Config, ADRCConfig, PIConfig
 
-__all__ = ["JointPlant", "joint_plant", "plant_ss", "eso_block", "controller_blocks", "JointLoops", "b0_of",
+__all__ = ["JointPlant", "joint_plant", "plant_ss", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
            "joint_loops", "lift", "KINDS"]
 
 #: controller kinds as the experiments name them; "pi+ff" and the PI share their loops
@@ -184,6 +186,7 @@ def _plant_continuous(p: JointPlant):
     return A, np.column_stack([Bi, Bt]), C
 
 
+@functools.lru_cache(maxsize=256)
 def plant_ss(p: JointPlant) -> ct.StateSpace:
     """Discrete plant at the tick: ZOH of the continuous model, then ``z^-d`` on the current
     command. Inputs ``[i_cmd, tau]``, outputs ``[y, q]`` (motor rad, joint rad)."""
@@ -247,7 +250,7 @@ def eso_block(h: float, order: int, *, slopes=None, omega_o: float | None = None
         Gam = np.zeros(s)
         Gam[order - 1] = h
         return ESOBlock(h, Phi, Gam, np.zeros(s), h * np.asarray(slopes, float))
-    Phi = expm(S * h)
+    Phi = sum(np.linalg.matrix_power(S * h, k) / math.factorial(k) for k in range(s))   # S nilpotent
     Gam = np.array([h ** (order - i) / np.prod(range(1, order - i + 1)) for i in range(order)] + [0.0])
     C = np.zeros((1, s))
     C[0, 0] = 1.0
@@ -445,13 +448,18 @@ class JointLoops:
         return spectral_radius(self.closed_p)
 
     def velocity_spectral_radius(self) -> float | None:
-        """Largest pole magnitude of the velocity loop alone, leaving out the position integral
-        (a pole at z = 1 that a velocity loop does not act on; with gravity stiffness it moves
-        by less than 1e-6)."""
+        """Largest pole magnitude of the velocity loop alone, leaving out the position mode: the
+        real pole nearest z = 1 (at 1 exactly without gravity stiffness; a gravity stiffness g_q
+        moves it by about h sqrt(|g_q| / J), slowly unstable when g_q < 0), which a velocity loop
+        does not act on and the position loop closes (its stability is ``spectral_radius``)."""
         if self.closed_v is None:
             return None
         e = np.linalg.eigvals(np.asarray(self.closed_v.A))
-        e = e[np.abs(e - 1.0) > 1e-6]
+        real = np.flatnonzero(np.abs(e.imag) < 1e-12)
+        if real.size:
+            k = real[np.argmin(np.abs(e[real] - 1.0))]
+            if abs(e[k] - 1.0) < 1e-2:
+                e = np.delete(e, k)
         return float(np.max(np.abs(e))) if e.size else 0.0
 
     def full_response(self, omega) -> dict:

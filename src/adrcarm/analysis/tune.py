@@ -1,0 +1,379 @@
+"""``adrcarm tune``: per-joint bandwidths from margin targets, at the worst pose of a workspace sample.
+
+For each joint the cascade ADRC (linear ESOs, exact discretisation, linear laws) gets four
+bandwidths: the velocity loop's controller bandwidth ``beta2`` and observer bandwidth
+``omega_o2 = r2 beta2``, the position loop's ``beta1`` and ``omega_o1 = r1 beta1``; the PI gets
+``beta3`` and ``beta1`` by the same procedure (docs/controllers.md, "A fair tuning procedure").
+
+1. **Poses.** A scrambled Sobol sample of the joint ranges (``scipy.stats.qmc``) plus ``q_home``.
+   The single-joint model depends on the pose only through the joint's inertia ``M_jj(q)`` and its
+   gravity stiffness ``dG_j/dq_j``; the poses where these are smallest and largest (and
+   ``q_home``) bracket the sample and are the ones every candidate is checked on.
+2. **Velocity loop.** For each observer ratio, the largest ``beta2`` (bisection in log scale) for
+   which, at every checked pose, the velocity loop (broken at the current command) is stable and
+   has phase margin >= ``pm``, gain margin >= ``gm``, peak |S| <= ``s_max``, and its crossover stays below the
+   current-loop bandwidth / ``current_ratio``, and either below ``resonance_ratio`` times the
+   first anti-resonance of the gear (the drive tuner's rule) or above ``above_resonance_ratio``
+   times the first resonance (where the motor sees its rotor alone and the gear mode lies inside
+   the loop's bandwidth); and ``h2 beta2 <= h_omega_max``, ``h2 omega_o2 <= h_omega_o_max``
+   (sampling). The ratio giving the highest crossover wins.
+3. **Position loop.** Likewise the largest ``beta1`` for which the position loop (broken at the
+   velocity command, lifted to 2 ms) and the whole loop (broken at the current command) meet
+   ``pm`` and ``gm``, the whole loop ``peak |S| <= s_max``, and ``h1 beta1 <= h_omega_max``,
+   ``h1 omega_o1 <= h_omega_o_max``. The result maximises the position-loop bandwidth.
+
+Each bandwidth is searched on a log grid from the top, then refined by bisection (with an elastic
+gear the feasible set need not be an interval). A target
+no bandwidth meets raises :class:`TuningError` naming the joint and the limit that binds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..errors import AdrcarmError
+from .margins import Margins, frequency_grid, margins_of
+from .models import JointPlant, b0_of, harmonic_response, joint_loops, joint_plant, spectral_radius
+
+__all__ = ["TuneTargets", "TuningError", "JointTuning", "Tuning", "tune", "tuned_toml", "check_tuning"]
+
+
+class TuningError(AdrcarmError, ValueError):
+    """No bandwidth meets the targets on a joint; the message names the joint and the binding limit."""
+
+    def __init__(self, joint: int, loop: str, limit: str, detail: str):
+        self.joint, self.loop, self.limit = joint, loop, limit
+        super().__init__(f"tune: joint {joint}: no {loop}-loop bandwidth meets the targets; binding "
+                         f"limit: {limit} ({detail})")
+
+
+@dataclass(frozen=True)
+class TuneTargets:
+    """Targets and limits (defaults: PM >= 45 deg, GM >= 6 dB, peak |S| <= 6 dB)."""
+
+    pm_deg: float = 45.0
+    gm_db: float = 6.0
+    s_max_db: float = 6.0
+    h_omega_max: float = 0.8          # h beta of a P law (dead-beat at 1, docs/controllers.md)
+    h_omega_o_max: float = 1.0        # h omega_o of an observer (pole exp(-1) = 0.37)
+    current_ratio: float = 1.5        # velocity crossover <= current bandwidth / 1.5
+    resonance_ratio: float = 0.5      # velocity crossover <= 0.5 x first anti-resonance (0: off) ...
+    above_resonance_ratio: float = 2.0  # ... or >= 2 x the first resonance (the gear mode inside the loop)
+    velocity_observer_ratios: tuple = (0.1, 0.5, 2.0)   # omega_o2 / beta2 tried
+    position_observer_ratios: tuple = (0.5, 2.0, 8.0)   # omega_o1 / beta1 tried
+    grid: int = 8                     # log-grid points per search
+    n_poses: int = 32                 # Sobol sample size (a power of two)
+    seed: int = 0
+    omega_min: float = 1.0            # rad/s, below this a loop is not worth having
+    bisection_steps: int = 3
+
+
+@dataclass
+class JointTuning:
+    joint: int                        # 1-based
+    kind: str                         # "adrc" or "pi"
+    beta2: float                      # velocity-loop controller bandwidth (PI: beta3) [1/s]
+    omega_o2: float | None
+    beta1: float
+    omega_o1: float | None
+    velocity_margins: Margins         # worst over the poses
+    position_margins: Margins
+    loop_margins: Margins
+    worst_pose: list
+    binding_velocity: str
+    binding_position: str
+
+
+@dataclass
+class Tuning:
+    robot: str
+    targets: TuneTargets
+    joints: list                      # list[JointTuning] for ADRC and PI
+    poses: np.ndarray                 # the checked poses
+    wall_time_s: float = 0.0
+    circle: dict = field(default_factory=dict)
+
+    def by_kind(self, kind: str) -> list:
+        return [t for t in self.joints if t.kind == kind]
+
+
+def _poses(robot, t: TuneTargets) -> np.ndarray:
+    m = int(round(math.log2(max(2, t.n_poses))))
+    x = qmc.Sobol(d=robot.n, scramble=True, seed=t.seed).random_base2(m)
+    lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
+    return np.vstack([np.asarray(robot.q_home, float), qmc.scale(x, lo, hi)])
+
+
+def _checked_poses(robot, j: int, sample: np.ndarray) -> np.ndarray:
+    """q_home and the poses of extreme inertia and gravity stiffness of joint ``j``."""
+    M = np.array([robot.mass_matrix(q)[j, j] for q in sample])
+    g = []
+    for q in sample:
+        e = np.zeros(robot.n)
+        e[j] = 1e-6
+        g.append((robot.gravity(q + e)[j] - robot.gravity(q - e)[j]) / 2e-6)
+    g = np.array(g)
+    idx = sorted({0, int(np.argmin(M)), int(np.argmax(M)), int(np.argmin(g)), int(np.argmax(g))})
+    return sample[idx]
+
+
+def _worst(ms: list) -> Margins:
+    return Margins(min(m.gain_margin_db for m in ms), min(m.phase_margin_deg for m in ms),
+                   min(m.delay_margin_s for m in ms), max(m.crossover_rad_s for m in ms),
+                   min(m.phase_crossover_rad_s for m in ms), max(m.peak_sensitivity_db for m in ms))
+
+
+def _set(cfg, j: int, **vals):
+    """``cfg`` with joint ``j`` of each per-joint field set (other joints unchanged)."""
+    rep = {}
+    for k, v in vals.items():
+        a = np.array(getattr(cfg, k), float)
+        a[j] = v
+        rep[k] = a
+    return dataclasses.replace(cfg, **rep)
+
+
+def _search(ok, lo: float, hi: float, grid: int, steps: int):
+    """Largest x in [lo, hi] with ok(x): a log grid of ``grid`` points scanned from the top (the
+    feasible set need not be an interval: with an elastic gear a loop can be feasible well below
+    the resonance and again well above it), then bisection between the highest feasible point and
+    the next grid point above it. Returns (x, reason the next larger value fails) or (None, reason
+    at lo)."""
+    xs = np.geomspace(lo, hi, grid)
+    reason = "sampling limit"
+    for i in range(grid - 1, -1, -1):
+        good, why = ok(xs[i])
+        if good:
+            break
+        reason = why
+    else:
+        return None, reason
+    if i == grid - 1:
+        return float(xs[i]), "sampling limit"
+    a, b = math.log(xs[i]), math.log(xs[i + 1])
+    for _ in range(steps):
+        m = 0.5 * (a + b)
+        good, why = ok(math.exp(m))
+        if good:
+            a = m
+        else:
+            b, reason = m, why
+    return math.exp(a), reason
+
+
+class _JointTuner:
+    def __init__(self, kind, cfg, b0, plants, targets: TuneTargets, joint: int):
+        self.kind, self.cfg, self.b0, self.plants, self.t, self.j = kind, cfg, b0, plants, targets, joint
+        self.w = frequency_grid(plants[0].h, 120)
+        self.wf = np.append(self.w, math.pi / plants[0].h)
+
+    def _first(self, i):
+        """Check the pose that failed last first next time (most candidates fail on one pose)."""
+        if i:
+            self.plants.insert(0, self.plants.pop(i))
+
+    def _velocity(self, cfg):
+        ms, why = [], "margins met"
+        t = self.t
+        ok, why, ms, i = self._velocity_at(cfg)
+        if not ok:
+            self._first(i)
+        return ok, why, ms
+
+    def _velocity_at(self, cfg):
+        ms = []
+        t = self.t
+        for i, p in enumerate(self.plants):
+            L = joint_loops(self.kind, cfg, self.b0, p)
+            m = margins_of(L.L_v, self.w)
+            ms.append(m)
+            rho = L.velocity_spectral_radius()
+            if rho >= 1.0:
+                return False, f"velocity loop unstable (pole radius {rho:.3f})", ms, i
+            if m.phase_margin_deg < t.pm_deg:
+                return False, f"phase margin {m.phase_margin_deg:.1f} < {t.pm_deg:g} deg", ms, i
+            if m.gain_margin_db < t.gm_db:
+                return False, f"gain margin {m.gain_margin_db:.1f} < {t.gm_db:g} dB", ms, i
+            if m.peak_sensitivity_db > t.s_max_db:
+                return False, f"peak |S| {m.peak_sensitivity_db:.1f} > {t.s_max_db:g} dB", ms, i
+            if m.crossover_rad_s > p.omega_c / t.current_ratio:
+                return False, (f"current-loop bandwidth: crossover {m.crossover_rad_s:.0f} > "
+                               f"{p.omega_c:.0f}/{t.current_ratio:g} rad/s"), ms, i
+            if (t.resonance_ratio > 0 and t.resonance_ratio * p.antiresonance < m.crossover_rad_s
+                    < t.above_resonance_ratio * p.resonance):
+                return False, (f"gear resonance: crossover {m.crossover_rad_s:.0f} rad/s between "
+                               f"{t.resonance_ratio:g} x anti-resonance {p.antiresonance:.0f} and "
+                               f"{t.above_resonance_ratio:g} x resonance {p.resonance:.0f} rad/s"), ms, i
+        return True, "margins met", ms, 0
+
+    def _position(self, cfg):
+        r = self._position_at(cfg)
+        if not r[0]:
+            self._first(r[4])
+        return r[:4]
+
+    def _position_at(self, cfg):
+        ms_p, ms_l = [], []
+        t = self.t
+        for i, p in enumerate(self.plants):
+            L = joint_loops(self.kind, cfg, self.b0, p)
+            rho = spectral_radius(L.closed_p)
+            if rho >= 1.0:
+                return False, f"whole loop unstable (pole radius {rho:.3f})", ms_p, ms_l, i
+            mp = margins_of(L.L_p, self.w[self.w < math.pi / L.L_p.dt])
+            G, N = L.lifted_closed_loop()
+            H = harmonic_response(G[:N, :N], N, self.wf, p.h)[0, 0]
+            Lf = -H / (1.0 + H)
+            ml = margins_of(Lf[:-1], self.w, nyquist=(self.wf[-1], Lf[-1]))
+            ms_p.append(mp)
+            ms_l.append(ml)
+            for name, m in (("position loop", mp), ("whole loop", ml)):
+                if m.phase_margin_deg < t.pm_deg:
+                    return False, f"{name} phase margin {m.phase_margin_deg:.1f} < {t.pm_deg:g} deg", ms_p, ms_l, i
+                if m.gain_margin_db < t.gm_db:
+                    return False, f"{name} gain margin {m.gain_margin_db:.1f} < {t.gm_db:g} dB", ms_p, ms_l, i
+            if ml.peak_sensitivity_db > t.s_max_db:
+                return False, f"peak |S| {ml.peak_sensitivity_db:.1f} > {t.s_max_db:g} dB", ms_p, ms_l, i
+        return True, "margins met", ms_p, ms_l, 0
+
+    def run(self) -> JointTuning:
+        t, j, h2 = self.t, self.j, self.cfg.h2
+        adrc = self.kind != "pi"
+        vkey = "beta2" if adrc else "beta3"
+        ratios = t.velocity_observer_ratios if adrc else (None,)
+        best = None
+        for r in ratios:
+            def cfg_v(w, r=r):
+                c = _set(self.cfg, j, **{vkey: w})
+                return _set(c, j, omega_o2=r * w) if adrc else c
+            hi = t.h_omega_max / h2
+            if adrc:
+                hi = min(hi, t.h_omega_o_max / (r * h2))
+            x, why = _search(lambda w: self._velocity(cfg_v(w))[:2], t.omega_min, hi, t.grid, t.bisection_steps)
+            if x is None:
+                if best is None:
+                    best = (None, why, r)
+                continue
+            ok, _, ms = self._velocity(cfg_v(x))
+            wc = _worst(ms).crossover_rad_s
+            if best is None or best[0] is None or wc > best[3]:
+                best = (x, why if x < hi * 0.999 else "sampling limit h2 beta", r, wc, cfg_v(x), ms)
+        if best[0] is None:
+            raise TuningError(j + 1, "velocity", best[1], f"already at {vkey} = {t.omega_min:g} 1/s")
+        beta2, why_v, r2, _, cfg, ms_v = best
+        h1 = cfg.h1
+        ratios = t.position_observer_ratios if adrc else (None,)
+        best = None
+        for r in ratios:
+            def cfg_p(w, r=r, cfg=cfg):
+                c = _set(cfg, j, beta1=w)
+                return _set(c, j, omega_o1=r * w) if adrc else c
+            hi = t.h_omega_max / h1
+            if adrc:
+                hi = min(hi, t.h_omega_o_max / (r * h1))
+            x, why = _search(lambda w: self._position(cfg_p(w))[:2], t.omega_min, hi, t.grid, t.bisection_steps)
+            if x is None:
+                if best is None:
+                    best = (None, why, r)
+                continue
+            _, _, mp, ml = self._position(cfg_p(x))
+            wc = _worst(mp).crossover_rad_s
+            if best is None or best[0] is None or wc > best[3]:
+                best = (x, why if x < hi * 0.999 else "sampling limit h1 beta", r, wc, cfg_p(x), mp, ml)
+        if best[0] is None:
+            raise TuningError(j + 1, "position", best[1], f"already at beta1 = {t.omega_min:g} 1/s")
+        beta1, why_p, r1, _, cfg, mp, ml = best
+        mv, mpw, mlw = _worst(ms_v), _worst(mp), _worst(ml)
+        worst = int(np.argmin([m.phase_margin_deg for m in ml]))
+        return JointTuning(j + 1, "adrc" if adrc else "pi", beta2, r2 * beta2 if adrc else None, beta1,
+                           r1 * beta1 if adrc else None, mv, mpw, mlw, worst, why_v, why_p), cfg
+
+
+def tune(robot_name: str = "jr605", targets: TuneTargets | None = None, plant: str = "paper",
+         kinds=("adrc", "pi"), joints=None, robot=None, nominal=None, plant_options=None) -> Tuning:
+    """Tune ``kinds`` on every joint (see the module doc). ``robot``/``nominal``/``plant_options``
+    override the scenario preset (e.g. a URDF robot)."""
+    from .analyze import arm_models, controller_config
+
+    t0 = time.perf_counter()
+    targets = targets or TuneTargets()
+    if robot is None:
+        robot, nominal, plant_options = arm_models(robot_name, plant)
+    nominal = robot if nominal is None else nominal
+    opts = plant_options or {"elastic": None, "current_loop": True, "friction": True, "delay_ticks": 1}
+    sample = _poses(robot, targets)
+    joints = range(robot.n) if joints is None else joints
+    out = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for kind in kinds:
+            cfg = controller_config("adrc-leso" if kind == "adrc" else "pi", None, robot.n)
+            if kind == "adrc":
+                cfg = dataclasses.replace(cfg, law="linear")
+            b0 = b0_of(cfg, nominal)
+            for j in joints:
+                qs = _checked_poses(robot, j, sample)
+                plants = [joint_plant(robot, j, q, **opts) for q in qs]
+                jt, cfg = _JointTuner("adrc-leso" if kind == "adrc" else "pi", cfg, float(b0[j]), plants,
+                                      targets, j).run()
+                jt.worst_pose = qs[jt.worst_pose].tolist() if isinstance(jt.worst_pose, int) else jt.worst_pose
+                out.append(jt)
+    return Tuning(robot.name, targets, out, sample, time.perf_counter() - t0)
+
+
+def tuned_toml(tuning: Tuning) -> str:
+    """A controller TOML (``[adrc]`` and ``[pi]``) that ``adrcarm run --config`` accepts."""
+    def arr(xs):
+        return "[" + ", ".join(f"{x:.6g}" for x in xs) + "]"
+
+    t = tuning.targets
+    lines = [f"# Tuned by adrcarm tune for {tuning.robot}: phase margin >= {t.pm_deg:g} deg, gain margin >= "
+             f"{t.gm_db:g} dB, peak |S| <= {t.s_max_db:g} dB at the worst of {len(tuning.poses)} poses",
+             f"# (Sobol sample + q_home), h beta <= {t.h_omega_max:g}, h omega_o <= {t.h_omega_o_max:g}, "
+             f"velocity crossover <= current bandwidth / {t.current_ratio:g}"
+             + (f" and <= {t.resonance_ratio:g} x the first gear anti-resonance." if t.resonance_ratio else ".")]
+    a = tuning.by_kind("adrc")
+    if a:
+        lines += ["", "[adrc]", 'eso = "linear_exact"          # linear ESOs, exact discretisation',
+                  'law = "linear"',
+                  f"beta1 = {arr(x.beta1 for x in a)}      # position controller bandwidth [1/s]",
+                  f"omega_o1 = {arr(x.omega_o1 for x in a)}   # position observer bandwidth [rad/s]",
+                  f"beta2 = {arr(x.beta2 for x in a)}      # velocity controller bandwidth [1/s]",
+                  f"omega_o2 = {arr(x.omega_o2 for x in a)}   # velocity observer bandwidth [rad/s]"]
+    p = tuning.by_kind("pi")
+    if p:
+        lines += ["", "[pi]", f"beta1 = {arr(x.beta1 for x in p)}      # position P [1/s]",
+                  f"beta3 = {arr(x.beta2 for x in p)}      # velocity P [1/s]"]
+    return "\n".join(lines) + "\n"
+
+
+def check_tuning(robot, nominal, tuning: Tuning, config_path, plant_options, kinds=("adrc", "pi")) -> dict:
+    """Re-check the tuned gains as ``adrcarm`` loads them (``load_controller_config``) on every
+    checked pose: worst margins per joint and controller."""
+    from .analyze import controller_config
+
+    out = {}
+    sample = tuning.poses
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for kind in kinds:
+            cfg = controller_config(kind, config_path, robot.n)
+            b0 = b0_of(cfg, nominal)
+            mk = "adrc-leso" if (kind == "adrc" and cfg.eso == "linear_exact") else kind
+            for j in range(robot.n):
+                t = _JointTuner(mk, cfg, float(b0[j]),
+                                [joint_plant(robot, j, q, **plant_options) for q in _checked_poses(robot, j, sample)],
+                                tuning.targets, j)
+                okv, whyv, mv = t._velocity(cfg)
+                okp, whyp, mp, ml = t._position(cfg)
+                out[(kind, j + 1)] = {"velocity": _worst(mv), "position": _worst(mp) if mp else None,
+                                      "loop": _worst(ml) if ml else None, "ok": okv and okp,
+                                      "why": whyv if not okv else whyp}
+    return out
