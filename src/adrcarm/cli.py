@@ -4,7 +4,8 @@
 ``adrcarm run EXPERIMENT --out DIR``  one experiment (fig9, fig10, fig11, fig12, table3,
 robustness, circle) with a chosen controller, speed, plant or gains file;
 ``adrcarm plot RESULT.npz``  redraw the figures of a saved run;
-``adrcarm robot [NAME|FILE]``  check and describe a robot file.
+``adrcarm robot [NAME|FILE]``  check and describe a robot file;
+``adrcarm analyze`` / ``adrcarm tune``  loop margins and Bode plots / tuning from margins (cli_analysis).
 
 Errors a user can cause print one line naming the file, key, value and fix, and exit with 2.
 """
@@ -88,6 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "and print its kinematics and drive data; a wrong file stops with a clear message.")
     rb.add_argument("robot", nargs="?", default="jr605", help="jr605 (default), a .toml or a .urdf")
     rb.add_argument("--drives", type=Path, help="drive TOML of a URDF")
+
+    from . import cli_analysis
+
+    cli_analysis.add_parser(sub)
     return p
 
 
@@ -118,6 +123,10 @@ def main(argv=None) -> int:
 
             files = replot(args.result, args.out)
             print("wrote " + ", ".join(str(f) for f in files))
+        elif args.command in ("analyze", "tune"):
+            from . import cli_analysis
+
+            return cli_analysis.run(args)
         elif args.command == "robot":
             from .robot import load_robot
 

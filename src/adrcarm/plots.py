@@ -636,12 +636,12 @@ def loop_bode_figure(omega, curves: Sequence[Mapping], title: str, measured: Seq
     ``margins`` (``gain_margin_db``, ``phase_margin_deg``, ``crossover_rad_s``,
     ``phase_crossover_rad_s``): the gain crossover is marked with the phase margin (a vertical bar
     from -180 degrees to the phase), the phase crossover with the gain margin (a bar from 0 dB down
-    to the magnitude). ``measured``: dicts with ``label``, ``omega``, ``L`` drawn as markers over
-    the models (same colour order).
+    to the magnitude). ``measured``: dicts with ``label``, ``omega``, ``L`` drawn as open circles
+    over the models, the i-th in the colour of the i-th curve.
     """
     fig = _new_figure(8.0, 6.4, title)
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
-    colors = _run_colors([c["label"] for c in curves] + [m["label"] for m in measured])
+    colors = _run_colors([c["label"] for c in curves])
     w = np.asarray(omega, float)
     for c, col in zip(curves, colors):
         mag, ph = _db(c["L"]), _phase_deg(c["L"])
@@ -661,12 +661,13 @@ def loop_bode_figure(omega, curves: Sequence[Mapping], title: str, measured: Seq
             ax_m.plot([wpc, wpc], [0.0, -gm], color=col, lw=2.5, alpha=0.6)
             ax_m.annotate(f"GM {gm:.1f} dB", (wpc, -gm), xytext=(4, -12), textcoords="offset points",
                           fontsize=TICK_SIZE, color=col)
-    for mdat, col in zip(measured, colors[len(curves):]):
+    for i, mdat in enumerate(measured):
+        col = colors[i] if i < len(colors) else _OTHER_COLORS[i % len(_OTHER_COLORS)]
         ax_m.semilogx(mdat["omega"], _db(mdat["L"]), "o", ms=5, mfc="none", color=col, label=mdat["label"])
         ph_meas = np.degrees(np.angle(np.asarray(mdat["L"], complex)))
         # place each measured phase on the model's branch nearest to it
         if curves:
-            ref_ph = np.interp(np.log(mdat["omega"]), np.log(w), _phase_deg(curves[0]["L"]))
+            ref_ph = np.interp(np.log(mdat["omega"]), np.log(w), _phase_deg(curves[min(i, len(curves) - 1)]["L"]))
             ph_meas = ph_meas + 360.0 * np.round((ref_ph - ph_meas) / 360.0)
         ax_p.semilogx(mdat["omega"], ph_meas, "o", ms=5, mfc="none", color=col, label=mdat["label"])
     ax_m.axhline(0.0, color=REF_COLOR, lw=0.8)

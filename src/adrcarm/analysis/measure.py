@@ -92,7 +92,11 @@ def stepped_sine(omega, amplitude: float, tick: float = 2e-4, periods: int = 4, 
     The measured window is at least ``periods`` periods and a whole number of ``frame`` ticks (the
     2 ms task's frame), so the aliases ``w + 2 pi k / (frame tick)`` of a multi-rate loop fall on
     other DFT bins than ``w``."""
-    P = np.unique(np.maximum(3, np.round(2 * np.pi / (np.asarray(omega, float) * tick)).astype(int)))[::-1]
+    P = np.maximum(3, np.round(2 * np.pi / (np.asarray(omega, float) * tick)).astype(int))
+    # long periods are rounded to whole frames (a frequency error below 1/(2 * periods)) so that a
+    # few periods already fill whole frames
+    P = np.where(P >= 2 * frame, np.round(P / frame).astype(int) * frame, P)
+    P = np.unique(P)[::-1]
     chunks = [np.zeros(int(round(lead / tick)))]
     starts, counts = [], []
     pos = len(chunks[0])

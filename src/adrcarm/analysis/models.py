@@ -448,18 +448,15 @@ class JointLoops:
         return spectral_radius(self.closed_p)
 
     def velocity_spectral_radius(self) -> float | None:
-        """Largest pole magnitude of the velocity loop alone, leaving out the position mode: the
-        real pole nearest z = 1 (at 1 exactly without gravity stiffness; a gravity stiffness g_q
-        moves it by about h sqrt(|g_q| / J), slowly unstable when g_q < 0), which a velocity loop
-        does not act on and the position loop closes (its stability is ``spectral_radius``)."""
+        """Largest pole magnitude of the velocity loop alone, leaving out the slow real modes
+        within 0.01 of z = 1 (slower than 50 rad/s at 200 us): the position mode (at 1 exactly
+        without gravity stiffness; a gravity stiffness g_q moves it by about h sqrt(|g_q| / J),
+        slowly unstable when g_q < 0) and what couples to it, which a velocity loop does not act
+        on and the position loop closes (the whole loop's stability is ``spectral_radius``)."""
         if self.closed_v is None:
             return None
         e = np.linalg.eigvals(np.asarray(self.closed_v.A))
-        real = np.flatnonzero(np.abs(e.imag) < 1e-12)
-        if real.size:
-            k = real[np.argmin(np.abs(e[real] - 1.0))]
-            if abs(e[k] - 1.0) < 1e-2:
-                e = np.delete(e, k)
+        e = e[~((np.abs(e.imag) < 1e-12) & (np.abs(e - 1.0) < 1e-2))]
         return float(np.max(np.abs(e))) if e.size else 0.0
 
     def full_response(self, omega) -> dict:

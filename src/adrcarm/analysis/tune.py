@@ -10,7 +10,8 @@ bandwidths: the velocity loop's controller bandwidth ``beta2`` and observer band
    gravity stiffness ``dG_j/dq_j``; the poses where these are smallest and largest (and
    ``q_home``) bracket the sample and are the ones every candidate is checked on.
 2. **Velocity loop.** For each observer ratio, the largest ``beta2`` (bisection in log scale) for
-   which, at every checked pose, the velocity loop (broken at the current command) is stable and
+   which, at every checked pose, the velocity loop (broken at the current command, without the
+   gravity stiffness, a slow mode the position loop closes) is stable and
    has phase margin >= ``pm``, gain margin >= ``gm``, peak |S| <= ``s_max``, and its crossover stays below the
    current-loop bandwidth / ``current_ratio``, and either below ``resonance_ratio`` times the
    first anti-resonance of the gear (the drive tuner's rule) or above ``above_resonance_ratio``
@@ -69,6 +70,7 @@ class TuneTargets:
     velocity_observer_ratios: tuple = (0.1, 0.5, 2.0)   # omega_o2 / beta2 tried
     position_observer_ratios: tuple = (0.5, 2.0, 8.0)   # omega_o1 / beta1 tried
     grid: int = 8                     # log-grid points per search
+    b0_inertia: str = "rotor+link"    # the J of b0 = zeta k_m / J in the tuned configuration
     n_poses: int = 32                 # Sobol sample size (a power of two)
     seed: int = 0
     omega_min: float = 1.0            # rad/s, below this a loop is not worth having
@@ -148,13 +150,15 @@ def _search(ok, lo: float, hi: float, grid: int, steps: int):
     at lo)."""
     xs = np.geomspace(lo, hi, grid)
     reason = "sampling limit"
+    fails = []
     for i in range(grid - 1, -1, -1):
         good, why = ok(xs[i])
         if good:
             break
         reason = why
+        fails.append((xs[i], why))
     else:
-        return None, reason
+        return None, _summarise(fails)
     if i == grid - 1:
         return float(xs[i]), "sampling limit"
     a, b = math.log(xs[i]), math.log(xs[i + 1])
@@ -166,6 +170,22 @@ def _search(ok, lo: float, hi: float, grid: int, steps: int):
         else:
             b, reason = m, why
     return math.exp(a), reason
+
+
+def _summarise(fails) -> str:
+    """'limit (at x1-x2 1/s); other limit (at x3 1/s)': which limit failed where on the grid."""
+    import re
+
+    groups: dict = {}
+    for x, why in fails:
+        key = re.split(r" [-\d(]", why, maxsplit=1)[0]
+        groups.setdefault(key, []).append((x, why))
+    parts = []
+    for key, items in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+        xs = [x for x, _ in items]
+        rng = f"{min(xs):.3g}" if len(xs) == 1 else f"{min(xs):.3g}-{max(xs):.3g}"
+        parts.append(f"{items[0][1]} (and so on, at {rng} 1/s)" if len(items) > 1 else f"{items[0][1]} (at {rng} 1/s)")
+    return "; ".join(parts)
 
 
 class _JointTuner:
@@ -191,7 +211,10 @@ class _JointTuner:
         ms = []
         t = self.t
         for i, p in enumerate(self.plants):
-            L = joint_loops(self.kind, cfg, self.b0, p)
+            # the velocity loop without the gravity stiffness: that slow mode (a few rad/s, unstable
+            # when g_q < 0) is the position loop's to close; left in, it makes the velocity open loop
+            # unstable and its Bode margins meaningless. The whole loop keeps it (stage 3).
+            L = joint_loops(self.kind, cfg, self.b0, dataclasses.replace(p, g_q=0.0))
             m = margins_of(L.L_v, self.w)
             ms.append(m)
             rho = L.velocity_spectral_radius()
@@ -266,7 +289,8 @@ class _JointTuner:
             if best is None or best[0] is None or wc > best[3]:
                 best = (x, why if x < hi * 0.999 else "sampling limit h2 beta", r, wc, cfg_v(x), ms)
         if best[0] is None:
-            raise TuningError(j + 1, "velocity", best[1], f"already at {vkey} = {t.omega_min:g} 1/s")
+            raise TuningError(j + 1, "velocity", best[1], f"searched {vkey} from {t.omega_min:g} 1/s up to the "
+                             f"sampling limit")
         beta2, why_v, r2, _, cfg, ms_v = best
         h1 = cfg.h1
         ratios = t.position_observer_ratios if adrc else (None,)
@@ -288,7 +312,8 @@ class _JointTuner:
             if best is None or best[0] is None or wc > best[3]:
                 best = (x, why if x < hi * 0.999 else "sampling limit h1 beta", r, wc, cfg_p(x), mp, ml)
         if best[0] is None:
-            raise TuningError(j + 1, "position", best[1], f"already at beta1 = {t.omega_min:g} 1/s")
+            raise TuningError(j + 1, "position", best[1], f"searched beta1 from {t.omega_min:g} 1/s up to the "
+                             f"sampling limit")
         beta1, why_p, r1, _, cfg, mp, ml = best
         mv, mpw, mlw = _worst(ms_v), _worst(mp), _worst(ml)
         worst = int(np.argmin([m.phase_margin_deg for m in ml]))
@@ -315,6 +340,10 @@ def tune(robot_name: str = "jr605", targets: TuneTargets | None = None, plant: s
         warnings.simplefilter("ignore")
         for kind in kinds:
             cfg = controller_config("adrc-leso" if kind == "adrc" else "pi", None, robot.n)
+            # b0 from the joint's inertia at q_home (rotor + link), for both controllers: bandwidth
+            # parameterisation assumes b0 = b; with the rotor alone (Table 2) the loop gain is
+            # b / b0 = J_m / J times smaller (0.13 on the UR5's shoulder) and no bandwidth is what it says
+            cfg = dataclasses.replace(cfg, b0_inertia=targets.b0_inertia)
             if kind == "adrc":
                 cfg = dataclasses.replace(cfg, law="linear")
             b0 = b0_of(cfg, nominal)
@@ -342,14 +371,14 @@ def tuned_toml(tuning: Tuning) -> str:
     a = tuning.by_kind("adrc")
     if a:
         lines += ["", "[adrc]", 'eso = "linear_exact"          # linear ESOs, exact discretisation',
-                  'law = "linear"',
+                  'law = "linear"', f'b0_inertia = "{t.b0_inertia}"   # b0 = zeta k_m / J, J at q_home',
                   f"beta1 = {arr(x.beta1 for x in a)}      # position controller bandwidth [1/s]",
                   f"omega_o1 = {arr(x.omega_o1 for x in a)}   # position observer bandwidth [rad/s]",
                   f"beta2 = {arr(x.beta2 for x in a)}      # velocity controller bandwidth [1/s]",
                   f"omega_o2 = {arr(x.omega_o2 for x in a)}   # velocity observer bandwidth [rad/s]"]
     p = tuning.by_kind("pi")
     if p:
-        lines += ["", "[pi]", f"beta1 = {arr(x.beta1 for x in p)}      # position P [1/s]",
+        lines += ["", "[pi]", f'b0_inertia = "{t.b0_inertia}"', f"beta1 = {arr(x.beta1 for x in p)}      # position P [1/s]",
                   f"beta3 = {arr(x.beta2 for x in p)}      # velocity P [1/s]"]
     return "\n".join(lines) + "\n"
 

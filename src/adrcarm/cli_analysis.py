@@ -1,0 +1,272 @@
+"""``adrcarm analyze`` and ``adrcarm tune``: frequency-domain analysis and tuning of the joint loops.
+
+``adrcarm analyze --out DIR`` : margins, bandwidths and Bode plots of every joint at a pose (default
+the JR605 at the paper's point A = q_home, all joints, Table 2's ADRC and the paper's PI), and the
+two stability statements of docs/controllers.md; ``--measure J`` adds the stepped-sine measurement
+of joint J on the simulated arm, drawn over the model.
+
+``adrcarm tune --out DIR`` : per-joint bandwidths from margin targets at the worst sampled pose; writes
+``tuned.toml`` (accepted by ``adrcarm run circle --config``), prints it beside Table 2, and runs the
+paper's circle with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _joints(text: str) -> list[int]:
+    try:
+        js = [int(x) - 1 for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--joints = {text!r}: joint numbers like 1,2,3") from None
+    if not js or min(js) < 0:
+        raise argparse.ArgumentTypeError(f"--joints = {text!r}: joint numbers from 1, e.g. 1,2,3")
+    return js
+
+
+def _pose(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--pose = {text!r}: joint angles in rad, comma separated") from None
+
+
+def add_parser(sub) -> None:
+    from .analysis.models import KINDS
+    from .experiments import PLANTS
+
+    a = sub.add_parser("analyze", help="margins, bandwidths and Bode plots of every joint loop",
+                       description="Linear models of each joint loop (discrete, multi-rate, command delay, "
+                       "current loop, rigid or elastic joint at a pose): gain, phase and delay margins, peak "
+                       "|S|, velocity and position loop bandwidths, Bode plots of the loops and of S, T, load "
+                       "and noise responses, ADRC against PI. Writes summary.md, summary.json and figures.")
+    a.add_argument("--out", type=Path, default=Path("out/analysis"), help="output folder (default out/analysis)")
+    a.add_argument("--robot", default="jr605", help="robot name or file (default jr605)")
+    a.add_argument("--plant", choices=PLANTS, default="paper", help="plant preset (default paper)")
+    a.add_argument("--controllers", default="adrc,pi",
+                   help=f"comma-separated, from {', '.join(KINDS)} (default adrc,pi)")
+    a.add_argument("--config", type=Path, help="controller TOML overriding the default gains")
+    a.add_argument("--joints", type=_joints, help="joints, e.g. 1,2 (default all)")
+    a.add_argument("--pose", type=_pose, help="joint angles [rad], comma separated (default q_home = point A)")
+    a.add_argument("--measure", type=int, metavar="J", help="also measure joint J's loop on the simulated "
+                   "arm (stepped sine, linear-ESO ADRC and the first controller) and draw it over the model")
+    a.add_argument("--no-figures", action="store_true", help="tables only")
+
+    t = sub.add_parser("tune", help="choose per-joint bandwidths from margin targets",
+                       description="Choose the controller and observer bandwidths of each loop (ADRC with "
+                       "linear ESOs, and the PI) that maximise the position-loop bandwidth subject to margins, "
+                       "the sampling limits, the current-loop bandwidth and the first gear resonance, at the "
+                       "worst pose of a workspace sample; write tuned.toml, print it beside Table 2 and run "
+                       "the paper's circle with it.")
+    t.add_argument("--out", type=Path, default=Path("out/tune"), help="output folder (default out/tune)")
+    t.add_argument("--robot", default="jr605", help="robot name or file (default jr605)")
+    t.add_argument("--drives", type=Path, help="drive TOML of a URDF robot")
+    t.add_argument("--plant", choices=PLANTS, default="paper", help="plant preset (default paper)")
+    t.add_argument("--pm", type=float, default=45.0, help="phase margin target [deg] (default 45)")
+    t.add_argument("--gm", type=float, default=6.0, help="gain margin target [dB] (default 6)")
+    t.add_argument("--s-max", type=float, default=6.0, help="peak |S| limit [dB] (default 6)")
+    t.add_argument("--resonance-ratio", type=float, default=0.5,
+                   help="velocity crossover below this x the first anti-resonance, or above 2 x the "
+                   "resonance (default 0.5; 0 = no gear limit)")
+    t.add_argument("--poses", type=int, default=32, help="Sobol sample size (default 32)")
+    t.add_argument("--no-circle", action="store_true", help="do not run the circle")
+
+
+def run(args) -> int:
+    if args.command == "analyze":
+        return _analyze(args)
+    return _tune(args)
+
+
+def _analyze(args) -> int:
+    from .analysis.analyze import analyze, summary_markdown, write_analysis
+    from .errors import ConfigError
+
+    kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
+    a = analyze(args.robot, kinds, args.joints, args.pose, args.plant,
+                str(args.config) if args.config else None)
+    files = write_analysis(a, args.out, figures=not args.no_figures)
+    if args.measure is not None:
+        if not 1 <= args.measure <= len(a.pose):
+            raise ConfigError(None, "--measure", args.measure, f"a joint number 1..{len(a.pose)}")
+        files += _measure(args, a)
+    print(summary_markdown(a))
+    print(f"wrote {len(files)} files into {args.out} in {a.wall_time_s:.1f} s (models)")
+    return 0
+
+
+def _measure(args, a) -> list:
+    """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for)."""
+    import dataclasses
+    import warnings
+
+    from . import plots
+    from .analysis.analyze import LABELS, analyze_joint, arm_models, controller_config
+    from .analysis.measure import measure_loop
+    from .analysis.models import b0_of, joint_plant
+    from .control import CascadeADRC, CascadePI, SecondOrderADRC
+    from .plant import PlantConfig, SensorConfig
+
+    j = args.measure - 1
+    true, nominal, opts = arm_models(args.robot, args.plant)
+    q = np.asarray(a.pose, float)
+    omega = np.geomspace(15, 2500, 12)
+    pc = PlantConfig(elastic=opts["elastic"], current_loop=opts["current_loop"], friction=False,
+                     sensors=SensorConfig(quantize=False), command_delay_ticks=opts["delay_ticks"])
+    curves, meas, rows = [], [], []
+    kinds = ["adrc-leso"] + [k for k in a.controllers[:1] if k != "adrc-leso"]
+    for kind in kinds:
+        cfg = controller_config(kind, str(args.config) if args.config else None, true.n)
+        cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC}.get(kind, CascadePI)
+        if kind == "pi+ff":
+            cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
+        m = measure_loop(true, lambda ref, cfg=cfg, cls=cls: cls(cfg, nominal, ref), j, omega,
+                         amplitude=0.02, plant_config=pc, q0=q)
+        p = joint_plant(true, j, q, h=2e-4, elastic=opts["elastic"], current_loop=opts["current_loop"],
+                        friction=False, delay_ticks=opts["delay_ticks"])
+        r = analyze_joint(kind, cfg, float(b0_of(cfg, nominal)[j]), p)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            Lm = r["loops"].full_response(m.omega)["L"]
+        curves.append({"label": f"{LABELS[kind]} model", "L": r["full"]["L"], "margins": r["margins"]})
+        meas.append({"label": f"{LABELS[kind]} measured", "omega": m.omega, "L": m.L})
+        for w, lm, lmod in zip(m.omega, m.L, Lm):
+            rows.append({"controller": kind, "omega_rad_s": float(w),
+                         "measured_db": float(20 * np.log10(abs(lm))), "model_db": float(20 * np.log10(abs(lmod))),
+                         "diff_db": float(20 * np.log10(abs(lm) / abs(lmod))),
+                         "diff_deg": float(np.degrees(np.angle(lm / lmod)))})
+    fig = plots.loop_bode_figure(r["omega"], curves, f"{a.robot} joint {j + 1}: model (lines), measured (circles)", measured=meas)
+    out = Path(args.out)
+    files = plots.save_figure(fig, out / f"measured_joint{j + 1}")
+    (out / f"measured_joint{j + 1}.json").write_text(json.dumps(rows, indent=2))
+    return files + [out / f"measured_joint{j + 1}.json"]
+
+
+def _table2_rows(tuning) -> list[str]:
+    from .analysis.analyze import controller_config
+
+    a = controller_config("adrc", None, len(tuning.by_kind("adrc")) or 6)
+    p = controller_config("pi", None, len(tuning.by_kind("pi")) or 6)
+    lines = ["| joint | ADRC beta1 tuned (Table 2) | omega_o1 tuned | ADRC beta2 tuned (Table 2) | omega_o2 tuned "
+             "(Table 2 fal ESO2: beta03) | PI beta1 tuned (default) | PI beta3 tuned (default) | worst PM / GM / "
+             "peak S (ADRC) | position BW ADRC / PI [rad/s] | binding |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    ad, pi = tuning.by_kind("adrc"), tuning.by_kind("pi")
+    for i, x in enumerate(ad):
+        y = pi[i] if i < len(pi) else None
+        m = x.loop_margins
+        lines.append(
+            f"| {x.joint} | {x.beta1:.1f} ({a.beta1[i]:g}) | {x.omega_o1:.1f} | {x.beta2:.0f} ({a.beta2[i]:g}) | "
+            f"{x.omega_o2:.0f} ({a.beta03[i]:g}) | "
+            f"{'-' if y is None else f'{y.beta1:.1f} ({p.beta1[i]:g})'} | "
+            f"{'-' if y is None else f'{y.beta2:.0f} ({p.beta3[i]:g})'} | "
+            f"{m.phase_margin_deg:.1f} / {m.gain_margin_db:.1f} / {m.peak_sensitivity_db:.1f} | "
+            f"{x.position_margins.crossover_rad_s:.1f} / "
+            f"{'-' if y is None else f'{y.position_margins.crossover_rad_s:.1f}'} | {x.binding_position} |")
+    return lines
+
+
+def _tune(args) -> int:
+    from .analysis.tune import TuneTargets, tune, tuned_toml
+    from .control import load_controller_config
+    from .errors import ConfigError
+
+    for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
+        if not math.isfinite(v) or v < 0:
+            raise ConfigError(None, key, v, "a finite number >= 0")
+    if args.poses < 2:
+        raise ConfigError(None, "--poses", args.poses, "a sample of at least 2 poses")
+    targets = TuneTargets(pm_deg=args.pm, gm_db=args.gm, s_max_db=args.s_max,
+                          resonance_ratio=args.resonance_ratio, n_poses=args.poses)
+    t0 = time.perf_counter()
+    robot = nominal = opts = None
+    if args.drives is not None or str(args.robot).endswith(".urdf"):
+        from .robot import load_robot
+
+        robot = load_robot(str(args.robot), **({"drives": str(args.drives)} if args.drives else {}))
+        nominal = robot
+        opts = {"elastic": None, "current_loop": True, "friction": True, "delay_ticks": 1}
+    tu = tune(args.robot, targets, args.plant, robot=robot, nominal=nominal, plant_options=opts)
+    text = tuned_toml(tu)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "tuned.toml"
+    tmp = out / ".tuned.toml.tmp"
+    tmp.write_text(text)
+    n = len(tu.by_kind("adrc")) or len(tu.by_kind("pi"))
+    for kind in ("adrc", "pi"):                      # exactly what `adrcarm run --config` will load
+        load_controller_config(tmp, kind, n=n)
+    tmp.replace(path)
+    print(text)
+    lines = [f"# Tuned gains for {tu.robot} (targets PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, "
+             f"peak |S| <= {targets.s_max_db:g} dB)", ""] + _table2_rows(tu)
+    lines += ["", f"Tuning: {tu.wall_time_s:.1f} s over {len(tu.poses)} sampled poses."]
+    summary = {"robot": tu.robot, "targets": vars(targets) | {}, "tuning_wall_time_s": tu.wall_time_s,
+               "joints": [_jt_dict(x) for x in tu.joints]}
+    if not args.no_circle and robot is None:
+        circ = _circle(path, args.robot)
+        summary["circle"] = circ
+        lines += ["", "## The paper's circle (w = 2 rad/s, paper plant): tuned against Table 2", "",
+                  "| controller | gains | max Cartesian error [mm] | RMS [mm] |", "|---|---|---|---|"]
+        for c in circ:
+            if "diverged" in c:
+                lines.append(f"| {c['controller']} | {c['gains']} | diverged: {c['diverged']} | |")
+            else:
+                lines.append(f"| {c['controller']} | {c['gains']} | {c['cartesian_max_error_mm']:.4f} | "
+                             f"{c['cartesian_rms_error_mm']:.4f} |")
+    summary["wall_time_s"] = time.perf_counter() - t0
+    lines += ["", f"Total {summary['wall_time_s']:.1f} s."]
+    md = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(md)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
+    print(md)
+    print(f"wrote {path}, summary.md, summary.json into {out}")
+    return 0
+
+
+def _circle(path: Path, robot: str) -> list:
+    """The paper's circle with the tuned gains against Table 2 (ADRC and the paper's PI)."""
+    from .errors import SimulationDiverged
+    from .experiments import Scenario, run_scenario
+
+    out = []
+    for ctrl in ("adrc", "pi"):
+        for gains, cfg in (("Table 2", None), ("tuned", str(path))):
+            try:
+                r = run_scenario(Scenario(controller=ctrl, robot=robot, controller_config=cfg))
+            except SimulationDiverged as exc:      # a result to report, not a crash of the tool
+                out.append({"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
+                            "cartesian_rms_error_mm": math.nan, "diverged": str(exc)})
+                continue
+            out.append({"controller": ctrl, "gains": gains,
+                        "cartesian_max_error_mm": r.metrics["cartesian_max_error_mm"],
+                        "cartesian_rms_error_mm": r.metrics["cartesian_rms_error_mm"],
+                        "joint_max_error_rad": r.metrics["joint_max_error_rad"],
+                        "peak_current_A": r.metrics["peak_current_A"]})
+    return out
+
+
+def _jt_dict(x) -> dict:
+    d = {"joint": x.joint, "controller": x.kind, "beta2": x.beta2, "omega_o2": x.omega_o2, "beta1": x.beta1,
+         "omega_o1": x.omega_o1, "binding_velocity": x.binding_velocity, "binding_position": x.binding_position,
+         "worst_pose_rad": x.worst_pose}
+    for name in ("velocity_margins", "position_margins", "loop_margins"):
+        d[name] = getattr(x, name).as_dict()
+    return d
+
+
+def _json(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, tuple):
+        return list(o)
+    raise TypeError(type(o))

@@ -1,0 +1,65 @@
+"""The linear model against the frequency response measured on the nonlinear simulated arm."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from adrcarm.analysis.analyze import arm_models, controller_config
+from adrcarm.analysis.measure import Excitation, measure_loop, stepped_sine
+from adrcarm.analysis.models import b0_of, joint_loops, joint_plant
+from adrcarm.control import CascadeADRC
+from adrcarm.plant import PlantConfig, SensorConfig
+
+warnings.filterwarnings("ignore", message=".*Nyquist.*")
+
+
+def test_stepped_sine_windows_hold_whole_periods_and_frames():
+    s = stepped_sine([25.0, 300.0, 2000.0], 1.0)
+    for p, c, start in zip(s.period_ticks, s.periods, s.start):
+        assert (p * c) % 10 == 0                 # whole 2 ms frames: aliases fall on other bins
+        seg = s.d[start:start + p * c]
+        spec = np.abs(np.fft.rfft(seg))
+        assert int(np.argmax(spec)) == c         # the excitation is exactly on its bin
+
+
+def test_excitation_adds_only_to_the_chosen_joint():
+    class Fixed:
+        n = 3
+        command = np.array([1.0, 2.0, 3.0])
+
+        def tasks(self):
+            return []
+
+        def reset(self, y0):
+            pass
+
+        def probes(self):
+            return {}
+
+    e = Excitation(Fixed(), 1, [0.5, -0.25], 2e-4)
+    e._at(1, 0.0, None)
+    np.testing.assert_allclose(e.command, [1.0, 1.75, 3.0])
+    assert e.probes()["u_ctrl"].tolist() == [1.0, 2.0, 3.0]
+
+
+def test_model_agrees_with_the_measured_loop_below_the_first_resonance():
+    """Linear-ESO ADRC, joint 1 of the JR605 at q_home on the elastic arm with its current loop and
+    command delay (ideal encoder, no friction: Coulomb friction at a standstill has no linear
+    model): within 1 dB and 5 degrees below the first anti-resonance (186 rad/s here)."""
+    true, nominal, opts = arm_models("jr605", "paper")
+    cfg = controller_config("adrc-leso")
+    j = 0
+    p = joint_plant(true, j, true.q_home, elastic=True, friction=False, delay_ticks=1)
+    assert p.antiresonance > 150.0
+    w = np.array([25.0, 50.0, 100.0])
+    pc = PlantConfig(elastic=True, current_loop=True, friction=False, sensors=SensorConfig(quantize=False),
+                     command_delay_ticks=1)
+    m = measure_loop(true, lambda ref: CascadeADRC(cfg, nominal, ref), j, w, amplitude=0.02, plant_config=pc)
+    L = joint_loops("adrc-leso", cfg, float(b0_of(cfg, nominal)[j]), p).full_response(m.omega)["L"]
+    db = 20 * np.log10(np.abs(m.L) / np.abs(L))
+    deg = np.degrees(np.angle(m.L / L))
+    assert np.all(np.abs(db) < 1.0), db
+    assert np.all(np.abs(deg) < 5.0), deg

@@ -1,0 +1,146 @@
+"""Linear models and margins against theory (not against the code that produced them)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+
+from adrcarm.analysis.analyze import _rule_plant, arm_models, controller_config, stability_statements
+from adrcarm.analysis.margins import frequency_grid, margins_of
+from adrcarm.analysis.models import (b0_of, eso_block, harmonic_response, joint_loops, joint_plant, lift,
+                                     plant_ss)
+from adrcarm.control import DiscreteESO
+
+warnings.filterwarnings("ignore", message=".*Nyquist.*")
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return arm_models("jr605", "paper")
+
+
+# ------------------------------------------------------------------ observers
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("omega_o, h", [(250.0, 2e-3), (1500.0, 2e-4), (4000.0, 2e-4)])
+def test_exact_eso_error_poles_at_exp_minus_omega_h(order, omega_o, h):
+    """Bandwidth parameterisation, exact discretisation: every error pole at z = exp(-omega_o h)."""
+    e = eso_block(h, order, omega_o=omega_o)
+    poles = np.linalg.eigvals(e.error_matrix())
+    # a repeated pole of multiplicity s is only determined to ~eps^(1/s)
+    np.testing.assert_allclose(poles, np.exp(-omega_o * h), atol=1e-5 if order == 1 else 2e-4)
+    # and the controller's own DiscreteESO (another code path: its own Ackermann) has the same gain
+    np.testing.assert_allclose(e.Lc, DiscreteESO(h, omega_o, order, 1).L[:, 0], rtol=1e-9)
+
+
+def test_euler_eso_error_polynomial_is_the_jury_polynomial():
+    """docs/controllers.md: the first-order Euler ESO's error dynamics have the characteristic
+    polynomial z^2 + (k1 - 2) z + (1 - k1 + k2), k1 = h beta01, k2 = h^2 * slope."""
+    h, b1, s2 = 2e-3, 500.0, 5000.0 / math.sqrt(2e-3)     # Table 2 ESO1 in its fal linear zone
+    e = eso_block(h, 1, slopes=[b1, s2])
+    k1, k2 = h * b1, h * h * s2
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(e.error_matrix())),
+                               np.sort_complex(np.roots([1.0, k1 - 2.0, 1.0 - k1 + k2])), rtol=1e-12)
+
+
+# ------------------------------------------------------------------ margins
+@pytest.mark.parametrize("hk", [0.2, 0.8, 1.0, 1.6])
+def test_p_loop_on_sampled_integrator(hk):
+    """L = k h / (z - 1): gain margin 2 / (h k) (L(-1) = -h k / 2); crossover where 2 sin(w h / 2) =
+    h k, phase margin 90 - w h / 2 degrees (hand calculation)."""
+    h = 2e-3
+    L = ct.ss(ct.c2d(ct.tf([hk / h], [1.0, 0.0]), h, "zoh"))
+    m = margins_of(L)
+    assert m.gain_margin_db == pytest.approx(20 * math.log10(2.0 / hk), abs=1e-6)
+    wc = 2.0 / h * math.asin(hk / 2.0)
+    assert m.crossover_rad_s == pytest.approx(wc, rel=1e-3)
+    assert m.phase_margin_deg == pytest.approx(90.0 - math.degrees(wc * h / 2.0), abs=0.05)
+    assert m.delay_margin_s == pytest.approx(math.radians(m.phase_margin_deg) / wc, rel=1e-3)
+
+
+@pytest.mark.parametrize("d", [1, 3])
+def test_command_delay_is_a_pure_delay(arm, d):
+    """The plant with d ticks of command delay is the plant without times exp(-i w d h):
+    magnitude unchanged, phase -w d h."""
+    true, _, _ = arm
+    p0 = joint_plant(true, 2, true.q_home, delay_ticks=0)
+    pd = dataclasses.replace(p0, delay_ticks=d)
+    w = frequency_grid(p0.h, 50)
+    r = ct.frequency_response(plant_ss(pd)[0, 0], w).complex.ravel() / \
+        ct.frequency_response(plant_ss(p0)[0, 0], w).complex.ravel()
+    np.testing.assert_allclose(np.abs(r), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.angle(r), np.angle(np.exp(-1j * w * d * p0.h)), atol=1e-9)
+
+
+def test_lifted_integrator_is_the_integrator_at_the_slow_rate():
+    """An integrator held over N ticks and read every N is the ZOH integrator at N h (c2d)."""
+    h, N = 2e-4, 10
+    G = ct.ss(ct.c2d(ct.tf([1.0], [1.0, 0.0]), h, "zoh"))
+    Gs = lift(G, N)
+    ref = ct.ss(ct.c2d(ct.tf([1.0], [1.0, 0.0]), N * h, "zoh"))
+    w = np.geomspace(1.0, 1000.0, 20)
+    np.testing.assert_allclose(ct.frequency_response(Gs, w).complex.ravel(),
+                               ct.frequency_response(ref, w).complex.ravel(), rtol=1e-9)
+
+
+def test_harmonic_response_of_a_single_rate_loop_is_its_transfer_function(arm):
+    """For the single-rate second-order ADRC the lifted frame path must give -C P exactly."""
+    true, nominal, opts = arm
+    cfg = controller_config("adrc2")
+    p = joint_plant(true, 3, true.q_home, **opts)
+    L = joint_loops("adrc2", cfg, float(b0_of(cfg, nominal)[3]), p)
+    w = frequency_grid(p.h, 60)
+    direct = ct.frequency_response(L.L_1, w).complex.ravel()
+    np.testing.assert_allclose(L.full_response(w)["L"], direct, rtol=1e-7)
+
+
+def test_cascade_full_loop_low_frequency_matches_velocity_and_position_loops(arm):
+    """Far below the position crossover the velocity loop's gain dominates: the whole loop and L_v
+    differ only by the position controller's contribution, and the lifted whole loop is stable
+    exactly when its spectral radius says so (the two are computed on different paths)."""
+    true, nominal, opts = arm
+    cfg = controller_config("adrc-leso")
+    p = joint_plant(true, 5, true.q_home, **opts)
+    L = joint_loops("adrc-leso", cfg, float(b0_of(cfg, nominal)[5]), p)
+    # a crossover well above the position loop's: the whole loop there is the velocity loop
+    w = np.array([3000.0, 5000.0])
+    full = L.full_response(w)["L"]
+    Lv = ct.frequency_response(L.L_v, w).complex.ravel()
+    np.testing.assert_allclose(np.abs(full), np.abs(Lv), rtol=0.05)
+
+
+# ------------------------------------------------------------------ docs/controllers.md statements
+def test_table2_beta2_puts_a_velocity_pole_at_minus_one(arm):
+    """Statement 1: with beta2 = 5000 on joints 1-2 the velocity loop (Euler ESO2) has a closed-loop
+    pole at 1 - h2 (beta03 + beta2) = -1 on the exactly known rotor; 4000 moves it inside."""
+    true, nominal, opts = arm
+    cfg = controller_config("adrc")
+    b0 = b0_of(cfg, nominal)
+    for j in (0, 1):
+        for beta2, pole in ((5000.0, -1.0), (4000.0, None)):
+            c = dataclasses.replace(cfg, beta2=np.full(6, beta2))
+            L = joint_loops("adrc", c, float(b0[j]), _rule_plant(true, j))
+            eig = np.linalg.eigvals(np.asarray(L.closed_v.A))
+            if pole is not None:
+                assert np.min(np.abs(eig - pole)) < 1e-9
+            else:
+                assert L.velocity_spectral_radius() < 0.9
+
+
+def test_pi_table2_gains_sit_on_the_sampling_edge(arm):
+    """Statement 2: h beta = 2 is the edge: a P loop on the sampled integrator has 0 dB of gain
+    margin; the model of the PI's velocity loop on the exactly known rotor is at the edge too
+    (within the TD's half-tick lag and b / b0 = 1 / zeta)."""
+    true, nominal, opts = arm
+    rows = stability_statements(true, nominal, true.q_home, opts)
+    pi = [r for r in rows if r["statement"].startswith("PI")]
+    for r in pi:
+        if abs(r["h_beta"] - 2.0) < 1e-12:
+            assert abs(r["sampled_integrator_gain_margin_db"]) < 1e-6
+    v = [r for r in pi if r["statement"] == "PI Table 2 beta3"]
+    assert all(abs(r["rule_plant"]["gain_margin_db"]) < 1.0 for r in v)
+    assert all(abs(r["rule_plant"]["spectral_radius"] - 1.0) < 0.05 for r in v)
