@@ -75,7 +75,8 @@ def add_parser(sub) -> None:
     t.add_argument("--resonance-ratio", type=float, default=0.5,
                    help="velocity crossover below this x the first anti-resonance, or above 2 x the "
                    "resonance (default 0.5; 0 = no gear limit)")
-    t.add_argument("--poses", type=int, default=32, help="Sobol sample size (default 32)")
+    t.add_argument("--poses", type=int, default=32,
+                   help="Sobol sample size (default 32; 0 = tune at q_home, the circle's pose, alone)")
     t.add_argument("--no-circle", action="store_true", help="do not run the circle")
 
 
@@ -181,8 +182,8 @@ def _tune(args) -> int:
     for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
         if not math.isfinite(v) or v < 0:
             raise ConfigError(None, key, v, "a finite number >= 0")
-    if args.poses < 2:
-        raise ConfigError(None, "--poses", args.poses, "a sample of at least 2 poses")
+    if args.poses < 0 or args.poses == 1:
+        raise ConfigError(None, "--poses", args.poses, "0 (q_home alone) or a sample of at least 2 poses")
     targets = TuneTargets(pm_deg=args.pm, gm_db=args.gm, s_max_db=args.s_max,
                           resonance_ratio=args.resonance_ratio, n_poses=args.poses)
     t0 = time.perf_counter()
@@ -207,7 +208,8 @@ def _tune(args) -> int:
     print(text)
     lines = [f"# Tuned gains for {tu.robot} (targets PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, "
              f"peak |S| <= {targets.s_max_db:g} dB)", ""] + _table2_rows(tu)
-    lines += ["", f"Tuning: {tu.wall_time_s:.1f} s over {len(tu.poses)} sampled poses."]
+    lines += ["", f"Tuning: {tu.wall_time_s:.1f} s over {len(tu.poses)} poses (q_home"
+              + (" and a Sobol sample)." if len(tu.poses) > 1 else " alone).")]
     summary = {"robot": tu.robot, "targets": vars(targets) | {}, "tuning_wall_time_s": tu.wall_time_s,
                "joints": [_jt_dict(x) for x in tu.joints]}
     if not args.no_circle and robot is None:
@@ -238,7 +240,7 @@ def _circle(path: Path, robot: str) -> list:
 
     out = []
     for ctrl in ("adrc", "pi"):
-        for gains, cfg in (("Table 2", None), ("tuned", str(path))):
+        for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path))):
             try:
                 r = run_scenario(Scenario(controller=ctrl, robot=robot, controller_config=cfg))
             except SimulationDiverged as exc:      # a result to report, not a crash of the tool

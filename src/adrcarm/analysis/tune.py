@@ -107,6 +107,9 @@ class Tuning:
 
 
 def _poses(robot, t: TuneTargets) -> np.ndarray:
+    """q_home, then a scrambled Sobol sample of the joint ranges (``n_poses = 0``: q_home alone)."""
+    if t.n_poses == 0:
+        return np.asarray(robot.q_home, float)[None, :]
     m = int(round(math.log2(max(2, t.n_poses))))
     x = qmc.Sobol(d=robot.n, scramble=True, seed=t.seed).random_base2(m)
     lo, hi = np.asarray(robot.q_min, float), np.asarray(robot.q_max, float)
