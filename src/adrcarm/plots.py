@@ -643,7 +643,7 @@ def loop_bode_figure(omega, curves: Sequence[Mapping], title: str, measured: Seq
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     colors = _run_colors([c["label"] for c in curves])
     w = np.asarray(omega, float)
-    for c, col in zip(curves, colors):
+    for k, (c, col) in enumerate(zip(curves, colors)):
         mag, ph = _db(c["L"]), _phase_deg(c["L"])
         ax_m.semilogx(w, mag, color=col, lw=1.5, label=c["label"])
         ax_p.semilogx(w, ph, color=col, lw=1.5, label=c["label"])
@@ -653,13 +653,13 @@ def loop_bode_figure(omega, curves: Sequence[Mapping], title: str, measured: Seq
             ph_c = np.interp(np.log(wgc), np.log(w), ph)
             base = ph_c - pm
             ax_p.plot([wgc, wgc], [base, ph_c], color=col, lw=2.5, alpha=0.6)
-            ax_p.annotate(f"PM {pm:.0f}°", (wgc, ph_c), xytext=(4, 4), textcoords="offset points",
+            ax_p.annotate(f"PM {pm:.0f}°", (wgc, ph_c), xytext=(4, 4 + 12 * k), textcoords="offset points",
                           fontsize=TICK_SIZE, color=col)
             ax_m.axvline(wgc, color=col, lw=0.7, ls=":")
         wpc, gm = m.get("phase_crossover_rad_s"), m.get("gain_margin_db")
         if wpc and gm is not None and np.isfinite(wpc) and np.isfinite(gm):
             ax_m.plot([wpc, wpc], [0.0, -gm], color=col, lw=2.5, alpha=0.6)
-            ax_m.annotate(f"GM {gm:.1f} dB", (wpc, -gm), xytext=(4, -12), textcoords="offset points",
+            ax_m.annotate(f"GM {gm:.1f} dB", (wpc, -gm), xytext=(4, -12 - 12 * k), textcoords="offset points",
                           fontsize=TICK_SIZE, color=col)
     for i, mdat in enumerate(measured):
         col = colors[i] if i < len(colors) else _OTHER_COLORS[i % len(_OTHER_COLORS)]
@@ -671,7 +671,11 @@ def loop_bode_figure(omega, curves: Sequence[Mapping], title: str, measured: Seq
             ph_meas = ph_meas + 360.0 * np.round((ref_ph - ph_meas) / 360.0)
         ax_p.semilogx(mdat["omega"], ph_meas, "o", ms=5, mfc="none", color=col, label=mdat["label"])
     ax_m.axhline(0.0, color=REF_COLOR, lw=0.8)
-    ax_p.axhline(-180.0, color=REF_COLOR, lw=0.8, ls="--")
+    lo, hi = ax_p.get_ylim()
+    for m180 in range(int(np.floor((lo - 180) / 360)), int(np.ceil((hi - 180) / 360)) + 1):
+        y180 = 180.0 + 360.0 * m180      # every -180 deg branch the phase visits
+        if lo <= y180 <= hi:
+            ax_p.axhline(y180, color=REF_COLOR, lw=0.8, ls="--")
     for ax in (ax_m, ax_p):
         _style(ax)
     _label(ax_m, None, "|L| [dB]", "(a) magnitude")
@@ -691,17 +695,17 @@ def closed_loop_figure(omega, curves: Sequence[Mapping], title: str) -> Figure:
     colors = _run_colors([c["label"] for c in curves])
     w = np.asarray(omega, float)
     spec = [("S", "|S| [dB]", "(a) sensitivity S"), ("T", "|T| [dB]", "(b) complementary sensitivity T"),
-            ("load", "|q / tau| [dB rad/(N m)]", "(c) load torque to position error"),
+            ("load", "|q / tau| [dB rad/(N m)]", "(c) load torque to link position error"),
             ("noise", "|u / n| [dB A/rad]", "(d) encoder noise to current")]
     for ax, (key, ylab, ttl) in zip(axs, spec):
-        for c, col in zip(curves, colors):
+        for k, (c, col) in enumerate(zip(curves, colors)):
             mag = _db(c[key])
             ax.semilogx(w, mag, color=col, lw=1.5, label=c["label"])
             if key == "S":
                 i = int(np.argmax(mag))
                 ax.plot(w[i], mag[i], "v", color=col, ms=7)
-                ax.annotate(f"{mag[i]:.1f} dB", (w[i], mag[i]), xytext=(4, 4), textcoords="offset points",
-                            fontsize=TICK_SIZE, color=col)
+                ax.annotate(f"peak {mag[i]:.1f} dB", (w[i], mag[i]), xytext=(-70, -16 - 12 * k),
+                            textcoords="offset points", fontsize=TICK_SIZE, color=col)
         if key in ("S", "T"):
             ax.axhline(0.0, color=REF_COLOR, lw=0.8)
         _style(ax)

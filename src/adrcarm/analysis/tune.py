@@ -366,11 +366,15 @@ def tuned_toml(tuning: Tuning) -> str:
         return "[" + ", ".join(f"{x:.6g}" for x in xs) + "]"
 
     t = tuning.targets
+    where = (f"the worst of {len(tuning.poses)} poses (q_home + a Sobol sample)" if len(tuning.poses) > 1
+             else "q_home")
     lines = [f"# Tuned by adrcarm tune for {tuning.robot}: phase margin >= {t.pm_deg:g} deg, gain margin >= "
-             f"{t.gm_db:g} dB, peak |S| <= {t.s_max_db:g} dB at the worst of {len(tuning.poses)} poses",
-             f"# (Sobol sample + q_home), h beta <= {t.h_omega_max:g}, h omega_o <= {t.h_omega_o_max:g}, "
+             f"{t.gm_db:g} dB, peak |S| <= {t.s_max_db:g} dB at {where};",
+             f"# h beta <= {t.h_omega_max:g}, h omega_o <= {t.h_omega_o_max:g}, "
              f"velocity crossover <= current bandwidth / {t.current_ratio:g}"
-             + (f" and <= {t.resonance_ratio:g} x the first gear anti-resonance." if t.resonance_ratio else ".")]
+             + (f" and <= {t.resonance_ratio:g} x the first gear anti-resonance or >= "
+                f"{t.above_resonance_ratio:g} x its resonance." if t.resonance_ratio else "."),
+             "# Use: adrcarm run circle --config THIS_FILE --out DIR (docs/analysis.md)."]
     a = tuning.by_kind("adrc")
     if a:
         lines += ["", "[adrc]", 'eso = "linear_exact"          # linear ESOs, exact discretisation',
