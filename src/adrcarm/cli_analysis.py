@@ -78,6 +78,7 @@ def add_parser(sub) -> None:
     t.add_argument("--poses", type=int, default=32,
                    help="Sobol sample size (default 32; 0 = tune at q_home, the circle's pose, alone)")
     t.add_argument("--no-circle", action="store_true", help="do not run the circle")
+    t.add_argument("--workers", type=int, default=2, help="processes for the circle runs (default 2)")
 
 
 def run(args) -> int:
@@ -182,6 +183,8 @@ def _tune(args) -> int:
     for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
         if not math.isfinite(v) or v < 0:
             raise ConfigError(None, key, v, "a finite number >= 0")
+    if args.workers < 1:
+        raise ConfigError(None, "--workers", args.workers, "a whole number >= 1")
     if args.poses < 0 or args.poses == 1:
         raise ConfigError(None, "--poses", args.poses, "0 (q_home alone) or a sample of at least 2 poses")
     targets = TuneTargets(pm_deg=args.pm, gm_db=args.gm, s_max_db=args.s_max,
@@ -213,7 +216,7 @@ def _tune(args) -> int:
     summary = {"robot": tu.robot, "targets": vars(targets) | {}, "tuning_wall_time_s": tu.wall_time_s,
                "joints": [_jt_dict(x) for x in tu.joints]}
     if not args.no_circle and robot is None:
-        circ = _circle(path, args.robot)
+        circ = _circle(path, args.robot, args.workers)
         summary["circle"] = circ
         lines += ["", "## The paper's circle (w = 2 rad/s, paper plant): tuned against Table 2", "",
                   "| controller | gains | max Cartesian error [mm] | RMS [mm] |", "|---|---|---|---|"]
@@ -233,26 +236,35 @@ def _tune(args) -> int:
     return 0
 
 
-def _circle(path: Path, robot: str) -> list:
-    """The paper's circle with the tuned gains against Table 2 (ADRC and the paper's PI)."""
+def _circle_run(args) -> dict:
+    """One circle run in a worker process; only its metrics come back."""
     from .errors import SimulationDiverged
     from .experiments import Scenario, run_scenario
 
-    out = []
-    for ctrl in ("adrc", "pi"):
-        for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path))):
-            try:
-                r = run_scenario(Scenario(controller=ctrl, robot=robot, controller_config=cfg))
-            except SimulationDiverged as exc:      # a result to report, not a crash of the tool
-                out.append({"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
-                            "cartesian_rms_error_mm": math.nan, "diverged": str(exc)})
-                continue
-            out.append({"controller": ctrl, "gains": gains,
-                        "cartesian_max_error_mm": r.metrics["cartesian_max_error_mm"],
-                        "cartesian_rms_error_mm": r.metrics["cartesian_rms_error_mm"],
-                        "joint_max_error_rad": r.metrics["joint_max_error_rad"],
-                        "peak_current_A": r.metrics["peak_current_A"]})
-    return out
+    ctrl, gains, cfg, robot = args
+    try:
+        r = run_scenario(Scenario(controller=ctrl, robot=robot, controller_config=cfg))
+    except SimulationDiverged as exc:      # a result to report, not a crash of the tool
+        return {"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
+                "cartesian_rms_error_mm": math.nan, "diverged": str(exc)}
+    return {"controller": ctrl, "gains": gains,
+            "cartesian_max_error_mm": r.metrics["cartesian_max_error_mm"],
+            "cartesian_rms_error_mm": r.metrics["cartesian_rms_error_mm"],
+            "joint_max_error_rad": r.metrics["joint_max_error_rad"],
+            "peak_current_A": r.metrics["peak_current_A"]}
+
+
+def _circle(path: Path, robot: str, workers: int = 2) -> list:
+    """The paper's circle with the tuned gains against Table 2 / the default PI, in ``workers``
+    processes (the four runs are independent)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = [(ctrl, gains, cfg, robot) for ctrl in ("adrc", "pi")
+            for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path)))]
+    if workers <= 1:
+        return [_circle_run(j) for j in jobs]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_circle_run, jobs))
 
 
 def _jt_dict(x) -> dict:

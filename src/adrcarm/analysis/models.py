@@ -59,6 +59,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 
 import control as ct
@@ -490,7 +491,9 @@ def harmonic_response(G: ct.StateSpace, N: int, omega, h: float) -> np.ndarray:
     ``v = [e^{i w m h}]_{m<N}`` (the lifted input of a sinusoid is ``v`` times ``e^{i w N h k}``).
     ``G`` has ``N``-blocks of inputs and outputs; returns ``(n_out_blocks, n_in_blocks, len(omega))``."""
     w = np.asarray(omega, float)
-    R = ct.frequency_response(G, w).complex            # (N*no, N*ni, nw), evaluated at e^{i w N h}
+    with warnings.catch_warnings():   # above the frame's Nyquist frequency on purpose: z = e^{i w N h} wraps
+        warnings.filterwarnings("ignore", message=".*Nyquist.*")
+        R = ct.frequency_response(G, w).complex        # (N*no, N*ni, nw), evaluated at e^{i w N h}
     no, ni = G.noutputs // N, G.ninputs // N
     v = np.exp(1j * np.outer(np.arange(N), w * h))     # (N, nw)
     out = np.empty((no, ni, len(w)), complex)
