@@ -11,7 +11,7 @@ from adrcarm.analysis.analyze import arm_models, controller_config
 from adrcarm.analysis.measure import Excitation, measure_loop, stepped_sine
 from adrcarm.analysis.models import b0_of, joint_loops, joint_plant
 from adrcarm.control import CascadeADRC
-from adrcarm.plant import PlantConfig, SensorConfig
+from adrcarm.plant import Plant, PlantConfig, SensorConfig
 
 warnings.filterwarnings("ignore", message=".*Nyquist.*")
 
@@ -63,3 +63,26 @@ def test_model_agrees_with_the_measured_loop_below_the_first_resonance():
     deg = np.degrees(np.angle(m.L / L))
     assert np.all(np.abs(db) < 1.0), db
     assert np.all(np.abs(deg) < 5.0), deg
+
+
+def test_model_stability_verdict_matches_the_simulation():
+    """The models say the default PI velocity loop is unstable on the elastic arm with its delay
+    and current loop (rho > 1) and the linear-ESO ADRC stable (rho < 1); holding q_home from an
+    exact equilibrium, the first must start oscillating, the second stay put."""
+    from adrcarm.control import CascadePI
+    from adrcarm.sim import SimOptions, simulate
+    from adrcarm.traj import JointReference
+
+    true, nominal, opts = arm_models("jr605", "paper")
+    p = joint_plant(true, 0, true.q_home, elastic=True, friction=False, delay_ticks=1)
+    verdict = {}
+    for kind, cls in (("pi", CascadePI), ("adrc-leso", CascadeADRC)):
+        cfg = controller_config(kind)
+        rho = joint_loops(kind, cfg, float(b0_of(cfg, true)[0]), p).spectral_radius()
+        ref = JointReference.hold(true.q_home, 0.3, 2e-4)
+        pc = PlantConfig(elastic=True, friction=False, sensors=SensorConfig(quantize=False), command_delay_ticks=1)
+        res = simulate(Plant(true, pc), cls(cfg, true, ref), ref, options=SimOptions(dt=2e-4))
+        i = res["i_cmd"][-500:, 0]
+        verdict[kind] = (rho, float(np.ptp(i)))
+    assert verdict["pi"][0] > 1.0 and verdict["pi"][1] > 0.5          # A, a sustained oscillation
+    assert verdict["adrc-leso"][0] < 1.0 and verdict["adrc-leso"][1] < 1e-3
