@@ -5,7 +5,8 @@
 robustness, circle) with a chosen controller, speed, plant or gains file;
 ``adrcarm plot RESULT.npz``  redraw the figures of a saved run;
 ``adrcarm robot [NAME|FILE]``  check and describe a robot file;
-``adrcarm config --template``  a documented gains file to start from (``adrcarm.cli_config``).
+``adrcarm config --template``  a documented gains file to start from (``adrcarm.cli_config``);
+``adrcarm analyze`` / ``adrcarm tune``  loop margins and Bode plots / tuning from margins (``adrcarm.cli_analysis``).
 
 Every error a user can cause ends in one line on stderr naming the option or file, the key, the
 value and what would be right, with exit status 2; Ctrl-C stops with 130 and SIGTERM with 143
@@ -31,7 +32,7 @@ from ._process import Interrupted, signals_interrupt
 from .errors import AdrcarmError, ConfigError
 
 #: Subcommands that live in their own module ``adrcarm.cli_<name>``; register one by its name here.
-MODULES: tuple[str, ...] = ("config",)
+MODULES: tuple[str, ...] = ("config", "analysis")
 
 #: The longest revolution ``--w`` may ask for [s]: the run is simulated at 5 kHz and recorded.
 MAX_REVOLUTION_S = 60.0
