@@ -51,3 +51,10 @@ class SimulationDiverged(AdrcarmError, RuntimeError):
         self.time = time
         self.reason = reason
         super().__init__(f"simulation diverged at t = {time:.6f} s, joint {joint + 1}: {reason}")
+
+
+class PlausibilityWarning(UserWarning):
+    """A robot file holds a value that is unusual for a real arm but possible (a 4 t link, a
+    500:1 gear). Silenced by ``accept_unusual = true`` in the file or
+    ``load_robot(..., accept_unusual=True)``; the bounds are in :mod:`adrcarm.robot.plausibility`.
+    """

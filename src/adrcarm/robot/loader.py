@@ -15,10 +15,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
-from ..tomlfile import read_toml
+from ..tomlfile import check_regular_file, read_toml
 from .description import (DHJoint, Drives, Friction, KinematicDescription, LinkInertia, Payload,
                           frozen_array)
 from .model import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix
+from .plausibility import Plausibility
 from .robot import Robot
 
 __all__ = ["load_robot", "builtin_robots", "read_toml"]
@@ -27,10 +28,10 @@ _LENGTH = {"m": 1.0, "mm": 1e-3}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
 
 _ROBOT_KEYS = {"name", "convention", "units", "joints", "links", "payload", "base", "tool",
-               "q_home", "drives", "friction"}
+               "q_home", "drives", "friction", "accept_unusual"}
 _ROBOT_REQUIRED = {"name", "convention", "joints", "links", "drives"}
 _DRIVES_FILE_KEYS = {"name", "units", "tool_frame", "tool", "payload", "q_home", "q_min", "q_max",
-                     "qd_max", "drives", "friction"}
+                     "qd_max", "drives", "friction", "accept_unusual"}
 _DRIVES_FILE_REQUIRED = {"drives"}
 _UNITS_KEYS = {"length", "angle"}
 _JOINT_KEYS = {"a", "alpha", "d", "theta_offset", "q_min", "q_max", "qd_max"}
@@ -48,10 +49,19 @@ _FRICTION_SET_REQUIRED = {"coulomb", "viscous"}
 
 # ---------------------------------------------------------------------------- helpers
 class _Ctx:
-    """Where we are: the file, for messages."""
+    """Where we are: the file, for messages, and its plausibility checker."""
 
-    def __init__(self, file):
+    def __init__(self, file, accept_unusual=False):
         self.file = str(file)
+        self.p = Plausibility(file, accept_unusual)
+
+    def set_accept(self, doc, override):
+        """``accept_unusual`` from the file (a bool) or the caller (wins when True)."""
+        v = doc.get("accept_unusual", False) if isinstance(doc, dict) else False
+        if not isinstance(v, bool):
+            raise self.error("accept_unusual", v, "true or false (accept values that are "
+                             "unusual for a real arm without a warning)")
+        self.p.accept_unusual = bool(v or override)
 
     def error(self, key, value, expected):
         return ConfigError(self.file, key, value, expected)
@@ -184,7 +194,23 @@ def _payload(ctx, doc, L) -> Payload:
     if "payload" not in doc:
         return Payload()
     m, com, I = _inertial(ctx, doc["payload"], "payload", L, allowed=_PAYLOAD_KEYS)
+    ctx.p.check("payload.mass", m, "payload_mass")
+    ctx.p.check("payload.com", com, "length", shown=np.asarray(com) / L, scale=L)
     return Payload(m, com, I)
+
+
+def _check_inertias(ctx, items, size):
+    """Each ``(key, mass, I, raw)``: principal moments <= mass * size^2 (massless links: the
+    arm's total mass; PUMA-style tables give a rotor-only link 1 inertia without mass)."""
+    total = sum(m for _, m, _, _ in items)
+    for key, m, I, raw in items:
+        ctx.p.inertia(key, m, I, size, raw, mass_for_bound=total)
+
+
+def _arm_size(lengths) -> float:
+    """A generous radius [m] of the ball that holds every link about its COM: twice the sum of
+    the arm's lengths (D-H a and d, tool offset, largest COM offset), at least 0.5 m."""
+    return max(0.5, 2.0 * float(sum(abs(float(x)) for x in lengths)))
 
 
 def _drives(ctx, doc, n) -> Drives:
@@ -201,7 +227,7 @@ def _drives(ctx, doc, n) -> Drives:
         if v == 0 or v < 0:
             raise ctx.error(f"drives.eta[{i}]", v, "gear ratio must be > 0 (reverse a joint "
                             "with its D-H axis, not with a negative ratio)")
-    return Drives(
+    d = Drives(
         k_m=k_m, eta=eta,
         J_m=_array(ctx, t, "J_m", "drives", n, positive=True),
         i_peak=_array(ctx, t, "i_peak", "drives", n, positive=True),
@@ -211,6 +237,32 @@ def _drives(ctx, doc, n) -> Drives:
                               allow_inf=True, positive=True),
         gear_damping=_array(ctx, t, "gear_damping", "drives", n, default=0.0, nonneg=True),
     )
+    for key in ("k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts",
+                "gear_stiffness", "gear_damping"):
+        ctx.p.check(f"drives.{key}", getattr(d, key), key)
+    return d
+
+
+def _check_drive_speeds(ctx, drives, qd_max, A, key):
+    """Motor speed ``eta * qd_max`` against what servo motors reach."""
+    ctx.p.check(f"drives.eta * {key}", drives.eta * qd_max, "motor_speed")
+
+
+def _check_friction(ctx, fj, fm, drives):
+    for side, f in (("joint", fj), ("motor", fm)):
+        path = f"friction.{side}"
+        ctx.p.check(f"{path}.coulomb", f.coulomb, "friction_torque")
+        ctx.p.check(f"{path}.static", f.static, "friction_torque")
+        ctx.p.check(f"{path}.viscous", f.viscous, "viscous")
+        ctx.p.check(f"{path}.stribeck_velocity", f.stribeck_velocity, "stribeck_velocity")
+        ctx.p.check(f"{path}.smoothing_velocity", f.smoothing_velocity, "smoothing_velocity")
+    # breakaway torque at the joint against the most the drive can deliver
+    breakaway = np.maximum(fj.static, fj.coulomb) + drives.eta * np.maximum(fm.static, fm.coulomb)
+    peak = drives.eta * drives.k_m * drives.i_peak
+    for j in np.flatnonzero(breakaway >= peak):
+        ctx.p.warn(f"friction.joint.static[{j}]", float(fj.static[j]),
+                   f"the joint's breakaway friction {breakaway[j]:.4g} N m is at least the drive's "
+                   f"peak torque eta k_m i_peak = {peak[j]:.4g} N m: the joint cannot start to move")
 
 
 def _friction_set(ctx, t, path, n) -> Friction:
@@ -242,7 +294,7 @@ def _check_limits(ctx, q_min, q_max, path):
 
 def _counts(ctx, counts):
     for i, v in enumerate(counts):
-        if v != round(v) or v < 1:
+        if not math.isfinite(v) or v != round(v) or v < 1:
             raise ctx.error(f"drives.encoder_counts[{i}]", v, "a whole number of counts per motor "
                             "revolution >= 1 (e.g. 131072 for a 17-bit encoder)")
     return counts
@@ -256,10 +308,11 @@ def _check_home(ctx, q_home, q_min, q_max, A):
 
 
 # ---------------------------------------------------------------------------- robot TOML
-def _load_robot_toml(path: Path, drives_override=None) -> Robot:
+def _load_robot_toml(path: Path, accept_unusual: bool = False) -> Robot:
     ctx = _Ctx(path)
     doc = read_toml(path)
     _check_table(ctx, doc, "", _ROBOT_KEYS, _ROBOT_REQUIRED)
+    ctx.set_accept(doc, accept_unusual)
     name = doc["name"]
     if not isinstance(name, str) or not name:
         raise ctx.error("name", name, "expected a non-empty string")
@@ -287,6 +340,12 @@ def _load_robot_toml(path: Path, drives_override=None) -> Robot:
         if not row.q_min < row.q_max:
             raise ctx.error(f"{p}.q_min", j["q_min"],
                             f"q_min must be < q_max ({j['q_max']}); swap them")
+        for key in ("a", "d"):
+            ctx.p.check(f"{p}.{key}", getattr(row, key), "length", shown=j[key], scale=L)
+        for key in ("q_min", "q_max"):
+            ctx.p.check(f"{p}.{key}", getattr(row, key), "angle_limit", shown=j[key], scale=A)
+        if "qd_max" in j:
+            ctx.p.check(f"{p}.qd_max", row.qd_max, "qd_max", shown=j["qd_max"], scale=A)
         joints.append(row)
     links_raw = doc["links"]
     if not isinstance(links_raw, list) or len(links_raw) != n:
@@ -295,10 +354,21 @@ def _load_robot_toml(path: Path, drives_override=None) -> Robot:
     links = []
     for i, t in enumerate(links_raw):
         m, com, I = _inertial(ctx, t, f"links[{i}]", L, allowed=_LINK_KEYS)
+        ctx.p.check(f"links[{i}].mass", m, "link_mass")
+        ctx.p.check(f"links[{i}].com", com, "length", shown=np.asarray(com) / L, scale=L)
         links.append(LinkInertia(m, com, I))
-    kin = KinematicDescription(conv, tuple(joints), frozen_array(_transform(ctx, doc, "base", L, A)),
-                               frozen_array(_transform(ctx, doc, "tool", L, A)))
+    base = _transform(ctx, doc, "base", L, A)
+    tool = _transform(ctx, doc, "tool", L, A)
+    ctx.p.check("base.xyz", base[:3, 3], "base_offset", shown=base[:3, 3] / L, scale=L)
+    ctx.p.check("tool.xyz", tool[:3, 3], "length", shown=tool[:3, 3] / L, scale=L)
+    kin = KinematicDescription(conv, tuple(joints), frozen_array(base), frozen_array(tool))
     payload = _payload(ctx, doc, L)
+    size = _arm_size([x for r in joints for x in (r.a, r.d)] + [np.linalg.norm(tool[:3, 3])]
+                     + [max(float(np.linalg.norm(l.com)) for l in links)])
+    _check_inertias(ctx, [(f"links[{i}].inertia", l.mass, l.inertia, links_raw[i].get("inertia"))
+                          for i, l in enumerate(links)]
+                    + [("payload.inertia", payload.mass, payload.inertia,
+                        doc.get("payload", {}).get("inertia"))], size)
     q_min = np.array([j.q_min for j in joints])
     q_max = np.array([j.q_max for j in joints])
     qd_max = np.array([j.qd_max for j in joints])
@@ -306,7 +376,9 @@ def _load_robot_toml(path: Path, drives_override=None) -> Robot:
         if "q_home" in doc else np.clip(np.zeros(n), q_min, q_max)
     _check_home(ctx, q_home, q_min, q_max, A)
     drives = _drives(ctx, doc, n)
+    _check_drive_speeds(ctx, drives, qd_max, A, "qd_max")
     fj, fm = _friction(ctx, doc, n)
+    _check_friction(ctx, fj, fm, drives)
     model = build_dh_model(name, kin, links)
     flange = model.frames[model.getFrameId(FLANGE_FRAME)]
     return Robot(name=name, source=str(path), link_model=model, payload=payload,
@@ -317,9 +389,34 @@ def _load_robot_toml(path: Path, drives_override=None) -> Robot:
 
 
 # ---------------------------------------------------------------------------- URDF
-def _load_urdf(path: Path, drives_path) -> Robot:
-    if not path.exists():
-        raise ConfigError(path, "<file>", str(path), "file not found; check the path")
+def _read_urdf_model(path: Path) -> pin.Model:
+    """Parse a URDF with Pinocchio after checking it is a readable regular UTF-8 file."""
+    check_regular_file(path, "URDF file")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(64 * 1024 * 1024 + 1)
+    except OSError as exc:
+        raise ConfigError(path, "<file>", str(path), f"a readable file ({exc.strerror or exc}); "
+                          "check its permissions") from None
+    if len(raw) > 64 * 1024 * 1024:
+        raise ConfigError(path, "<file>", "more than 64 MiB", "a URDF of at most 64 MiB")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, "<encoding>", f"byte 0x{raw[exc.start]:02x} at offset {exc.start}",
+                          "a UTF-8 XML file (this is binary data or another encoding)") from None
+    if "<robot" not in text:
+        raise ConfigError(path, "<urdf>", text[:60], "a URDF: an XML file with a <robot> element")
+    try:
+        model = pin.buildModelFromXML(text)
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
+        raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
+                          "the URDF does not parse; fix the XML") from None
+    return model
+
+
+def _load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
+    check_regular_file(path, "URDF file")
     if drives_path is None:
         drives_path = path.with_name(path.stem + ".drives.toml")
         if not drives_path.exists():
@@ -327,11 +424,11 @@ def _load_urdf(path: Path, drives_path) -> Robot:
                               "a URDF needs drive data: put <stem>.drives.toml beside it or pass "
                               "drives='path.toml'")
     drives_path = Path(drives_path)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
-        raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
-                          "the URDF does not parse; fix the XML") from None
+    model = _read_urdf_model(path)
+    if model.nv == 0:
+        raise ConfigError(path, "joint", "no movable joints",
+                          "a URDF with at least one revolute or prismatic joint (fixed joints "
+                          "are merged into their parent link)")
     for j in model.joints[1:]:
         if j.nq != 1 or j.nv != 1:
             raise ConfigError(path, "joint", j.shortname(),
@@ -339,6 +436,8 @@ def _load_urdf(path: Path, drives_path) -> Robot:
     ctx = _Ctx(drives_path)
     doc = read_toml(drives_path)
     _check_table(ctx, doc, "", _DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED)
+    ctx.set_accept(doc, accept_unusual)
+    _check_urdf_inertias(ctx, path, model)
     n = model.nv
     L, A = _units(ctx, doc)
     name = doc.get("name", model.name or path.stem)
@@ -363,16 +462,58 @@ def _load_urdf(path: Path, drives_path) -> Robot:
     qd_max = _array(ctx, doc, "qd_max", "", n, positive=True, scale=A) if "qd_max" in doc else \
         np.array(model.velocityLimit)
     _check_limits(ctx, q_min, q_max, "")
+    for key, arr in (("q_min", q_min), ("q_max", q_max)):
+        ctx.p.check(key, arr, "angle_limit", shown=arr / A, scale=A)
+    ctx.p.check("qd_max", qd_max, "qd_max", shown=qd_max / A, scale=A)
+    ctx.p.check("tool.xyz", T_tool[:3, 3], "length", shown=T_tool[:3, 3] / L, scale=L)
     q_home = _array(ctx, doc, "q_home", "", n, scale=A) if "q_home" in doc else \
         np.clip(np.zeros(n), q_min, q_max)
     _check_home(ctx, q_home, q_min, q_max, A)
     payload = _payload(ctx, doc, L)
+    size = _urdf_size(model, T_tool)
+    total = sum(float(I.mass) for I in model.inertias[1:])
+    ctx.p.inertia("payload.inertia", payload.mass, payload.inertia, size,
+                  doc.get("payload", {}).get("inertia"), mass_for_bound=total + payload.mass)
     drives = _drives(ctx, doc, n)
+    _check_drive_speeds(ctx, drives, qd_max, A, "qd_max")
     fj, fm = _friction(ctx, doc, n)
+    _check_friction(ctx, fj, fm, drives)
     return Robot(name=name, source=str(path), link_model=model, payload=payload,
                  flange_joint=jid, flange_placement=flange_placement, tool_frame=TOOL_FRAME,
                  drives=drives, friction_joint=fj, friction_motor=fm, q_home=q_home,
                  q_min=q_min, q_max=q_max, qd_max=qd_max)
+
+
+def _urdf_size(model, T_tool) -> float:
+    lengths = [float(np.linalg.norm(p.translation)) for p in model.jointPlacements[1:]]
+    lengths += [float(np.linalg.norm(I.lever)) for I in model.inertias[1:]]
+    return _arm_size(lengths + [float(np.linalg.norm(T_tool[:3, 3]))])
+
+
+def _check_urdf_inertias(ctx, path, model):
+    """Masses, COM offsets and inertias of the URDF's links (in the URDF, named by joint)."""
+    pl = Plausibility(path, ctx.p.accept_unusual)
+    size = _urdf_size(model, np.eye(4))
+    total = sum(float(I.mass) for I in model.inertias[1:])
+    for jid in range(1, model.njoints):
+        I = model.inertias[jid]
+        key = f"<inertial of the links moved by joint {model.names[jid]}>"
+        m = float(I.mass)
+        if not (math.isfinite(m) and np.all(np.isfinite(I.inertia)) and np.all(np.isfinite(I.lever))):
+            raise ConfigError(path, key, m, "finite mass, COM and inertia")
+        pl.check(f"{key}.mass", m, "link_mass")
+        pl.check(f"{key}.com", np.asarray(I.lever), "length")
+        Ic = np.asarray(I.inertia)
+        ev = np.linalg.eigvalsh(0.5 * (Ic + Ic.T))
+        if ev[0] < -1e-12 * max(1.0, abs(ev[-1])):
+            raise ConfigError(path, f"{key}.inertia", np.round(ev, 8).tolist(),
+                              "a positive semi-definite inertia about the COM (these principal "
+                              "moments are not); check the signs of ixy, ixz, iyz")
+        if ev[0] + ev[1] < ev[2] * (1 - 1e-9) - 1e-12 * max(1.0, abs(ev[-1])):
+            raise ConfigError(path, f"{key}.inertia", np.round(ev, 8).tolist(),
+                              "principal moments that satisfy the triangle inequality I1 + I2 >= "
+                              "I3 (no rigid body has these)")
+        pl.inertia(f"{key}.inertia", m, Ic, size, mass_for_bound=total)
 
 
 # ---------------------------------------------------------------------------- entry point
@@ -391,7 +532,7 @@ def builtin_robots() -> dict:
     return out
 
 
-def load_robot(name_or_path, *, drives=None) -> Robot:
+def load_robot(name_or_path, *, drives=None, accept_unusual: bool = False) -> Robot:
     """Load a robot.
 
     Parameters
@@ -399,7 +540,13 @@ def load_robot(name_or_path, *, drives=None) -> Robot:
     name_or_path : str or path-like
         ``"jr605"`` (built in), a robot ``.toml`` file, or a ``.urdf`` file.
     drives : str or path-like, optional
-        Drive TOML of a URDF robot (default: ``<stem>.drives.toml`` beside the URDF).
+        Drive TOML of a URDF robot (default: ``<stem>.drives.toml`` beside the URDF). Refused
+        for a TOML or built-in robot, whose drive data is in the robot file itself.
+    accept_unusual : bool
+        Load values outside the *soft* plausibility band (unusual for a real arm but possible)
+        without a :class:`~adrcarm.errors.PlausibilityWarning`; the same as
+        ``accept_unusual = true`` in the file. Values outside the hard band are always refused
+        (:mod:`adrcarm.robot.plausibility`, docs/robot-files.md).
 
     Returns
     -------
@@ -408,19 +555,31 @@ def load_robot(name_or_path, *, drives=None) -> Robot:
     Raises
     ------
     ConfigError
-        Unknown name, missing file, or anything wrong in the files.
+        Unknown name, missing or unreadable file, a file that is not a regular file (FIFO,
+        device), anything wrong or physically implausible in the files.
     """
+    if not isinstance(name_or_path, (str, Path)) or isinstance(name_or_path, bool):
+        import os
+
+        if not isinstance(name_or_path, os.PathLike):
+            raise ConfigError("<load_robot>", "name_or_path", repr(name_or_path),
+                              "a built-in robot name (e.g. 'jr605') or a .toml/.urdf path")
+    if not isinstance(accept_unusual, bool):
+        raise ConfigError("<load_robot>", "accept_unusual", repr(accept_unusual), "True or False")
     s = str(name_or_path)
     p = Path(s)
     if p.suffix.lower() == ".urdf":
-        return _load_urdf(p, drives)
+        return _load_urdf(p, drives, accept_unusual)
+    if drives is not None:
+        raise ConfigError(s, "drives", str(drives),
+                          "no drive file: a TOML robot carries its drive data in its own "
+                          "[drives] table; drives= (--drives) is for a URDF robot only")
     if p.suffix.lower() == ".toml":
-        if not p.exists():
-            raise ConfigError(p, "<file>", s, "file not found; check the path")
-        return _load_robot_toml(p)
+        check_regular_file(p, "robot file")
+        return _load_robot_toml(p, accept_unusual)
     known = builtin_robots()
     if s in known:
-        return _load_robot_toml(known[s])
+        return _load_robot_toml(known[s], accept_unusual)
     close = difflib.get_close_matches(s, sorted(known), n=1, cutoff=0.4)
     hint = f"did you mean '{close[0]}'? " if close else ""
     raise ConfigError("<built-in robots>", "name", s,

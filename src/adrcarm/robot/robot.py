@@ -10,20 +10,36 @@ inertia (armature) and the joint- and motor-side friction itself, in every funct
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigError
+from ..errors import ConfigError, KinematicsError
 from .description import Drives, Friction, KinematicDescription, Payload, frozen_array
 from ._friction import friction_pair, friction_table
 from .model import add_payload
+from .plausibility import BOUNDS, Plausibility
 
 __all__ = ["Robot"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_isfinite = math.isfinite
+_ndarray = np.ndarray
+
+#: The largest |x| of an input vector whose squared norm is finite; a joint angle, speed or
+#: torque of that size (1e154) is never meant, so the one-dot-product finiteness test below may
+#: refuse it along with NaN and inf.
+_HUGE = 1e150
+
+
+def _shown(x):
+    try:
+        return np.asarray(x).tolist()
+    except Exception:  # pragma: no cover - an object numpy cannot even wrap
+        return repr(x)
 
 
 class Robot:
@@ -57,7 +73,15 @@ class Robot:
         The D-H table (None for a URDF robot).
     links : tuple of LinkInertia or None
         Link inertias of a D-H robot, in D-H frames.
+    check_inputs : bool
+        ``True`` (default): every public function refuses a non-finite input (NaN, inf) with a
+        :class:`~adrcarm.errors.ConfigError`, at the cost of one dot product per argument
+        (~0.1-0.5 us, measured in tests/robot/test_input_checks.py). ``False`` skips that test
+        alone (a caller that has already checked its arrays); the shape, type and frame checks,
+        which keep Pinocchio from reading past an array, always run.
     """
+
+    check_inputs: bool = True
 
     def __init__(
         self,
@@ -106,6 +130,8 @@ class Robot:
         self._armature = np.array(drives.armature)
         self._eta = np.array(drives.eta)
         self._zero = np.zeros(self.n)
+        self._shape = (self.n,)
+        self._nframes = len(self.model.frames)
         self._ik_solver = None
         # a twin model with the armature, for pin.aba (forward dynamics); self.model has none
         self._model_arm = pin.Model(self.model)
@@ -124,15 +150,104 @@ class Robot:
         return f"Robot({self.name!r}, n={self.n}, source={self.source!r})"
 
     def frame_id(self, frame=None) -> int:
-        """Pinocchio frame id of ``frame`` (None: the tool; a name; or an id)."""
+        """Pinocchio frame id of ``frame`` (None: the tool; a name; or an id ``0 <= id < nframes``).
+
+        Raises
+        ------
+        ConfigError
+            An unknown name, an id out of range (Pinocchio does not check ids: an id past the
+            end would read outside its frame table), or another type.
+        """
         if frame is None:
             return self.tool_frame_id
-        if isinstance(frame, (int, np.integer)):
-            return int(frame)
-        if not self.model.existFrame(frame):
-            raise KeyError(f"{self.name}: no frame {frame!r}; frames: "
-                           + ", ".join(f.name for f in self.model.frames))
-        return int(self.model.getFrameId(frame))
+        if isinstance(frame, (int, np.integer)) and not isinstance(frame, (bool, np.bool_)):
+            fid = int(frame)
+            if not 0 <= fid < self._nframes:
+                raise ConfigError(f"{self.name}", "frame", fid,
+                                  f"a frame id 0..{self._nframes - 1} or a frame name "
+                                  f"({', '.join(f.name for f in self.model.frames)})")
+            return fid
+        if isinstance(frame, str):
+            if not self.model.existFrame(frame):
+                import difflib
+
+                names = [f.name for f in self.model.frames]
+                close = difflib.get_close_matches(frame, names, n=1)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                raise ConfigError(f"{self.name}", "frame", frame,
+                                  f"a frame of the model; {hint}frames: {', '.join(names)}")
+            return int(self.model.getFrameId(frame))
+        raise ConfigError(f"{self.name}", "frame", _shown(frame),
+                          "None (the tool), a frame name or an integer frame id")
+
+    # ------------------------------------------------------------------ input checks
+    def _vec(self, x, fn: str, name: str, what: str) -> np.ndarray:
+        """``x`` as a float ``(n,)`` array, or a ConfigError naming the function and argument.
+
+        The common case (a float64 ``(n,)`` ndarray) costs three attribute tests and one dot
+        product; everything else takes :meth:`_vec_slow`.
+        """
+        if x.__class__ is _ndarray and x.dtype.char == "d" and x.shape == self._shape:
+            if not self.check_inputs or _isfinite(x.dot(x)):
+                return x
+        return self._vec_slow(x, fn, name, what)
+
+    def _vec_slow(self, x, fn, name, what):
+        n = self.n
+        expected = f"{n} real, finite {what} (an array of shape ({n},))"
+        where = f"{self.name}.{fn}()"
+        if isinstance(x, (str, bytes)) or x is None:
+            raise ConfigError(where, name, x, expected)
+        try:
+            a = np.asarray(x)
+        except Exception:
+            raise ConfigError(where, name, repr(x), expected) from None
+        if a.dtype.kind not in "iuf":  # complex, bool, object, strings
+            kind = {"c": "complex", "b": "boolean", "O": "object", "U": "text",
+                    "S": "bytes"}.get(a.dtype.kind, str(a.dtype))
+            raise ConfigError(where, name, _shown(a) if a.size <= 12 else f"{kind} array",
+                              f"{expected}; got a {kind} array")
+        if a.shape != self._shape:
+            raise ConfigError(where, name, f"array of shape {a.shape}",
+                              f"{expected}; reshape it (e.g. np.ravel) if it holds one vector")
+        a = np.ascontiguousarray(a, dtype=float)
+        if self.check_inputs and not _isfinite(a.dot(a)):
+            bad = ~np.isfinite(a)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise ConfigError(where, name, a.tolist(),
+                                  f"{expected}; entry {j + 1} is {a[j]} (set robot.check_inputs "
+                                  "= False only if non-finite values are meant)")
+            j = int(np.argmax(np.abs(a)))
+            raise ConfigError(where, name, a.tolist(),
+                              f"{expected} of a plausible size; entry {j + 1} is {a[j]:g} "
+                              f"(|x| above {_HUGE:g} is never a joint quantity)")
+        return a
+
+    def _pose(self, T, fn: str) -> np.ndarray:
+        """``T`` as a homogeneous transform, or a KinematicsError saying what is wrong."""
+        where = f"{self.name}.{fn}()"
+        try:
+            A = np.asarray(T)
+        except Exception:
+            raise KinematicsError(f"{where}: T = {T!r}: a (4, 4) homogeneous transform") from None
+        if A.dtype.kind not in "iuf" or A.shape != (4, 4):
+            raise KinematicsError(f"{where}: T (shape {A.shape}, dtype {A.dtype}): a real (4, 4) "
+                                  "homogeneous transform [R p; 0 0 0 1]")
+        A = np.asarray(A, dtype=float)
+        if not np.all(np.isfinite(A)):
+            raise KinematicsError(f"{where}: T = {A.tolist()}: a finite transform (it holds NaN "
+                                  "or inf)")
+        if np.abs(A[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9:
+            raise KinematicsError(f"{where}: T bottom row = {A[3].tolist()}: [0, 0, 0, 1] (a "
+                                  "homogeneous transform; a projective matrix is not a pose)")
+        R = A[:3, :3]
+        err = float(np.abs(R.T @ R - np.eye(3)).max())
+        if err > 1e-6 or np.linalg.det(R) <= 0:
+            raise KinematicsError(f"{where}: T rotation part = {np.round(R, 6).tolist()}: an "
+                                  f"orthonormal rotation with det +1 (|R^T R - I| = {err:.2g}, "
+                                  f"det = {np.linalg.det(R):.6g}); re-orthonormalise it")
+        return A
 
     @property
     def armature(self) -> np.ndarray:
@@ -155,8 +270,8 @@ class Robot:
         numpy.ndarray, (4, 4)
             Pose of the frame in the robot's reference frame (base transform included) [m].
         """
-        fid = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        fid = self.tool_frame_id if frame is None else self.frame_id(frame)
+        pin.forwardKinematics(self.model, self.data, self._vec(q, "fk", "q", "joint angles [rad]"))
         return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
 
     def jacobian(self, q, frame=None) -> np.ndarray:
@@ -164,8 +279,9 @@ class Robot:
 
         ``v`` [m/s per rad/s], ``w`` [rad/s per rad/s].
         """
-        fid = self.frame_id(frame)
-        return pin.computeFrameJacobian(self.model, self.data, np.asarray(q, dtype=float), fid,
+        fid = self.tool_frame_id if frame is None else self.frame_id(frame)
+        return pin.computeFrameJacobian(self.model, self.data,
+                                        self._vec(q, "jacobian", "q", "joint angles [rad]"), fid,
                                         _LWA)
 
     def jacobian_dot_qd(self, q, qd, frame=None) -> np.ndarray:
@@ -173,9 +289,11 @@ class Robot:
 
         So that ``[a; alpha] = J qdd + jacobian_dot_qd(q, qd)`` [m/s^2; rad/s^2].
         """
-        fid = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float),
-                              np.asarray(qd, dtype=float), self._zero)
+        fid = self.tool_frame_id if frame is None else self.frame_id(frame)
+        pin.forwardKinematics(self.model, self.data,
+                              self._vec(q, "jacobian_dot_qd", "q", "joint angles [rad]"),
+                              self._vec(qd, "jacobian_dot_qd", "qd", "joint speeds [rad/s]"),
+                              self._zero)
         return pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA).vector
 
     def _solver(self):
@@ -200,30 +318,32 @@ class Robot:
         KinematicsError
             The pose is out of reach, singular, or every solution violates a joint limit.
         """
-        seed = self.q_home if seed is None else np.asarray(seed, dtype=float)
-        return self._solver().ik(np.asarray(T, dtype=float), seed)
+        T = self._pose(T, "ik")
+        seed = self.q_home if seed is None else self._vec(seed, "ik", "seed", "joint angles [rad]")
+        return self._solver().ik(T, seed)
 
     def ik_all(self, T) -> list:
         """All valid inverse-kinematics solutions of the tool pose ``T`` (up to 8 for PUMA-type)."""
-        return self._solver().ik_all(np.asarray(T, dtype=float))
+        return self._solver().ik_all(self._pose(T, "ik_all"))
 
     # ------------------------------------------------------------------ dynamics
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia ``M(q) + diag(eta^2 J_m)`` [kg m^2], ``(n, n)``."""
-        M = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
+        M = pin.crba(self.model, self.data, self._vec(q, "mass_matrix", "q", "joint angles [rad]"))
         M = np.triu(M) + np.triu(M, 1).T
         M[np.diag_indices(self.n)] += self._armature
         return M
 
     def gravity(self, q) -> np.ndarray:
         """Gravity torque ``g(q)`` [N m], ``(n,)`` (the torque that holds the arm still)."""
-        return pin.computeGeneralizedGravity(self.model, self.data,
-                                             np.asarray(q, dtype=float)).copy()
+        return pin.computeGeneralizedGravity(
+            self.model, self.data, self._vec(q, "gravity", "q", "joint angles [rad]")).copy()
 
     def coriolis(self, q, qd) -> np.ndarray:
         """Coriolis and centrifugal torque ``C(q, qd) qd`` [N m], ``(n,)``."""
-        q = np.asarray(q, dtype=float)
-        return pin.rnea(self.model, self.data, q, np.asarray(qd, dtype=float), self._zero) - \
+        q = self._vec(q, "coriolis", "q", "joint angles [rad]")
+        qd = self._vec(qd, "coriolis", "qd", "joint speeds [rad/s]")
+        return pin.rnea(self.model, self.data, q, qd, self._zero) - \
             pin.computeGeneralizedGravity(self.model, self.data, q)
 
     def _friction_pair(self, qd):
@@ -235,12 +355,13 @@ class Robot:
 
     def friction(self, qd) -> np.ndarray:
         """Total friction at the joint ``F_joint(qd) + eta F_motor(eta qd)`` [N m], ``(n,)``."""
-        F, _ = self._friction_pair(qd)
+        F, _ = self._friction_pair(self._vec(qd, "friction", "qd", "joint speeds [rad/s]"))
         return F[: self.n] + F[self.n:]
 
     def friction_derivative(self, qd) -> np.ndarray:
         """``d friction / d qd`` [N m s/rad], ``(n,)``."""
-        _, D = self._friction_pair(qd)
+        _, D = self._friction_pair(self._vec(qd, "friction_derivative", "qd",
+                                             "joint speeds [rad/s]"))
         return D[: self.n] + D[self.n:]
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
@@ -248,19 +369,51 @@ class Robot:
 
         ``tau = (M + armature) qdd + C qd + g + F_joint(qd) + eta F_motor(eta qd)``.
         """
-        q = np.asarray(q, dtype=float)
-        qd = np.asarray(qd, dtype=float)
-        qdd = np.asarray(qdd, dtype=float)
+        q = self._vec(q, "inverse_dynamics", "q", "joint angles [rad]")
+        qd = self._vec(qd, "inverse_dynamics", "qd", "joint speeds [rad/s]")
+        qdd = self._vec(qdd, "inverse_dynamics", "qdd", "joint accelerations [rad/s^2]")
+        F, _ = self._friction_pair(qd)
         return pin.rnea(self.model, self.data, q, qd, qdd) + self._armature * qdd + \
-            self.friction(qd)
+            (F[: self.n] + F[self.n:])
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint acceleration [rad/s^2], the exact inverse of :meth:`inverse_dynamics`."""
-        qd = np.asarray(qd, dtype=float)
-        return pin.aba(self._model_arm, self._data_arm, np.asarray(q, dtype=float), qd,
-                       np.asarray(tau, dtype=float) - self.friction(qd)).copy()
+        q = self._vec(q, "forward_dynamics", "q", "joint angles [rad]")
+        qd = self._vec(qd, "forward_dynamics", "qd", "joint speeds [rad/s]")
+        tau = self._vec(tau, "forward_dynamics", "tau", "joint torques [N m]")
+        F, _ = self._friction_pair(qd)
+        return pin.aba(self._model_arm, self._data_arm, q, qd,
+                       tau - (F[: self.n] + F[self.n:])).copy()
 
     # ------------------------------------------------------------------ variants
+    def _finite_array(self, x, shape, name, expected):
+        where = f"{self.name}.with_changes()"
+        if isinstance(x, (str, bytes, bool, np.bool_)) or x is None:
+            raise ConfigError(where, name, x, expected)
+        try:
+            a = np.asarray(x)
+        except Exception:
+            raise ConfigError(where, name, repr(x), expected) from None
+        if a.dtype.kind not in "iuf" or a.shape != shape:
+            raise ConfigError(where, name, _shown(a) if a.size <= 12 else f"shape {a.shape}",
+                              expected)
+        a = a.astype(float)
+        if not np.all(np.isfinite(a)):
+            raise ConfigError(where, name, a.tolist(), expected)
+        return a
+
+    def _scale(self, x, name):
+        """A scale factor: a number or ``(n,)`` numbers, finite and >= 0, as an ``(n,)`` array."""
+        n = self.n
+        expected = f"a finite factor >= 0, or {n} of them (one per joint)"
+        a = self._finite_array(x, np.shape(x) if np.ndim(x) == 0 else (n,), name, expected) \
+            if not isinstance(x, (str, bytes)) else None
+        if a is None:
+            raise ConfigError(f"{self.name}.with_changes()", name, x, expected)
+        if np.any(a < 0):
+            raise ConfigError(f"{self.name}.with_changes()", name, a.tolist(), expected)
+        return np.broadcast_to(a, (n,))
+
     def with_changes(
         self,
         *,
@@ -294,12 +447,27 @@ class Robot:
             A new robot; ``self`` is not modified.
         """
         n = self.n
-        ms = np.broadcast_to(np.asarray(mass_scale, dtype=float), (n,))
-        isc = np.broadcast_to(np.asarray(inertia_scale, dtype=float), (n,))
-        fs = np.broadcast_to(np.asarray(friction_scale, dtype=float), (n,))
-        js = np.broadcast_to(np.asarray(J_m_scale, dtype=float), (n,))
-        if np.any(ms < 0) or np.any(isc < 0) or np.any(fs < 0) or np.any(js < 0):
-            raise ValueError("with_changes: scales must be >= 0")
+        ms = self._scale(mass_scale, "mass_scale")
+        isc = self._scale(inertia_scale, "inertia_scale")
+        fs = self._scale(friction_scale, "friction_scale")
+        js = self._scale(J_m_scale, "J_m_scale")
+        where = f"{self.name}.with_changes()"
+        pl = Plausibility(where)
+        for k in range(n):
+            I = self._link_model.inertias[k + 1]
+            m = float(I.mass * ms[k])
+            hi = BOUNDS["link_mass"].hard_hi
+            if m > hi:
+                raise ConfigError(where, f"mass_scale[{k}]", float(ms[k]),
+                                  f"a factor that keeps link {k + 1}'s mass ({I.mass:g} kg x "
+                                  f"{ms[k]:g} = {m:g} kg) at most {hi:g} kg "
+                                  f"({BOUNDS['link_mass'].reason})")
+            pl.check(f"link {k + 1} mass (mass_scale[{k}] = {ms[k]:g})", m, "link_mass")
+            big = float(np.max(np.abs(I.inertia))) * isc[k]
+            if not big < 1e6:
+                raise ConfigError(where, f"inertia_scale[{k}]", float(isc[k]),
+                                  f"a factor that keeps link {k + 1}'s inertia below 1e6 kg m^2 "
+                                  f"(it would be {big:g})")
         link_model = pin.Model(self._link_model)
         for k in range(n):
             jid = k + 1
@@ -312,12 +480,18 @@ class Robot:
                           for k, l in enumerate(links))
         payload = self.payload
         if payload_mass is not None:
-            if payload_mass < 0:
-                raise ValueError(f"with_changes: payload_mass = {payload_mass} must be >= 0")
+            if isinstance(payload_mass, (bool, np.bool_)) or \
+                    not isinstance(payload_mass, (int, float, np.integer, np.floating)) or \
+                    not math.isfinite(float(payload_mass)) or payload_mass < 0:
+                raise ConfigError(where, "payload_mass", _shown(payload_mass),
+                                  "a finite mass >= 0 in kg")
+            pl.check("payload_mass", float(payload_mass), "payload_mass")
             payload = replace(payload, mass=float(payload_mass))
         if payload_com is not None:
-            payload = replace(payload, com=frozen_array(np.asarray(payload_com, dtype=float)
-                                                        .reshape(3)))
+            com = self._finite_array(payload_com, (3,), "payload_com", "3 finite numbers in m "
+                                     "(the COM in the flange frame)")
+            pl.check("payload_com", com, "length")
+            payload = replace(payload, com=frozen_array(com))
         drives = self.drives.replace(J_m=self.drives.J_m * js)
         return Robot(
             name=self.name, source=self.source, link_model=link_model, payload=payload,
