@@ -37,13 +37,28 @@ from ..errors import ConfigError
 from ..tomlfile import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
 
-__all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK"]
+__all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK",
+           "check_config_kind", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
+           "RHO_MAX"]
 
 DEFAULT_TICK = 2e-4
 #: b0 = zeta b: the loops' true gain is beta / zeta, which the h beta rules below do not see. With
 #: the Table 2 gains zeta = 0.45 already gives a sustained 4 A oscillation on an exact motor
 #: (0.6 decays), so smaller values are refused rather than checked loop by loop.
 ZETA_MIN = 0.6
+#: Above this the loops' true gain beta / zeta is a decade and more below the tuned one: the
+#: controller no longer does what its gains say (zeta = 1e9 switches the feedback off). The
+#: cascade rule below (velocity loop at least as fast as the position loop) is usually stricter.
+ZETA_MAX = 10.0
+#: A loop (or observer) must shrink its error by at least 0.1 % per sample: ``h k >= 1e-3`` for a
+#: P law, spectral radius ``<= 1 - 1e-3`` for an observer or the PD loop. Slower, its time
+#: constant exceeds 1000 samples (2 s at h1 = 2 ms), longer than the moves it should control:
+#: beta1 = 1e-300 is a loop that is not there.
+HK_MIN = 1e-3
+RHO_MAX = 1.0 - HK_MIN
+#: The simulator refuses a joint faster than this many times its speed limit (SimOptions); a
+#: velocity limit beyond it could never act.
+VELOCITY_LIMIT_SCALE_MAX = 10.0
 
 # kinds of fields: ("joint", lo, lo_inclusive) per-joint arrays; ("period",); ("float", lo, incl);
 # ("bool",); ("choice", options)
@@ -229,8 +244,16 @@ def _convert(file, kind, key, value, spec, n, tick):
             raise ConfigError(file, name, value, "a number")
         v = float(value)
         if k == "period":
+            if not np.isfinite(v) or v <= 0:
+                raise ConfigError(file, name, value,
+                                  f"a positive whole multiple of the {tick:g} s tick, finite "
+                                  f"(e.g. {tick:g})")
             m = v / tick
-            if not np.isfinite(v) or v <= 0 or abs(m - round(m)) > 1e-6 or round(m) < 1:
+            if not np.isfinite(m) or m > 1e9:
+                raise ConfigError(file, name, value,
+                                  f"a period of at most 1e9 ticks ({1e9 * tick:g} s); a loop "
+                                  "that slow does not control anything")
+            if abs(m - round(m)) > 1e-6 or round(m) < 1:
                 raise ConfigError(file, name, value,
                                   f"a positive whole multiple of the {tick:g} s tick "
                                   f"(e.g. {max(1, round(m)) * tick:g})")
@@ -290,10 +313,20 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     ConfigError
         Unknown kind or key, wrong length, negative gain, period off the tick, unstable ``h beta``.
     """
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         raise ConfigError(path, "kind", kind, f"one of {', '.join(_KINDS)}")
-    if not (isinstance(tick, (int, float)) and np.isfinite(tick) and tick > 0):
-        raise ConfigError(path, "tick", tick, "the simulator tick, a time > 0 s (e.g. 2e-4)")
+    if isinstance(tick, bool) or not (isinstance(tick, (int, float)) and np.isfinite(tick)
+                                      and 1e-9 <= tick <= 1.0):
+        raise ConfigError(path, "tick", tick, "the simulator tick, a time in [1e-9, 1] s "
+                          "(e.g. 2e-4)")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 64:
+        raise ConfigError(path, "n", n, "the number of joints, an integer 1..64")
+    if path is not None and not isinstance(path, (str, Path)):
+        import os
+
+        if not isinstance(path, os.PathLike):
+            raise ConfigError("<load_controller_config>", "path", repr(path),
+                              "None (the defaults) or the path of a TOML file")
     cls = _KINDS[kind]
     specs = _specs(cls)
     dpath = _defaults_path()
@@ -329,6 +362,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         values[key] = _convert(src, kind, key, v, spec, n, tick)
     cfg = cls(**values, n=n, tick=tick, source=str(file))
     _check_stability(cfg, file, kind)
+    _check_ranges(cfg, file, kind)
     return cfg
 
 
@@ -357,11 +391,16 @@ def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
     bad = rho >= 1.0
     if np.any(bad):
         j = _first_bad(bad)
+        # which way out: halving the gains helps when they are too high, not when too low
+        half = euler_error_matrix(h, [0.5 * np.asarray(b, float) for b in betas], alphas, deltas)
+        rho_half = np.max(np.abs(np.linalg.eigvals(half)), axis=-1)
+        fix = "lower the gains" if rho_half[j - 1] < rho[j - 1] else \
+            "raise the gains (an observer this slow does not converge)"
         raise ConfigError(file, key, np.asarray(value).tolist(),
                           f"a stable Euler ESO at {hname} = {h:g} s: spectral radius of I + h A "
-                          f"is {rho[j - 1]:.3f} >= 1 on joint {j} (first order: need 0 < k2 < k1, "
+                          f"is {rho[j - 1]:.6g} >= 1 on joint {j} (first order: need 0 < k2 < k1, "
                           f"k1 - k2 < 2, 4 - 2 k1 + k2 > 0 with k1 = h beta, k2 = h^2 beta' "
-                          f"delta^(alpha-1)); lower the gains")
+                          f"delta^(alpha-1)); {fix}")
 
 
 def _check_pi_integral(file, key, beta_i, beta_p, cfg, h, hname):
@@ -453,6 +492,252 @@ def _check_stability(cfg, file, kind):
         rho = np.array(rho)
         if np.any(rho >= 1.0):
             j = _first_bad(rho >= 1.0)
+            fix = "lower kp/kd" if h * max(kd[j - 1], h * kp[j - 1]) > 0.5 else \
+                "raise kp/kd (a loop this slow does not converge)"
             raise ConfigError(file, "adrc2.kp", cfg.kp.tolist(),
                               f"a PD law that stabilises the sampled double integrator at h = {h:g}"
-                              f" s (spectral radius {rho[j - 1]:.3f} on joint {j}); lower kp/kd")
+                              f" s (spectral radius {rho[j - 1]:.6g} on joint {j}); {fix}")
+
+
+# ---------------------------------------------------------------------- further rules
+def _where_from(cfg, key, file):
+    return file
+
+
+def _lower_law(file, key, value, h, k, hname):
+    """``h k >= HK_MIN``: a P law that corrects at least 0.1 % of its error per sample."""
+    hk = h * np.asarray(k, float)
+    bad = hk < HK_MIN
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, np.asarray(value).tolist(),
+                          f"{hname} * slope >= {HK_MIN:g} (joint {j}: {hname} * {k[j - 1]:g} = "
+                          f"{hk[j - 1]:.3g}): a loop this slow has a time constant beyond "
+                          f"{1 / HK_MIN:g} samples ({h / HK_MIN:g} s) and does not control the "
+                          f"joint; raise the gain to at least {HK_MIN / h:g}")
+
+
+def _lower_eso(file, key, value, h, betas, alphas, deltas, hname):
+    M = euler_error_matrix(h, betas, alphas, deltas)
+    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    bad = rho > RHO_MAX
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, np.asarray(value).tolist(),
+                          f"an observer that converges: the spectral radius of I + h A at "
+                          f"{hname} = {h:g} s is {rho[j - 1]:.6f} on joint {j}, > {RHO_MAX:g} "
+                          f"(its error shrinks by less than {HK_MIN:.1%} per sample); raise the "
+                          "gains")
+
+
+def _check_exact_eso(file, key, w, h, hname):
+    """A bandwidth beyond the Nyquist rate pi / h cannot be observed from samples at h."""
+    w = np.asarray(w, float)
+    bad = w * h >= np.pi
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, w.tolist(),
+                          f"an observer bandwidth below the Nyquist rate pi / {hname} = "
+                          f"{np.pi / h:g} rad/s (joint {j}: {w[j - 1]:g} rad/s); it cannot "
+                          "observe faster than it samples")
+    bad = w * h < HK_MIN
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, w.tolist(),
+                          f"an observer bandwidth of at least {HK_MIN / h:g} rad/s ({hname} omega >="
+                          f" {HK_MIN:g}; joint {j}: {w[j - 1]:g}): slower it does not observe")
+
+
+def _check_filter(file, key, f_hz, h, loop_k, hname, loop):
+    """A first-order low-pass inside a loop: cut-off below the Nyquist rate of its period, and
+    ``2 pi f >= k`` (the loop's bandwidth), i.e. at most 45 deg of phase lag at crossover."""
+    f = np.asarray(f_hz, float)
+    on = f > 0
+    if not np.any(on):
+        return
+    nyq = 0.5 / h
+    bad = on & (f >= nyq)
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, f.tolist(),
+                          f"0 (off) or a cut-off below the Nyquist frequency 1 / (2 {hname}) = "
+                          f"{nyq:g} Hz of the loop that runs it (joint {j}: {f[j - 1]:g} Hz)")
+    w = 2 * np.pi * f
+    k = np.asarray(loop_k, float)
+    bad = on & (w < k)
+    if np.any(bad):
+        j = _first_bad(bad)
+        raise ConfigError(file, key, f.tolist(),
+                          f"0 (off) or a cut-off 2 pi f at or above the {loop} loop's bandwidth "
+                          f"{k[j - 1]:g} rad/s (>= {k[j - 1] / (2 * np.pi):.4g} Hz on joint {j}, "
+                          f"got {f[j - 1]:g} Hz): a slower filter inside the loop adds more than "
+                          "45 deg of phase lag at crossover")
+
+
+def _check_ranges(cfg, file, kind):
+    """The rules of docs/controllers.md beyond the Euler limits: loops that act (lower bounds),
+    a b0 that still means what the gains say, limits that can act, filters inside Nyquist."""
+    n = cfg.n
+    zeta = np.asarray(cfg.zeta, float)
+    if np.any(zeta > ZETA_MAX):
+        j = _first_bad(zeta > ZETA_MAX)
+        raise ConfigError(file, f"{kind}.zeta", zeta.tolist(),
+                          f"a value in [{ZETA_MIN:g}, {ZETA_MAX:g}] (joint {j}: {zeta[j - 1]:g}): "
+                          f"b0 = zeta k_m / J, so the loops' true gain is beta / zeta; Table 2 "
+                          "uses 0.95-0.99")
+    if kind in ("adrc", "pi"):
+        a = (cfg.law_alpha if cfg.law == "nonlinear" else np.ones(n)) if kind == "adrc" \
+            else cfg.prop_alpha
+        d = cfg.law_delta if kind == "adrc" else cfg.fal_delta
+        k1 = _slope(cfg.beta1, a, d)
+        kv_name = "beta2" if kind == "adrc" else "beta3"
+        kv = _slope(getattr(cfg, kv_name), a, d)
+        _lower_law(file, f"{kind}.beta1", cfg.beta1, cfg.h1, k1, "h1")
+        _lower_law(file, f"{kind}.{kv_name}", getattr(cfg, kv_name), cfg.h2, kv, "h2")
+        # cascade: the velocity loop's true bandwidth kv / zeta must not fall below the
+        # position loop's (docs/controllers.md: the position loop a decade below)
+        bad = kv / zeta < k1
+        if np.any(bad):
+            j = _first_bad(bad)
+            raise ConfigError(file, f"{kind}.zeta", zeta.tolist(),
+                              f"zeta <= {kv_name} / beta1 = {kv[j - 1] / k1[j - 1]:.4g} on joint "
+                              f"{j} (got {zeta[j - 1]:g}): the velocity loop's true bandwidth "
+                              f"{kv_name} / zeta = {kv[j - 1] / zeta[j - 1]:.4g} 1/s must stay above "
+                              f"the position loop's {k1[j - 1]:g} 1/s, or the cascade inverts "
+                              "(docs/controllers.md puts the position loop a decade below)")
+        s = float(cfg.velocity_limit_scale)
+        if not 1.0 <= s <= VELOCITY_LIMIT_SCALE_MAX:
+            raise ConfigError(file, f"{kind}.velocity_limit_scale", s,
+                              f"a value in [1, {VELOCITY_LIMIT_SCALE_MAX:g}]: |u1| <= scale eta "
+                              "qd_max; below 1 the loop cannot command the joint speeds a "
+                              "reference may use (they are checked against qd_max), above "
+                              f"{VELOCITY_LIMIT_SCALE_MAX:g} the simulator's runaway check "
+                              f"(max_speed_factor = {VELOCITY_LIMIT_SCALE_MAX:g}) acts first")
+        _check_filter(file, f"{kind}.u1_filter_hz", cfg.u1_filter_hz, cfg.h1, k1, "h1", "position")
+        _check_filter(file, f"{kind}.u_filter_hz", cfg.u_filter_hz, cfg.h2, kv, "h2", "velocity")
+    if kind == "adrc":
+        if cfg.eso == "nonlinear":
+            _lower_eso(file, "adrc.beta02", cfg.beta02, cfg.h1, [cfg.beta01, cfg.beta02],
+                       [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta], "h1")
+            _lower_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
+                       [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta], "h2")
+        elif cfg.eso == "linear_euler":
+            _lower_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1,
+                       bandwidth_gains(cfg.omega_o1, 1), None, None, "h1")
+            _lower_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2,
+                       bandwidth_gains(cfg.omega_o2, 1), None, None, "h2")
+        else:
+            _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
+            _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
+    if kind == "adrc2":
+        h = cfg.h
+        if cfg.eso == "nonlinear":
+            _lower_eso(file, "adrc2.beta03", cfg.beta03, h, [cfg.beta01, cfg.beta02, cfg.beta03],
+                       [1.0, cfg.eso_alpha2, cfg.eso_alpha3], [1.0, cfg.eso_delta, cfg.eso_delta],
+                       "h")
+        elif cfg.eso == "linear_euler":
+            _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
+                       None, None, "h")
+        else:
+            _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
+        if cfg.law == "nonlinear":
+            kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
+            kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
+        else:
+            kp, kd = np.asarray(cfg.kp, float), np.asarray(cfg.kd, float)
+        rho = np.array([np.max(np.abs(np.linalg.eigvals(np.array(
+            [[1 - h * h / 2 * kp[j], h - h * h / 2 * kd[j]], [-h * kp[j], 1 - h * kd[j]]]))))
+            for j in range(n)])
+        if np.any(rho > RHO_MAX):
+            j = _first_bad(rho > RHO_MAX)
+            raise ConfigError(file, "adrc2.kp", np.asarray(cfg.kp).tolist(),
+                              f"a PD law whose sampled loop converges: spectral radius "
+                              f"{rho[j - 1]:.6f} > {RHO_MAX:g} on joint {j} (the error shrinks by "
+                              f"less than {HK_MIN:.1%} per sample); raise kp/kd")
+        _check_filter(file, "adrc2.u_filter_hz", cfg.u_filter_hz, h, kd, "h", "position")
+    s = float(cfg.current_limit_scale)
+    if not 0.1 <= s <= 1.0:
+        raise ConfigError(file, f"{kind}.current_limit_scale", s,
+                          "a value in [0.1, 1]: |u| <= scale i_peak; above 1 the drive clips a "
+                          "current the observers believe was applied (windup), below 0.1 the "
+                          "drive cannot deliver its rated torque (i_peak is ~3x rated)")
+    for key in ("td_r", "td_reference_r"):
+        if hasattr(cfg, key):
+            r = np.asarray(getattr(cfg, key), float)
+            rh = r * cfg.h0
+            if np.any(rh < 1.0):
+                j = _first_bad(rh < 1.0)
+                raise ConfigError(file, f"{kind}.{key}", r.tolist(),
+                                  f"r h0 >= 1 motor rad/s (joint {j}: r h0 = {rh[j - 1]:.3g}): "
+                                  "beyond the speed r h0 the TD lags a ramp of slope c by "
+                                  "c^2 / (2 r); Table 2's reading r = 1e6 gives r h0 = 200")
+
+
+def check_config_kind(config, expected) -> None:
+    """Refuse a configuration of the wrong kind before a controller uses it.
+
+    Parameters
+    ----------
+    config : object
+        What the caller passed as the configuration.
+    expected : str or type
+        ``"adrc"``, ``"adrc2"``, ``"pi"`` or the dataclass itself.
+
+    Raises
+    ------
+    ConfigError
+        ``config`` is ``None``, a dict, or a configuration of another kind; the message says how
+        to build the right one.
+    """
+    cls = _KINDS[expected] if isinstance(expected, str) else expected
+    kind = next(k for k, c in _KINDS.items() if c is cls)
+    if isinstance(config, cls):
+        return
+    other = next((k for k, c in _KINDS.items() if isinstance(config, c)), None)
+    got = f"a {type(config).__name__} (kind {other!r})" if other else \
+        (None if config is None else f"a {type(config).__name__}")
+    article = "an" if cls.__name__[0] in "AEIOU" else "a"
+    raise ConfigError(getattr(config, "source", None), "config", got,
+                      f"{article} {cls.__name__}, from load_controller_config(path_or_None, "
+                      f"{kind!r}, tick, n)")
+
+
+def check_config_for_robot(config, robot, reference=None, tick=None) -> None:
+    """Rules that need the (nominal) robot or the reference as well as the configuration.
+
+    * ``config.n == robot.n`` (and ``reference.n``);
+    * ``tick``, if given, equals ``config.tick``;
+    * with a reference: the feedback TD keeps up with the fastest motor speed of the reference,
+      ``r h0 >= max |eta qd_ref|`` (docs/controllers.md: in its linear zone below ``r h0`` the TD
+      is dead-beat; beyond it, it lags a ramp of slope ``c`` by ``c^2 / (2 r)``).
+
+    Raises
+    ------
+    ConfigError
+    """
+    src = getattr(config, "source", None)
+    n = int(getattr(robot, "n", -1))
+    if config.n != n:
+        raise ConfigError(src, "n", config.n, f"{n}, the number of joints of robot "
+                          f"{getattr(robot, 'name', '?')} (load_controller_config(..., n={n}))")
+    if tick is not None and abs(float(tick) - config.tick) > 1e-12 * max(1.0, config.tick):
+        raise ConfigError(src, "tick", tick, f"the configuration's tick {config.tick:g} s (load it "
+                          f"with tick={tick:g})")
+    if reference is None:
+        return
+    if reference.n != n:
+        raise ConfigError("reference", "q", f"(N, {reference.n})", f"(N, {n}) for robot "
+                          f"{getattr(robot, 'name', '?')}")
+    vmax = np.asarray(robot.drives.eta, float) * np.max(np.abs(reference.qd), axis=0)
+    for key in ("td_r", "td_reference_r"):
+        if key == "td_reference_r" and not getattr(config, "td_reference", False):
+            continue
+        r = np.asarray(getattr(config, key, np.inf), float)
+        bad = r * config.h0 < vmax
+        if np.any(bad):
+            j = _first_bad(bad)
+            raise ConfigError(src, key, r.tolist(),
+                              f"r >= max |eta qd_ref| / h0 = {vmax[j - 1] / config.h0:.4g} motor "
+                              f"rad/s^2 on joint {j}: the TD must follow the reference's fastest "
+                              f"motor speed {vmax[j - 1]:.4g} rad/s in its linear zone (r h0), or "
+                              "it lags by c^2 / (2 r)")
