@@ -121,7 +121,8 @@ def test_refuse_joint_limit(robot):
 
 
 def test_refuse_speed_limit(robot):
-    with pytest.raises(TrajectoryError, match=POINT + r": joint \d speed .* exceeds the limit"):
+    with pytest.raises(TrajectoryError, match=POINT + r": joint \d speed .* exceeds its limit "
+                       r"[\d.]+ rad/s"):
         joint_reference(robot, paper_circle(8.0, dt=1e-3), speed_margin=0.05)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import ConfigError, KinematicsError, TrajectoryError
 from .profiles import SpeedProfile
 from .reference import JointReference
-from .trajectory import DT_DEFAULT, CartesianTrajectory
+from .trajectory import DT_DEFAULT, MAX_SAMPLES, CartesianTrajectory
 
 #: Default bound on the condition number of the scaled Jacobian ``diag(1/L, 1/L, 1/L, 1, 1, 1) J``
 #: with ``L = 0.3 m`` (on the JR605 about 6 / |q5| near the wrist singularity: 100 ~ |q5| < 3.5 deg).
@@ -133,6 +133,14 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
     ConfigError
         Bad parameters.
     """
+    if not isinstance(traj, CartesianTrajectory):
+        raise ConfigError(None, "traj", repr(traj) if not isinstance(traj, str) else traj,
+                          "a CartesianTrajectory, e.g. paper_circle(2.0) or "
+                          "line_trajectory(p0, p1, speed)")
+    if not all(hasattr(robot, a) for a in ("n", "fk", "ik", "jacobian", "jacobian_dot_qd",
+                                              "q_min", "q_max", "qd_max", "q_home")):
+        raise ConfigError(None, "robot", repr(robot) if not isinstance(robot, str) else robot,
+                          "a Robot, e.g. adrcarm.load_robot('jr605')")
     if not (isinstance(knot_dt, (int, float)) and math.isfinite(knot_dt) and knot_dt > 0):
         raise ConfigError(None, "knot_dt", knot_dt, "a positive knot spacing in s")
     if knot_every is None:
@@ -141,10 +149,19 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
         raise ConfigError(None, "knot_every", knot_every, "an integer >= 1")
     for name, val in (("cond_max", cond_max), ("length_scale", length_scale),
                       ("jump_tol", jump_tol), ("speed_margin", speed_margin)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+        if isinstance(val, bool) or not (isinstance(val, (int, float)) and math.isfinite(val)
+                                         and val > 0):
             raise ConfigError(None, name, val, "a positive number")
+    if isinstance(limit_margin, bool) or not (isinstance(limit_margin, (int, float))
+                                              and math.isfinite(limit_margin) and limit_margin >= 0):
+        raise ConfigError(None, "limit_margin", limit_margin, "a margin >= 0 in rad")
     n = robot.n
-    seed = np.array(robot.q_home if seed is None else seed, dtype=float).reshape(n)
+    try:
+        seed = np.array(robot.q_home if seed is None else seed, dtype=float).reshape(n)
+    except (TypeError, ValueError):
+        raise ConfigError(None, "seed", seed, f"{n} joint angles in rad") from None
+    if not np.all(np.isfinite(seed)):
+        raise ConfigError(None, "seed", seed.tolist(), f"{n} finite joint angles in rad")
     N, dt = len(traj), traj.dt
     if traj.R is None:
         R = np.broadcast_to(robot.fk(seed)[:3, :3], (N, 3, 3)).copy()
@@ -154,6 +171,7 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
     add = np.hstack([traj.a, traj.alpha])
     scale = np.array([1 / length_scale] * 3 + [1.0] * 3)[:, None]
     _check_segments(traj)
+    vmax = np.asarray(robot.qd_max, dtype=float) * speed_margin
     q = np.empty((N, n))
     qd = np.empty((N, n))
     qdd = np.empty((N, n))
@@ -200,6 +218,12 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
                                   f"(condition number {c:.3g} > cond_max = {cond_max:g}, "
                                   f"q = {np.round(qk, 4).tolist()} rad)")
         qdk = np.linalg.solve(J, xdd[k])
+        over = np.abs(qdk) > vmax
+        if np.any(over):
+            j = int(np.argmax(over))
+            raise TrajectoryError(f"{_where(traj.t[k], traj.x[k])}: joint {j + 1} speed "
+                                  f"{qdk[j]:.4g} rad/s exceeds its limit {vmax[j]:.4g} rad/s "
+                                  f"(qd_max x speed_margin); slow the trajectory down")
         qddk = np.linalg.solve(J, add[k] - robot.jacobian_dot_qd(qk, qdk))
         return qk, qdk, qddk
 
@@ -286,7 +310,8 @@ def _check_limits(robot, traj, q, qd, margin, speed_margin):
     if np.any(bad):
         k, j = np.argwhere(bad)[0]
         raise TrajectoryError(f"{_where(traj.t[k], traj.x[k])}: joint {j + 1} speed "
-                              f"{qd[k, j]:.4f} rad/s exceeds the limit {vmax[j]:.4f} rad/s")
+                              f"{qd[k, j]:.4f} rad/s exceeds its limit {vmax[j]:.4f} rad/s "
+                              f"(qd_max x speed_margin); slow the trajectory down")
 
 
 # ---------------------------------------------------------------------- joint-space moves
@@ -329,8 +354,19 @@ def joint_waypoints(waypoints, durations, *, dt: float = DT_DEFAULT, kind: str =
         raise ConfigError(None, "kind", kind, "'quintic' or 'trapezoid'")
     if kind == "trapezoid" and not (0 < ramp_fraction <= 0.5):
         raise ConfigError(None, "ramp_fraction", ramp_fraction, "a number in (0, 0.5]")
-    if not (dt > 0 and math.isfinite(dt)):
+    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
         raise ConfigError(None, "dt", dt, "a positive sampling period in s")
+    for name, v in (("hold_before", hold_before), ("hold_after", hold_after)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise ConfigError(None, name, v, "a duration >= 0 in s")
+    total = (float(np.sum(D)) + hold_before + hold_after) / dt
+    if total > MAX_SAMPLES:
+        raise ConfigError(None, "durations", durations,
+                          f"moves and holds of at most MAX_SAMPLES x dt = {MAX_SAMPLES * dt:g} s "
+                          f"in all (these take {total * dt:.3g} s)")
+    if robot is not None and W.shape[1] != robot.n:
+        raise ConfigError(None, "waypoints", f"shape {W.shape}", f"(M, {robot.n}) for robot "
+                          f"{robot.name}")
     pieces_q, pieces_qd, pieces_qdd = [], [], []
 
     def rest(qv, duration):

@@ -44,7 +44,20 @@ class JointReference:
     @classmethod
     def hold(cls, q: np.ndarray, duration: float, dt: float) -> "JointReference":
         """A reference that holds the joint position ``q`` for ``duration`` seconds."""
+        from ..errors import ConfigError
+        from .trajectory import MAX_SAMPLES
+
         q = np.asarray(q, dtype=float)
+        if q.ndim != 1 or not np.all(np.isfinite(q)):
+            raise ConfigError(None, "q", q.tolist(), "a finite joint vector (n,) in rad")
+        for name, v in (("duration", duration), ("dt", dt)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(v) or v < 0 or (name == "dt" and v == 0):
+                raise ConfigError(None, name, v, f"a finite {name} >= 0 in s" if name ==
+                                  "duration" else "a positive sampling period in s")
+        if duration / dt > MAX_SAMPLES:
+            raise ConfigError(None, "duration", duration, f"at most MAX_SAMPLES x dt = "
+                              f"{MAX_SAMPLES * dt:g} s ({MAX_SAMPLES:.0e} samples)")
         N = int(round(duration / dt)) + 1
         t = np.arange(N) * dt
         Q = np.tile(q, (N, 1))

@@ -31,6 +31,11 @@ PAPER_C = np.array([416.5, 0.0, 331.0]) * 1e-3
 PAPER_CENTRE = np.array([396.5, 0.0, 331.0]) * 1e-3
 #: Ramp time [s] used by default for the paper's circle (the paper does not give one).
 PAPER_RAMP_TIME = 0.25
+#: Most samples a trajectory may have: 3e6, i.e. 600 s at the 200 us tick, eight times the
+#: paper's longest run (20 repeatability cycles at w = 2 rad/s, about 75 s). The trajectory and its
+#: joint reference then take about 1.3 GB; a longer request (``w = 1e-300`` asks for 1e301 s) is
+#: refused before anything is allocated.
+MAX_SAMPLES = 3_000_000
 
 
 @dataclass(frozen=True)
@@ -146,9 +151,15 @@ def _nonneg(name, value) -> float:
     return x
 
 
-def _ticks(duration: float, dt: float) -> int:
-    """Whole ticks covering ``duration`` (rounded up, robust to float noise)."""
-    return int(math.ceil(duration / dt - 1e-9))
+def _ticks(duration: float, dt: float, what: str = "duration") -> int:
+    """Whole ticks covering ``duration`` (rounded up, robust to float noise), at most
+    :data:`MAX_SAMPLES`."""
+    m = duration / dt
+    if not m <= MAX_SAMPLES:
+        raise ConfigError(None, what, duration,
+                          f"a duration of at most MAX_SAMPLES x dt = {MAX_SAMPLES * dt:g} s "
+                          f"({MAX_SAMPLES:.0e} samples of {dt:g} s); this asks for {duration:.3g} s")
+    return int(math.ceil(m - 1e-9))
 
 
 def _as_rot(R, name) -> np.ndarray | None:
@@ -172,8 +183,17 @@ class _Builder:
         self.R = R
         self.items: list = []  # (kind, n_ticks, path, profile, R0, R1)
 
-    def hold(self, duration: float):
-        n = _ticks(duration, self.dt)
+    def _add(self, n, what, duration):
+        total = sum(it[1] for it in self.items) + n + 1
+        if total > MAX_SAMPLES:
+            raise ConfigError(None, what, duration,
+                              f"a trajectory of at most MAX_SAMPLES = {MAX_SAMPLES:.0e} samples "
+                              f"({MAX_SAMPLES * self.dt:g} s at dt = {self.dt:g} s); with this "
+                              f"it would have {total} ({total * self.dt:.4g} s)")
+
+    def hold(self, duration: float, what: str = "hold"):
+        n = _ticks(duration, self.dt, what)
+        self._add(n, what, duration)
         if n > 0:
             self.items.append(("hold", n, self.pos.copy(), None, self.R, self.R))
 
@@ -185,7 +205,9 @@ class _Builder:
         if R1 is not None and self.R is None:
             raise TrajectoryError("an orientation change needs the start orientation R0")
         R1 = self.R if R1 is None else R1
-        self.items.append(("move", _ticks(profile.duration, self.dt), path, profile, self.R, R1))
+        n = _ticks(profile.duration, self.dt, "move duration")
+        self._add(n, "move duration", profile.duration)
+        self.items.append(("move", n, path, profile, self.R, R1))
         self.pos = path.end
         self.R = R1
 
@@ -260,9 +282,17 @@ def path_trajectory(path: Path, speed: float, *, dt: float = DT_DEFAULT, R0=None
     R0 = _as_rot(R0, "R0")
     R1 = _as_rot(R1, "R1")
     b = _Builder(dt, path.start, R0)
-    b.hold(_nonneg("hold_before", hold_before))
-    b.move(path, _profile(path.length, speed, ramp_time, a_max, j_max, shape), R1)
-    b.hold(_nonneg("hold_after", hold_after))
+    if not isinstance(path, Path):
+        raise ConfigError(None, "path", repr(path), "a Path (Line, Arc, Circle, PathSequence)")
+    b.hold(_nonneg("hold_before", hold_before), "hold_before")
+    prof = _profile(path.length, speed, ramp_time, a_max, j_max, shape)
+    if not prof.duration / dt <= MAX_SAMPLES:
+        raise ConfigError(None, "speed", speed,
+                          f"a speed at which the move fits in MAX_SAMPLES x dt = "
+                          f"{MAX_SAMPLES * dt:g} s (it would take {prof.duration:.3g} s for "
+                          f"{path.length * 1e3:.4g} mm)")
+    b.move(path, prof, R1)
+    b.hold(_nonneg("hold_after", hold_after), "hold_after")
     return b.build()
 
 
@@ -310,18 +340,39 @@ def circle_trajectory(A, B, C, w: float, *, cycles: int = 1, dwell: float = 0.5,
         raise ConfigError(None, "w", w, "an angular speed > 0 in rad/s") from None
     if not (math.isfinite(w) and w > 0):
         raise ConfigError(None, "w", w, "an angular speed > 0 in rad/s")
-    if not isinstance(cycles, (int, np.integer)) or cycles < 1:
+    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise ConfigError(None, "cycles", cycles, "an integer >= 1")
     dt = _check_dt(dt)
     circle = Circle.through(A, B, C)
     prof = _profile(circle.length, w * circle.radius, ramp_time, a_max, j_max, shape)
+    if prof.v_peak < w * circle.radius * (1 - 1e-9):
+        # the profile lowers the speed of a path too short to reach it: for a straight move that
+        # is a convenience, for the paper's experiment it would silently run another w
+        w_max = prof.v_peak / circle.radius
+        how = f"ramp_time = {prof.ramp_time:g} s" if ramp_time is not None or (
+            a_max is None and j_max is None) else "these a_max/j_max"
+        raise ConfigError(None, "w", w,
+                          f"an angular speed the circle can reach with {how}: at most "
+                          f"{w_max:.4g} rad/s (one revolution of {circle.length * 1e3:.4g} mm "
+                          "is too short to ramp up to more and down again)")
+    total = cycles * prof.duration
+    if not total / dt <= MAX_SAMPLES:
+        if prof.duration / dt <= MAX_SAMPLES / 2:
+            raise ConfigError(None, "cycles", cycles,
+                              f"a number of cycles whose run fits in MAX_SAMPLES x dt = "
+                              f"{MAX_SAMPLES * dt:g} s: at most "
+                              f"{int(MAX_SAMPLES * dt // prof.duration)} of {prof.duration:.4g} s")
+        raise ConfigError(None, "w", w,
+                          f"an angular speed whose run fits in MAX_SAMPLES x dt = "
+                          f"{MAX_SAMPLES * dt:g} s: {cycles} cycle(s) at this w take {total:.3g} s "
+                          f"(one revolution takes about 2 pi / w + the ramps)")
     b = _Builder(dt, circle.start, _as_rot(R, "R"))
-    b.hold(_nonneg("hold_before", hold_before))
+    b.hold(_nonneg("hold_before", hold_before), "hold_before")
     for i in range(cycles):
         if i:
-            b.hold(_nonneg("dwell", dwell))
+            b.hold(_nonneg("dwell", dwell), "dwell")
         b.move(circle, prof)
-    b.hold(_nonneg("hold_after", dwell if hold_after is None else hold_after))
+    b.hold(_nonneg("hold_after", dwell if hold_after is None else hold_after), "hold_after")
     return b.build()
 
 
