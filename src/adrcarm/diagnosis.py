@@ -63,12 +63,19 @@ def _euler_radius(h, betas, alphas, deltas, j) -> float:
 
 
 def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: float,
-                         delay: int = 0) -> float:
-    """Spectral radius of a P velocity loop sampled at ``h`` through a current loop and a delay.
+                         delay: int = 0, eso: tuple[float, float] | None = None,
+                         b0: float | None = None) -> float:
+    """Spectral radius of a sampled velocity loop through a current loop and a delay.
 
     Motor: ``v' = b i`` [motor rad/s^2 per A]; current loop ``i' = omega_c (u - i)`` (``None``:
-    ideal, ``i = u``); law ``u = -k_over_b0 v`` [A per motor rad/s] applied ``delay`` samples
-    late, held (ZOH). The continuous part is discretised with ``control.c2d`` (exact ZOH).
+    ideal, ``i = u``); the command ``u`` is applied ``delay`` samples late and held (ZOH). The
+    continuous part is discretised exactly with ``control.c2d``.
+
+    Without ``eso`` the law is ``u = -k_over_b0 v``. With ``eso = (beta03, k04)`` it is the
+    cascade ADRC's velocity loop (Eq. 20 in the fal linear zone, slope ``k04`` of the z22
+    channel): ``u_i = -k z21 - z22``, ``u = u_i / b0`` and the Euler ESO2
+    ``z21+ = z21 + h (z22 - beta03 (z21 - v) + u_i)``, ``z22+ = z22 - h k04 (z21 - v)``
+    (``k = k_over_b0 * b0``; ``b0`` required).
     """
     import control
 
@@ -82,27 +89,52 @@ def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: f
     C[0, 0] = 1.0
     sysd = control.c2d(control.ss(A, B, C, np.zeros((1, 1))), h, method="zoh")
     Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
-    # augment with `delay` stored commands: u_k enters the plant at k + delay
-    N = nx + delay
+    ne = 0 if eso is None else 2
+    N = nx + delay + ne
     M = np.zeros((N, N))
     M[:nx, :nx] = Ad
-    if delay == 0:
-        M[:nx, :nx] -= Bd @ (k_over_b0 * C)
+    # the command of this sample as a row over the state: u = F x
+    F = np.zeros(N)
+    if eso is None:
+        F[:nx] = -k_over_b0 * C[0]
     else:
-        M[:nx, nx + delay - 1:nx + delay] = Bd          # oldest stored command drives the plant
-        for i in range(delay - 1, 0, -1):                # shift register
+        if b0 is None:
+            raise ValueError("b0 is needed with eso")
+        beta03, k04 = eso
+        k = k_over_b0 * b0
+        iz1, iz2 = nx + delay, nx + delay + 1
+        F[iz1], F[iz2] = -k / b0, -1.0 / b0
+        # z21+ = (1 - h beta03 - h k) z21 + h beta03 v   (the z22 terms cancel)
+        M[iz1, iz1] = 1.0 - h * beta03 - h * k
+        M[iz1, :nx] = h * beta03 * C[0]
+        # z22+ = z22 - h k04 (z21 - v)
+        M[iz2, iz2] = 1.0
+        M[iz2, iz1] = -h * k04
+        M[iz2, :nx] = h * k04 * C[0]
+    if delay == 0:
+        M[:nx, :] += Bd @ F[None, :]
+    else:
+        M[:nx, nx + delay - 1] = Bd[:, 0]                # the oldest stored command drives it
+        for i in range(delay - 1, 0, -1):                # shift register of stored commands
             M[nx + i, nx + i - 1] = 1.0
-        M[nx, :nx] = -k_over_b0 * C[0]                   # newest command from the state
+        M[nx, :] = F                                     # the newest command enters it
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def _true_gain(robot, nominal, cfg, j, q) -> tuple[float, float]:
-    """``(b, b0)`` of joint ``j`` [motor rad/s^2 per A]: the plant's true gain at posture ``q``
-    and the controller's nominal ``b0 = zeta k_m / J`` (Eq. 13)."""
+def _true_gain(robot, nominal, cfg, j, q, elastic=False) -> tuple[float, float]:
+    """``(b, b0)`` of joint ``j`` [motor rad/s^2 per A]: the plant's true gain and the
+    controller's nominal ``b0 = zeta k_m / J`` (Eq. 13).
+
+    Rigid joint: ``b = k_m / (J_m + M_jj(q) / eta^2)`` at posture ``q``. Elastic joint: at the
+    velocity loop's frequencies (far above the gear resonance) the link does not follow the
+    rotor, so the motor sees its own inertia: ``b = k_m / J_m``."""
     d = robot.drives
-    M = robot.mass_matrix(np.asarray(q, float))          # with armature, joint side
     eta = float(d.eta[j])
-    b = float(d.k_m[j]) * eta * eta / float(M[j, j])     # = k_m / (J_m + M_link_jj / eta^2)
+    if elastic:
+        b = float(d.k_m[j]) / float(d.J_m[j])
+    else:
+        M = robot.mass_matrix(np.asarray(q, float))      # with armature, joint side
+        b = float(d.k_m[j]) * eta * eta / float(M[j, j])  # = k_m / (J_m + M_link_jj / eta^2)
     nom = nominal if nominal is not None else robot
     dn = nom.drives
     zeta = float(np.asarray(cfg.zeta, float)[j])
@@ -127,7 +159,7 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
     pc = plant_config or {}
     out: list[tuple[float, str]] = []
     q = robot.q_home if q is None else q
-    b, b0 = _true_gain(robot, nominal, cfg, j, q)
+    b, b0 = _true_gain(robot, nominal, cfg, j, q, bool(pc.get("elastic", False)))
     g = b / b0
     J = j + 1
 
@@ -160,14 +192,21 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
         add(h1 * k1 / 2.0,
             f"the position loop's sampled P law is beyond the Euler limit: h1 beta1 = "
             f"{h1 * k1:.3g} >= 2; lower {kind}.beta1 below {2.0 / h1:.4g}")
-        rho_v = velocity_loop_radius(b, kv / b0, omega_c, h2,
-                                     int(math.ceil(delay * cfg.tick / h2)) if delay else 0)
-        if h2 * kv * g < 2.0:
-            add(rho_v,
-                f"the sampled velocity loop through the current loop "
-                f"({'ideal' if omega_c is None else f'{omega_c:.4g} rad/s'}) and {delay} tick(s) "
-                f"of delay has a pole at |z| = {rho_v:.3f} >= 1 ({kind}.{kv_name} = {kv:g}, "
-                f"b/b0 = {g:.3g}); lower {kind}.{kv_name} or the delays")
+        eso = None
+        if kind == "adrc" and cfg.eso == "nonlinear":
+            k04 = float(_slope(cfg.beta04, cfg.eso2_alpha, cfg.eso2_delta)[j])
+            eso = (float(cfg.beta03[j]), k04)
+        elif kind == "adrc" and cfg.eso == "linear_euler":
+            w = float(cfg.omega_o2[j])
+            eso = (2 * w, w * w)
+        d2 = int(math.ceil(delay * cfg.tick / h2)) if delay else 0
+        rho_v = velocity_loop_radius(b, kv / b0, omega_c, h2, d2, eso, b0)
+        velocity_loop = (rho_v,
+                         f"the sampled velocity loop{' with ESO2' if eso else ''} through the "
+                         f"current loop ({'ideal' if omega_c is None else f'{omega_c:.4g} rad/s'})"
+                         f" and {delay} tick(s) of delay has a pole at |z| = {rho_v:.3f} >= 1 "
+                         f"({kind}.{kv_name} = {kv:g}, b/b0 = {g:.3g}); lower {kind}.{kv_name} "
+                         "or the delays")
         if kind == "adrc":
             if cfg.eso == "nonlinear":
                 r1 = _euler_radius(h1, [cfg.beta01, cfg.beta02], [1.0, cfg.eso1_alpha],
@@ -228,6 +267,9 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
             w = float(cfg.omega_o[j])
             add(w * h / math.pi, f"the ESO bandwidth {w:g} rad/s is above the sampling limit "
                                  f"pi / h = {math.pi / h:.4g} rad/s; lower adrc2.omega_o")
+    if kind in ("adrc", "pi") and not out:
+        # the whole velocity loop, when no single rule above explains it (delays, current loop)
+        add(*velocity_loop)
     zeta = float(np.asarray(cfg.zeta, float)[j])
     if zeta > 10.0:
         add(zeta / 10.0, f"zeta = {zeta:g} makes b0 = zeta k_m / J so large that the feedback "
