@@ -361,6 +361,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
             v = v[:n]          # defaults are for joints 1..6: a smaller arm takes the first n
         values[key] = _convert(src, kind, key, v, spec, n, tick)
     cfg = cls(**values, n=n, tick=tick, source=str(file))
+    _check_first(cfg, file, kind)
     _check_stability(cfg, file, kind)
     _check_ranges(cfg, file, kind)
     return cfg
@@ -387,6 +388,11 @@ def _check_law(file, key, value, h, k, hname):
 
 def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
     M = euler_error_matrix(h, betas, alphas, deltas)
+    if not np.all(np.isfinite(M)):
+        j = _first_bad(~np.all(np.isfinite(M), axis=(1, 2)))
+        raise ConfigError(file, key, np.asarray(value).tolist(),
+                          f"observer gains whose linear-zone slopes h beta delta^(alpha-1) are "
+                          f"finite (they overflow on joint {j}); lower the gains")
     rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
     bad = rho >= 1.0
     if np.any(bad):
@@ -574,6 +580,34 @@ def _check_filter(file, key, f_hz, h, loop_k, hname, loop):
                           "45 deg of phase lag at crossover")
 
 
+#: fal's linear zone |e| < delta [motor rad or motor rad/s]: below 1e-9 (a thirtieth of a count
+#: of a 32-bit encoder) or above 1e3 (160 motor turns) the zone means nothing.
+DELTA_RANGE = (1e-9, 1e3)
+#: The TD of Eq. 18: r h0 (its linear-zone speed) between 1 motor rad/s and 1e9 motor rad/s;
+#: above, fhan's sqrt(d (d + 8 |y|)) with d = r h0^2 approaches overflow, and no motor is that fast.
+TD_RH_RANGE = (1.0, 1e9)
+
+
+def _check_first(cfg, file, kind):
+    """Checks whose failure would make the stability rules below overflow: bandwidths above the
+    Nyquist rate (their squares and cubes enter the Euler matrices) and fal deltas."""
+    if kind == "adrc":
+        _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
+        _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
+    elif kind == "adrc2":
+        _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, cfg.h, "h")
+    for f in dataclasses.fields(cfg):
+        if f.name.endswith("delta"):
+            d = np.asarray(getattr(cfg, f.name), float)
+            bad = (d < DELTA_RANGE[0]) | (d > DELTA_RANGE[1])
+            if np.any(bad):
+                j = _first_bad(bad)
+                raise ConfigError(file, f"{kind}.{f.name}", d.tolist(),
+                                  f"a fal delta in [{DELTA_RANGE[0]:g}, {DELTA_RANGE[1]:g}] "
+                                  f"(joint {j}: {d[j - 1]:g}): the width of fal's linear zone, in "
+                                  "motor rad (or rad/s); Eq. 16-20 use h1, h2 and 1.0")
+
+
 def _check_ranges(cfg, file, kind):
     """The rules of docs/controllers.md beyond the Euler limits: loops that act (lower bounds),
     a b0 that still means what the gains say, limits that can act, filters inside Nyquist."""
@@ -616,30 +650,45 @@ def _check_ranges(cfg, file, kind):
         _check_filter(file, f"{kind}.u1_filter_hz", cfg.u1_filter_hz, cfg.h1, k1, "h1", "position")
         _check_filter(file, f"{kind}.u_filter_hz", cfg.u_filter_hz, cfg.h2, kv, "h2", "velocity")
     if kind == "adrc":
-        if cfg.eso == "nonlinear":
-            _lower_eso(file, "adrc.beta02", cfg.beta02, cfg.h1, [cfg.beta01, cfg.beta02],
+        # every observer gain is checked, also those of the observer type not selected: a file
+        # that switches `eso` must not start from nonsense
+        if cfg.eso != "nonlinear":
+            _check_eso(file, "adrc.beta02", cfg.beta02, cfg.h1, [cfg.beta01, cfg.beta02],
                        [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta], "h1")
-            _lower_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
+            _check_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
                        [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta], "h2")
-        elif cfg.eso == "linear_euler":
-            _lower_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1,
+        _lower_eso(file, "adrc.beta02", cfg.beta02, cfg.h1, [cfg.beta01, cfg.beta02],
+                   [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta], "h1")
+        _lower_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
+                   [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta], "h2")
+        _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
+        _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
+        if cfg.eso != "linear_euler":
+            _check_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1,
                        bandwidth_gains(cfg.omega_o1, 1), None, None, "h1")
-            _lower_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2,
+            _check_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2,
                        bandwidth_gains(cfg.omega_o2, 1), None, None, "h2")
-        else:
-            _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
-            _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
+        _lower_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1,
+                   bandwidth_gains(cfg.omega_o1, 1), None, None, "h1")
+        _lower_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2,
+                   bandwidth_gains(cfg.omega_o2, 1), None, None, "h2")
+        _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
+        _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
     if kind == "adrc2":
         h = cfg.h
-        if cfg.eso == "nonlinear":
-            _lower_eso(file, "adrc2.beta03", cfg.beta03, h, [cfg.beta01, cfg.beta02, cfg.beta03],
-                       [1.0, cfg.eso_alpha2, cfg.eso_alpha3], [1.0, cfg.eso_delta, cfg.eso_delta],
-                       "h")
-        elif cfg.eso == "linear_euler":
-            _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
+        b3 = [cfg.beta01, cfg.beta02, cfg.beta03]
+        a3 = [1.0, cfg.eso_alpha2, cfg.eso_alpha3]
+        d3 = [1.0, cfg.eso_delta, cfg.eso_delta]
+        if cfg.eso != "nonlinear":
+            _check_eso(file, "adrc2.beta03", cfg.beta03, h, b3, a3, d3, "h")
+        _lower_eso(file, "adrc2.beta03", cfg.beta03, h, b3, a3, d3, "h")
+        _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
+        if cfg.eso != "linear_euler":
+            _check_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                        None, None, "h")
-        else:
-            _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
+        _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
+                   None, None, "h")
+        _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
         if cfg.law == "nonlinear":
             kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
             kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
@@ -665,12 +714,14 @@ def _check_ranges(cfg, file, kind):
         if hasattr(cfg, key):
             r = np.asarray(getattr(cfg, key), float)
             rh = r * cfg.h0
-            if np.any(rh < 1.0):
-                j = _first_bad(rh < 1.0)
+            bad = (rh < TD_RH_RANGE[0]) | (rh > TD_RH_RANGE[1])
+            if np.any(bad):
+                j = _first_bad(bad)
                 raise ConfigError(file, f"{kind}.{key}", r.tolist(),
-                                  f"r h0 >= 1 motor rad/s (joint {j}: r h0 = {rh[j - 1]:.3g}): "
-                                  "beyond the speed r h0 the TD lags a ramp of slope c by "
-                                  "c^2 / (2 r); Table 2's reading r = 1e6 gives r h0 = 200")
+                                  f"r h0 in [{TD_RH_RANGE[0]:g}, {TD_RH_RANGE[1]:g}] motor rad/s "
+                                  f"(joint {j}: r h0 = {rh[j - 1]:.3g}): beyond the speed r h0 the "
+                                  "TD lags a ramp of slope c by c^2 / (2 r), and above 1e9 no "
+                                  "motor is that fast; Table 2's reading r = 1e6 gives r h0 = 200")
 
 
 def check_config_kind(config, expected) -> None:

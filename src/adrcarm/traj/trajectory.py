@@ -249,11 +249,19 @@ class _Builder:
         return CartesianTrajectory(t=t, x=x, v=v, a=a, R=R, w=w, alpha=al, segments=tuple(segs))
 
 
-def _profile(length, speed, ramp_time, a_max, j_max, shape) -> SpeedProfile:
+def _profile(length, speed, ramp_time, a_max, j_max, shape, dt=None) -> SpeedProfile:
     if ramp_time is None and a_max is None and j_max is None:
         ramp_time = PAPER_RAMP_TIME
-    return SpeedProfile.plan(length, speed, ramp_time=ramp_time, a_max=a_max, j_max=j_max,
+    prof = SpeedProfile.plan(length, speed, ramp_time=ramp_time, a_max=a_max, j_max=j_max,
                              shape=shape)
+    if dt is not None and prof.ramp_time < 2 * dt:
+        key, val = ("ramp_time", ramp_time) if ramp_time is not None else \
+            (("a_max", a_max) if a_max is not None else ("j_max", j_max))
+        raise ConfigError(None, key, val,
+                          f"a speed ramp of at least two samples (2 dt = {2 * dt:g} s; this gives "
+                          f"{prof.ramp_time:.3g} s): a shorter ramp is not sampled, the speed "
+                          "would jump from rest to cruise between two samples")
+    return prof
 
 
 # ---------------------------------------------------------------------- public builders
@@ -285,7 +293,7 @@ def path_trajectory(path: Path, speed: float, *, dt: float = DT_DEFAULT, R0=None
     if not isinstance(path, Path):
         raise ConfigError(None, "path", repr(path), "a Path (Line, Arc, Circle, PathSequence)")
     b.hold(_nonneg("hold_before", hold_before), "hold_before")
-    prof = _profile(path.length, speed, ramp_time, a_max, j_max, shape)
+    prof = _profile(path.length, speed, ramp_time, a_max, j_max, shape, dt)
     if not prof.duration / dt <= MAX_SAMPLES:
         raise ConfigError(None, "speed", speed,
                           f"a speed at which the move fits in MAX_SAMPLES x dt = "
@@ -344,7 +352,7 @@ def circle_trajectory(A, B, C, w: float, *, cycles: int = 1, dwell: float = 0.5,
         raise ConfigError(None, "cycles", cycles, "an integer >= 1")
     dt = _check_dt(dt)
     circle = Circle.through(A, B, C)
-    prof = _profile(circle.length, w * circle.radius, ramp_time, a_max, j_max, shape)
+    prof = _profile(circle.length, w * circle.radius, ramp_time, a_max, j_max, shape, dt)
     if prof.v_peak < w * circle.radius * (1 - 1e-9):
         # the profile lowers the speed of a path too short to reach it: for a straight move that
         # is a convenience, for the paper's experiment it would silently run another w

@@ -1,0 +1,19 @@
+"""The long fuzz tier runs only when asked for: ``pytest -m fuzz_long tests/fuzz``."""
+
+from __future__ import annotations
+
+import pytest
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "fuzz_long: the long fuzz tier (one interpreter per case); "
+                                       "run with -m fuzz_long")
+
+
+def pytest_collection_modifyitems(config, items):
+    if "fuzz_long" in (config.getoption("-m") or ""):
+        return
+    skip = pytest.mark.skip(reason="long fuzz tier: run with -m fuzz_long")
+    for item in items:
+        if "fuzz_long" in item.keywords:
+            item.add_marker(skip)
