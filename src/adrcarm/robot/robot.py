@@ -211,7 +211,9 @@ class Robot:
             raise ConfigError(where, name, f"array of shape {a.shape}",
                               f"{expected}; reshape it (e.g. np.ravel) if it holds one vector")
         a = np.ascontiguousarray(a, dtype=float)
-        if self.check_inputs and not _isfinite(a.dot(a)):
+        with np.errstate(over="ignore"):
+            norm2 = a.dot(a)
+        if self.check_inputs and not _isfinite(norm2):
             bad = ~np.isfinite(a)
             if bad.any():
                 j = int(np.argmax(bad))
