@@ -106,3 +106,95 @@ def test_unknown_kind_and_missing_file(tmp_path):
     with pytest.raises(ConfigError) as ei:
         load_controller_config(write(tmp_path, "[adrc\n"), "adrc")
     assert "TOML" in str(ei.value)
+
+
+# ---------------------------------------------------------------------- the rules beyond Euler
+@pytest.mark.parametrize("kind, text, key, rule", [
+    ("adrc", "h0 = nan", "adrc.h0", "finite"),
+    ("adrc", "h1 = inf", "adrc.h1", "finite"),
+    ("pi", "h2 = -inf", "pi.h2", "finite"),
+    ("adrc", "h2 = 1e300", "adrc.h2", "at most 1e9 ticks"),
+    ("adrc", "zeta = 1e9", "adrc.zeta", "a value in [0.6, 10]"),
+    ("pi", "zeta = 8.0\nbeta3 = 2000", "pi.zeta", "zeta <= beta3 / beta1"),  # 2000/8 < 400
+    ("adrc", "velocity_limit_scale = 1e-300", "adrc.velocity_limit_scale", "a value in [1, 10]"),
+    ("adrc", "velocity_limit_scale = 50", "adrc.velocity_limit_scale", "runaway check"),
+    ("adrc", "current_limit_scale = 5", "adrc.current_limit_scale", "a value in [0.1, 1]"),
+    ("adrc", "beta1 = 1e-300", "adrc.beta1", "h1 * slope >= 0.001"),
+    ("pi", "beta3 = 1e-3", "pi.beta3", "h2 * slope >= 0.001"),
+    ("adrc", "beta02 = 1e-300", "adrc.beta02", "raise the gains"),
+    ("adrc", "beta02 = 1e9", "adrc.beta02", "lower the gains"),
+    ("adrc", 'eso = "linear_exact"\nomega_o2 = 1e9', "adrc.omega_o2", "Nyquist rate pi / h2"),
+    ("adrc", "omega_o1 = 2000", "adrc.omega_o1", "Nyquist rate pi / h1"),  # even if unused
+    ("adrc2", "omega_o = 1e-3", "adrc2.omega_o", "at least 5 rad/s"),
+    ("adrc2", "kd = 1e-300\nkp = 1e-300", "adrc2.kp", "raise kp/kd"),
+    ("adrc", "u_filter_hz = 3000", "adrc.u_filter_hz", "Nyquist frequency 1 / (2 h2) = 2500 Hz"),
+    ("adrc", "u1_filter_hz = 1", "adrc.u1_filter_hz", "45 deg of phase lag"),
+    ("pi", "u_filter_hz = 100", "pi.u_filter_hz", "velocity loop's bandwidth 4000"),
+    ("adrc", "td_r = 1e-300", "adrc.td_r", "r h0 in [1, 1e+09]"),
+    ("adrc", "td_reference_r = 1e300", "adrc.td_reference_r", "r h0 in [1, 1e+09]"),
+    ("adrc", "law_delta = 1e-300", "adrc.law_delta", "a fal delta in [1e-09, 1000]"),
+    ("adrc2", "law_delta = 1e300", "adrc2.law_delta", "a fal delta in [1e-09, 1000]"),
+])
+def test_rules_of_controllers_md(tmp_path, kind, text, key, rule):
+    f = write(tmp_path, f"[{kind}]\n{text}\n")
+    with pytest.raises(ConfigError) as info:
+        load_controller_config(f, kind)
+    msg = str(info.value)
+    assert msg.startswith(f"{f}: {key} = ") and rule in msg and "\n" not in msg, msg
+
+
+def test_the_rules_leave_the_defaults_and_their_edges_alone(tmp_path):
+    for kind in ("adrc", "adrc2", "pi"):
+        load_controller_config(None, kind)
+    # just inside: the cascade keeps beta2/zeta >= beta1, filters at the loop's bandwidth
+    load_controller_config(write(tmp_path, "[adrc]\nzeta = 10\nu1_filter_hz = 64\n"
+                                           "u_filter_hz = 637\n"), "adrc")
+    load_controller_config(write(tmp_path, "[adrc]\nvelocity_limit_scale = 1\n"
+                                           "current_limit_scale = 0.1\n"), "adrc")
+
+
+def test_check_config_kind():
+    from adrcarm.control.config import check_config_kind
+
+    adrc, pi = load_controller_config(None, "adrc"), load_controller_config(None, "pi")
+    check_config_kind(adrc, "adrc")
+    check_config_kind(pi, PIConfig)
+    with pytest.raises(ConfigError, match=r"config = \"a PIConfig \(kind 'pi'\)\": an ADRCConfig, "
+                                          r"from load_controller_config\(path_or_None, 'adrc'"):
+        check_config_kind(pi, "adrc")
+    with pytest.raises(ConfigError, match="config = None: a PIConfig"):
+        check_config_kind(None, "pi")
+    with pytest.raises(ConfigError, match="config = 'a dict'"):
+        check_config_kind({}, "adrc2")
+
+
+def test_check_config_for_robot():
+    from adrcarm import load_robot
+    from adrcarm.control.config import check_config_for_robot
+    from adrcarm.traj import joint_reference, paper_circle
+
+    robot = load_robot("jr605")
+    cfg = load_controller_config(None, "adrc")
+    ref = joint_reference(robot, paper_circle(8.0))
+    check_config_for_robot(cfg, robot, ref, tick=2e-4)
+    with pytest.raises(ConfigError, match="n = 3: 6, the number of joints"):
+        check_config_for_robot(load_controller_config(None, "adrc", n=3), robot)
+    with pytest.raises(ConfigError, match="tick = 0.0001"):
+        check_config_for_robot(cfg, robot, tick=1e-4)
+    # r h0 must exceed the fastest motor speed of the reference (w = 8: 45 motor rad/s)
+    import dataclasses
+
+    slow = dataclasses.replace(cfg, td_r=np.full(6, 1e5))     # r h0 = 20 motor rad/s
+    with pytest.raises(ConfigError, match="td_r = .*: r >= max \\|eta qd_ref\\| / h0"):
+        check_config_for_robot(slow, robot, ref)
+
+
+@pytest.mark.parametrize("args, key", [
+    (dict(kind="adrcx"), "kind"), (dict(tick=float("nan")), "tick"), (dict(tick=0.0), "tick"),
+    (dict(n=0), "n"), (dict(n=2.5), "n"), (dict(n=True), "n"),
+])
+def test_bad_arguments(args, key):
+    kw = dict(kind="adrc")
+    kw.update(args)
+    with pytest.raises(ConfigError, match=f": {key} = "):
+        load_controller_config(None, **kw)

@@ -176,3 +176,21 @@ def test_trajectory_without_segments_is_refused(robot):
     bare = replace(paper_circle(8.0, dwell=0.1), segments=())
     with pytest.raises(TrajectoryError, match="segments cover"):
         joint_reference(robot, bare)
+
+
+def test_arguments_that_are_not_a_robot_or_a_trajectory(robot):
+    from adrcarm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="traj = 'circle': a CartesianTrajectory"):
+        joint_reference(robot, "circle")
+    with pytest.raises(ConfigError, match="robot = 'jr605': a Robot"):
+        joint_reference("jr605", paper_circle(2.0, dt=1e-3))
+    with pytest.raises(ConfigError, match="seed"):
+        joint_reference(robot, paper_circle(2.0, dt=1e-3), seed=[1.0, 2.0])
+
+
+def test_speed_limit_names_joint_time_and_limit(robot):
+    # a 20 % speed margin at w = 8: the first knot beyond it is refused with its time
+    with pytest.raises(TrajectoryError, match=r"^t = \d+\.\d{6} s, tool point .* mm: joint \d speed "
+                                              r"-?[\d.]+ rad/s exceeds its limit [\d.]+ rad/s"):
+        joint_reference(robot, paper_circle(8.0, dt=1e-3), speed_margin=0.2)

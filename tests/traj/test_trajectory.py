@@ -84,3 +84,41 @@ def test_bad_arguments():
         paper_circle(2.0, cycles=0)
     with pytest.raises(ConfigError, match="dt"):
         paper_circle(2.0, dt=-1)
+
+
+def test_circle_speed_the_profile_would_lower_is_refused():
+    from adrcarm.errors import ConfigError
+    from adrcarm.traj import PAPER_RAMP_TIME
+
+    # one revolution of 2 pi r with two ramps of Ta reaches at most w = 2 pi / Ta
+    w_max = 2 * np.pi / PAPER_RAMP_TIME
+    paper_circle(0.999 * w_max, dt=1e-3)
+    with pytest.raises(ConfigError, match=rf"w = 1000000000.0: .*at most {w_max:.4g} rad/s"):
+        paper_circle(1e9)
+
+
+@pytest.mark.parametrize("call, key", [
+    (lambda: paper_circle(1e-300), "w"), (lambda: paper_circle(2.0, cycles=10**9), "cycles"),
+    (lambda: paper_circle(2.0, dwell=1e300, cycles=2), "dwell"),
+    (lambda: paper_circle(2.0, hold_after=1e9), "hold_after"),
+])
+def test_max_duration_is_refused_before_allocating(call, key):
+    import tracemalloc
+
+    from adrcarm.errors import ConfigError
+    from adrcarm.traj.trajectory import MAX_SAMPLES
+
+    tracemalloc.start()
+    with pytest.raises(ConfigError, match=f"{key} = .*MAX_SAMPLES"):
+        call()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 10e6          # refused from the durations alone, nothing of 3e6 samples built
+    assert MAX_SAMPLES * 2e-4 == pytest.approx(600.0)
+
+
+def test_unsampled_ramp_is_refused():
+    from adrcarm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="ramp_time = 1e-300: a speed ramp of at least two samples"):
+        paper_circle(2.0, ramp_time=1e-300)
