@@ -190,7 +190,7 @@ def test_arguments_that_are_not_a_robot_or_a_trajectory(robot):
 
 
 def test_speed_limit_names_joint_time_and_limit(robot):
-    # a 20 % speed margin at w = 8: the first knot beyond it is refused with its time
+    # a 5 % speed margin at w = 8: the first knot beyond it is refused with its time
     with pytest.raises(TrajectoryError, match=r"^t = \d+\.\d{6} s, tool point .* mm: joint \d speed "
                                               r"-?[\d.]+ rad/s exceeds its limit [\d.]+ rad/s"):
-        joint_reference(robot, paper_circle(8.0, dt=1e-3), speed_margin=0.2)
+        joint_reference(robot, paper_circle(8.0, dt=1e-3), speed_margin=0.05)
