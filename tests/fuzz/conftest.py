@@ -1,13 +1,9 @@
-"""The long fuzz tier runs only when asked for: ``pytest -m fuzz_long tests/fuzz``."""
+"""The long fuzz tier runs only when asked for: ``pytest -m fuzz_long tests/fuzz`` (the marker
+is registered in pyproject.toml)."""
 
 from __future__ import annotations
 
 import pytest
-
-
-def pytest_configure(config):
-    config.addinivalue_line("markers", "fuzz_long: the long fuzz tier (one interpreter per case); "
-                                       "run with -m fuzz_long")
 
 
 def pytest_collection_modifyitems(config, items):
