@@ -363,7 +363,7 @@ API_REFUSE = [
     "r.fk(np.zeros(7))", "r.fk(np.zeros(0))", "r.fk(np.zeros(6) + 0j)", "r.fk('abcdef')",
     "r.fk(None)", "r.fk([1, 2, 'x', 4, 5, 6])", "r.fk(np.array([object()] * 6))",
     "r.fk(np.ones(6, dtype=bool))", "r.fk(np.full(6, np.nan))", "r.fk(np.full(6, np.inf))",
-    "r.fk(q * 1e200)", "r.jacobian(np.full(6, np.nan))", "r.jacobian(np.zeros((6, 1)))",
+    "r.fk(np.full(6, 1e308))", "r.jacobian(np.full(6, np.nan))", "r.jacobian(np.zeros((6, 1)))",
     "r.mass_matrix(np.full(6, np.nan))", "r.mass_matrix(np.zeros(3))", "r.gravity(np.full(6, -np.inf))",
     "r.gravity(np.zeros(6) + 1j)", "r.coriolis(q, np.full(6, np.nan))", "r.coriolis(q, np.zeros(4))",
     "r.inverse_dynamics(q, q, np.full(6, np.nan))", "r.inverse_dynamics(np.full(6, np.inf), q, q)",

@@ -39,13 +39,10 @@ def q(jr605):
 @pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "(2, 6)", "(6, 1)", "(5,)", "complex",
                                  "text", "bool", "huge"])
 def test_every_function_refuses_bad_arrays(jr605, q, name, bad):
-    if bad == "huge":   # the fast path's dot product overflows before the refusal: expected
-        import warnings
-        warnings.simplefilter("ignore", RuntimeWarning)
     a = {"nan": np.where(np.arange(6) == 2, np.nan, q), "inf": np.full(6, np.inf),
          "-inf": -np.full(6, np.inf), "(2, 6)": np.zeros((2, 6)), "(6, 1)": np.zeros((6, 1)),
          "(5,)": np.zeros(5), "complex": q + 0j, "text": "abcdef", "bool": np.ones(6, bool),
-         "huge": np.full(6, 1e200)}[bad]
+         "huge": np.full(6, 1e308)}[bad]
     with pytest.raises(ConfigError) as info:
         FUNCS[name](jr605, a, q)
     msg = str(info.value)
@@ -149,8 +146,10 @@ def test_with_changes_warns_on_unusual_payload(jr605):
 
 
 def test_cost_of_the_checks_per_call(jr605, q):
-    """The check adds one dot product and three attribute tests per argument: measured here
-    against the same call with ``check_inputs = False`` (medians of interleaved repeats)."""
+    """The check adds one sum and three attribute tests per argument: measured here
+    against the same call with ``check_inputs = False`` (minima of interleaved repeats: the
+    machine is shared, and the minimum is the cost without interference;
+    benchmarks/bench_input_checks.py prints medians too)."""
     r = jr605.with_changes()
     reps, number = 15, 2000
     on, off = [], []
@@ -159,10 +158,10 @@ def test_cost_of_the_checks_per_call(jr605, q):
         on.append(timeit.timeit(lambda: r.fk(q), number=number) / number)
         r.check_inputs = False
         off.append(timeit.timeit(lambda: r.fk(q), number=number) / number)
-    added = float(np.median(on) - np.median(off))
-    print(f"\nfk: {np.median(off) * 1e6:.2f} us unchecked, +{added * 1e6:.2f} us for the "
+    added = float(np.min(on) - np.min(off))
+    print(f"\nfk: {np.min(off) * 1e6:.2f} us unchecked, +{added * 1e6:.2f} us for the "
           f"finiteness check")
-    # generous bound for a shared machine: the finiteness test is a single dot product
+    # generous bound for a shared machine: the finiteness test is a single sum of six floats
     assert added < 5e-6
 
 
@@ -173,10 +172,19 @@ def test_a_drive_file_for_a_toml_robot_is_refused(tmp_path):
         load_robot("jr605", drives="x.drives.toml")
 
 
-def test_isfinite_and_dot_agree_on_what_they_refuse():
-    # the one-dot-product test refuses exactly: non-finite entries, or |x| so large that the
-    # squared norm overflows (> 1.3e154 / sqrt(n)); below 1e150 it never refuses a finite vector
-    a = np.full(6, 1e150)
-    assert math.isfinite(a.dot(a))
-    a[0] = np.nan
-    assert not math.isfinite(a.dot(a))
+def test_the_sum_test_refuses_exactly_the_non_finite(jr605):
+    # NaN or inf anywhere makes the sum non-finite; finite entries pass unless their sum
+    # overflows (|x| near 1e308 / n), and no warning is raised either way
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        jr605.gravity(np.full(6, 1e300))
+        for bad in (np.nan, np.inf, -np.inf):
+            a = np.full(6, 1e300)
+            a[4] = bad
+            with pytest.raises(ConfigError, match="entry 5"):
+                jr605.gravity(a)
+        a = np.array([np.inf, -np.inf, 0, 0, 0, 0])     # inf - inf: nan, still refused
+        with pytest.raises(ConfigError, match="entry 1 is inf"):
+            jr605.gravity(a)

@@ -29,10 +29,11 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _isfinite = math.isfinite
 _ndarray = np.ndarray
 
-#: The largest |x| of an input vector whose squared norm is finite; a joint angle, speed or
-#: torque of that size (1e154) is never meant, so the one-dot-product finiteness test below may
-#: refuse it along with NaN and inf.
-_HUGE = 1e150
+#: The finiteness test below is one Python ``sum`` of the entries (0.2 us for six: cheaper than
+#: ``np.isfinite(x).all()`` and a dot product, and it cannot warn): NaN or inf anywhere makes the
+#: sum non-finite. It may also refuse finite entries whose sum overflows (|x| near 1e308 / n); a
+#: joint angle, speed or torque beyond this is never meant.
+_HUGE = 1e300
 
 
 def _shown(x):
@@ -75,8 +76,8 @@ class Robot:
         Link inertias of a D-H robot, in D-H frames.
     check_inputs : bool
         ``True`` (default): every public function refuses a non-finite input (NaN, inf) with a
-        :class:`~adrcarm.errors.ConfigError`, at the cost of one dot product per argument
-        (~0.1-0.5 us, measured in tests/robot/test_input_checks.py). ``False`` skips that test
+        :class:`~adrcarm.errors.ConfigError`, at the cost of one sum per argument (~0.2-0.4 us,
+        measured in tests/robot/test_input_checks.py and benchmarks/bench_input_checks.py). ``False`` skips that test
         alone (a caller that has already checked its arrays); the shape, type and frame checks,
         which keep Pinocchio from reading past an array, always run.
     """
@@ -184,11 +185,11 @@ class Robot:
     def _vec(self, x, fn: str, name: str, what: str) -> np.ndarray:
         """``x`` as a float ``(n,)`` array, or a ConfigError naming the function and argument.
 
-        The common case (a float64 ``(n,)`` ndarray) costs three attribute tests and one dot
-        product; everything else takes :meth:`_vec_slow`.
+        The common case (a float64 ``(n,)`` ndarray) costs three attribute tests and one sum;
+        everything else takes :meth:`_vec_slow`.
         """
         if x.__class__ is _ndarray and x.dtype.char == "d" and x.shape == self._shape:
-            if not self.check_inputs or _isfinite(x.dot(x)):
+            if not self.check_inputs or _isfinite(sum(x.tolist())):
                 return x
         return self._vec_slow(x, fn, name, what)
 
@@ -211,9 +212,7 @@ class Robot:
             raise ConfigError(where, name, f"array of shape {a.shape}",
                               f"{expected}; reshape it (e.g. np.ravel) if it holds one vector")
         a = np.ascontiguousarray(a, dtype=float)
-        with np.errstate(over="ignore"):
-            norm2 = a.dot(a)
-        if self.check_inputs and not _isfinite(norm2):
+        if self.check_inputs and not _isfinite(sum(a.tolist())):
             bad = ~np.isfinite(a)
             if bad.any():
                 j = int(np.argmax(bad))
@@ -223,7 +222,7 @@ class Robot:
             j = int(np.argmax(np.abs(a)))
             raise ConfigError(where, name, a.tolist(),
                               f"{expected} of a plausible size; entry {j + 1} is {a[j]:g} "
-                              f"(|x| above {_HUGE:g} is never a joint quantity)")
+                              f"(entries whose sum overflows are never a joint quantity)")
         return a
 
     def _pose(self, T, fn: str) -> np.ndarray:
