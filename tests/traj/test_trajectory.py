@@ -122,3 +122,14 @@ def test_unsampled_ramp_is_refused():
 
     with pytest.raises(ConfigError, match="ramp_time = 1e-300: a speed ramp of at least two samples"):
         paper_circle(2.0, ramp_time=1e-300)
+
+
+def test_check_duration():
+    from adrcarm.errors import ConfigError
+    from adrcarm.traj.trajectory import MAX_SAMPLES, check_duration
+
+    assert check_duration(1.0, 2e-4) == 5001
+    assert check_duration(MAX_SAMPLES * 2e-4, 2e-4) == MAX_SAMPLES + 1
+    for bad in (1e300, float("nan"), -1.0, "x"):
+        with pytest.raises(ConfigError, match="duration = "):
+            check_duration(bad, 2e-4)

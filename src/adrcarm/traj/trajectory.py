@@ -151,6 +151,24 @@ def _nonneg(name, value) -> float:
     return x
 
 
+def check_duration(duration, dt: float, key: str = "duration", file=None) -> int:
+    """Number of samples ``round(duration / dt) + 1`` of a run, or a ConfigError naming ``key``
+    when it is not finite and positive or exceeds :data:`MAX_SAMPLES` (for callers that allocate
+    per-tick arrays, e.g. the simulator's ``duration=``)."""
+    try:
+        d = float(duration)
+    except (TypeError, ValueError):
+        raise ConfigError(file, key, duration, "a duration >= 0 in s") from None
+    if not (math.isfinite(d) and d >= 0):
+        raise ConfigError(file, key, duration, "a finite duration >= 0 in s")
+    m = d / dt
+    if not m <= MAX_SAMPLES:
+        raise ConfigError(file, key, duration,
+                          f"a duration of at most MAX_SAMPLES x dt = {MAX_SAMPLES * dt:g} s "
+                          f"({MAX_SAMPLES:.0e} samples of {dt:g} s)")
+    return int(round(m)) + 1
+
+
 def _ticks(duration: float, dt: float, what: str = "duration") -> int:
     """Whole ticks covering ``duration`` (rounded up, robust to float noise), at most
     :data:`MAX_SAMPLES`."""
