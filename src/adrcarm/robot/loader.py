@@ -153,6 +153,7 @@ def _transform(ctx, doc, key, L, A) -> np.ndarray:
     _check_table(ctx, t, key, _TRANSFORM_KEYS)
     xyz = _array(ctx, t, "xyz", key, 3, default=[0.0, 0.0, 0.0], scale=L)
     rpy = _array(ctx, t, "rpy", key, 3, default=[0.0, 0.0, 0.0], scale=A)
+    ctx.p.check(f"{key}.rpy", rpy, "angle_limit", shown=rpy / A, scale=A)
     T[:3, :3] = rpy_to_matrix(rpy)
     T[:3, 3] = xyz
     return T
@@ -342,8 +343,10 @@ def _load_robot_toml(path: Path, accept_unusual: bool = False) -> Robot:
                             f"q_min must be < q_max ({j['q_max']}); swap them")
         for key in ("a", "d"):
             ctx.p.check(f"{p}.{key}", getattr(row, key), "length", shown=j[key], scale=L)
-        for key in ("q_min", "q_max"):
-            ctx.p.check(f"{p}.{key}", getattr(row, key), "angle_limit", shown=j[key], scale=A)
+        for key in ("q_min", "q_max", "alpha", "theta_offset"):
+            if key in j:
+                ctx.p.check(f"{p}.{key}", getattr(row, key), "angle_limit", shown=j[key],
+                            scale=A)
         if "qd_max" in j:
             ctx.p.check(f"{p}.qd_max", row.qd_max, "qd_max", shown=j["qd_max"], scale=A)
         joints.append(row)
