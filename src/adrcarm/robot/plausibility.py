@@ -142,18 +142,19 @@ class Plausibility:
                 continue  # "no limit" / rigid, documented
             k = key if scalar else f"{key}[{i}]"
             v = disp[i] if i < disp.size else arr[i]
-            rng = self._range(b.hard_lo, b.hard_hi, b.unit, scale)
+            absq = quantity in ("length", "base_offset", "angle_limit")
+            rng = self._range(b.hard_lo, b.hard_hi, b.unit, scale, absq)
             if b.hard_lo is not None and x < b.hard_lo:
                 raise ConfigError(self.file, k, float(v),
-                                  f"a value in {rng} ({b.reason})")
+                                  f"a value {rng} ({b.reason})")
             if b.hard_hi is not None and x > b.hard_hi:
                 raise ConfigError(self.file, k, float(v),
-                                  f"a value in {rng} ({b.reason})")
+                                  f"a value {rng} ({b.reason})")
             low = b.soft_lo is not None and x < b.soft_lo
             high = b.soft_hi is not None and x > b.soft_hi
             if (low or high) and not self.accept_unusual:
-                self.warn(k, float(v), f"unusual for a real arm: usually within "
-                          f"{self._range(b.soft_lo, b.soft_hi, b.unit, scale)} ({b.reason})")
+                self.warn(k, float(v), f"unusual for a real arm: usually "
+                          f"{self._range(b.soft_lo, b.soft_hi, b.unit, scale, absq)} ({b.reason})")
 
     def warn(self, key, value, message) -> None:
         """Warn about an unusual value (unless ``accept_unusual``)."""
@@ -168,15 +169,15 @@ class Plausibility:
         return ConfigError(self.file, key, value, expected)
 
     @staticmethod
-    def _range(lo, hi, unit, scale):
+    def _range(lo, hi, unit, scale, absolute=False):
         def f(x):
             return f"{x / scale:.3g}"
         u = "" if scale != 1.0 or unit == "-" else f" {unit}"
         if lo is None:
-            return f"|x| <= {f(hi)}{u}"
+            return f"with |x| <= {f(hi)}{u}" if absolute else f"<= {f(hi)}{u}"
         if hi is None:
             return f">= {f(lo)}{u}"
-        return f"[{f(lo)}, {f(hi)}]{u}"
+        return f"in [{f(lo)}, {f(hi)}]{u}"
 
     def inertia(self, key, mass, I, size, raw=None, *, mass_for_bound=None) -> None:
         """Principal moments of ``I`` (3, 3) [kg m^2] against ``mass * size**2``."""
