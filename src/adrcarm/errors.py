@@ -29,7 +29,14 @@ class ConfigError(AdrcarmError, ValueError):
             value = value.tolist()
         self.value = value
         self.expected = expected
-        shown = repr(value)
+        try:
+            shown = repr(value)
+        except RecursionError:  # a value nested thousands deep (a TOML file can hold one)
+            import reprlib
+
+            short = reprlib.Repr()
+            short.maxlevel = 3
+            shown = short.repr(value)
         if len(shown) > 120:
             shown = shown[:117] + "..."
         super().__init__(f"{self.file}: {key} = {shown}: {expected}")

@@ -152,10 +152,22 @@ def read_toml(path) -> dict:
         raise ConfigError(path, "<syntax>", f"arrays or tables nested more than {MAX_NESTING} deep",
                           "a flat configuration (adrcarm's formats nest two levels)")
     try:
-        return tomllib.loads(text)
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(path, "<syntax>", str(exc),
                           "TOML syntax error (line/column above); fix the file") from None
     except RecursionError:  # pragma: no cover - the nesting scan above comes first
         raise ConfigError(path, "<syntax>", "nesting too deep",
                           "a flat configuration (adrcarm's formats nest two levels)") from None
+    # dotted keys and table headers ([a.b.c...]) nest without brackets: measure the result,
+    # without recursion
+    stack = [(doc, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_NESTING:
+            raise ConfigError(path, "<syntax>",
+                              f"tables or keys nested more than {MAX_NESTING} deep",
+                              "a flat configuration (adrcarm's formats nest two levels)")
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+    return doc

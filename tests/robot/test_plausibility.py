@@ -219,3 +219,20 @@ def test_bom_is_accepted(tmp_path):
     p.write_bytes(b"\xef\xbb\xbf" + b"a = 1\n")
     assert read_toml(p) == {"a": 1}
     np.testing.assert_equal(read_toml(p)["a"], 1)
+
+
+def test_keys_nested_without_brackets(tmp_path):
+    # dotted keys and headers nest tables without a bracket per level
+    for text in (".".join(["a"] * 5000) + " = 1\n", "[" + ".".join(["a"] * 5000) + "]\nx = 1\n"):
+        p = tmp_path / "deep.toml"
+        p.write_text(text)
+        with pytest.raises(ConfigError, match="nested more than 32 deep"):
+            load_robot(p)
+
+
+def test_config_error_shows_a_deeply_nested_value():
+    d = x = {}
+    for _ in range(5000):
+        x["a"] = {}
+        x = x["a"]
+    assert str(ConfigError("f", "k", d, "e")).startswith("f: k = {'a': {'a': {")
