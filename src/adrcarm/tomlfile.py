@@ -161,13 +161,23 @@ def read_toml(path) -> dict:
                           "a flat configuration (adrcarm's formats nest two levels)") from None
     # dotted keys and table headers ([a.b.c...]) nest without brackets: measure the result,
     # without recursion
-    stack = [(doc, 1)]
+    # and integers beyond 64 bits, which TOML 1.0 does not allow but tomllib returns (they
+    # cannot even be converted to float)
+    stack = [(doc, 1, "")]
     while stack:
-        node, depth = stack.pop()
+        node, depth, where = stack.pop()
         if depth > MAX_NESTING:
             raise ConfigError(path, "<syntax>",
                               f"tables or keys nested more than {MAX_NESTING} deep",
                               "a flat configuration (adrcarm's formats nest two levels)")
-        children = node.values() if isinstance(node, dict) else node
-        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+        items = node.items() if isinstance(node, dict) else enumerate(node)
+        for k, c in items:
+            key = f"{where}.{k}" if isinstance(k, str) and where else (
+                k if isinstance(k, str) else f"{where}[{k}]")
+            if isinstance(c, (dict, list)):
+                stack.append((c, depth + 1, key))
+            elif isinstance(c, int) and not isinstance(c, bool) and not -2**63 <= c < 2**63:
+                shown = f"{str(c)[:12]}... ({len(str(c))} digits)"
+                raise ConfigError(path, key, shown, "an integer within 64 bits (TOML 1.0: "
+                                  "-2^63 .. 2^63 - 1); a number this large is not meant")
     return doc

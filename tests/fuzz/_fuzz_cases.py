@@ -20,6 +20,7 @@ import base64
 import copy
 import math
 import random
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -211,6 +212,8 @@ def _byte_cases(cat, prefix, text: bytes, empty_ok=False, **extra) -> list[dict]
                    **extra),
         _file_case(cat, f"{prefix}:table header 5000 deep",
                    ("[" + ".".join(["a"] * 5000) + "]\nx = 1\n").encode(), **extra),
+        _file_case(cat, f"{prefix}:400-digit integer",
+                   re.sub(rb"= [0-9][0-9.e+-]*", b"= 1" + b"0" * 400, text, count=3), **extra),
         _file_case(cat, f"{prefix}:over 4 MiB", text + b"#" + b"x" * (4 * 1024 * 1024) + b"\n",
                    **extra),
         _file_case(cat, f"{prefix}:duplicate key", text + b"\nname = \"again\"\n", **extra),
@@ -417,6 +420,13 @@ API_REFUSE = [
     "joint_waypoints(np.zeros((2, 6)), 1e300)", "joint_waypoints(np.zeros((2, 6)), -1)",
     "joint_waypoints(np.zeros((1, 6)), 1.0)", "joint_waypoints([[0] * 6, [np.nan] * 6], 1.0)",
     "joint_waypoints(np.array([q, q + 5.0]), 0.01, robot=r)",
+    # integers too large for a float (TOML files cannot hold them any more; Python callers can)
+    "r.with_changes(payload_mass=10**400)", "r.with_changes(mass_scale=[10**400] * 6)",
+    "r.fk([10**400] * 6)", "r.fk(q, frame=10**400)", "paper_circle(10**400)",
+    "paper_circle(2.0, cycles=10**400)", "paper_circle(2.0, dt=10**400)",
+    "load_controller_config(None, 'adrc', tick=10**400)", "JointReference.hold(q, 10**400, 2e-4)",
+    "joint_waypoints(np.zeros((2, 6)), 10**400)", "line_trajectory([0.3, 0, 0.3], [0.4, 0, 0.3], 10**400)",
+    "joint_reference(r, paper_circle(2.0), cond_max=10**400)", "paper_circle(2.0, ramp_time=10**400)",
     "check_config_kind(None, 'adrc')", "check_config_kind(load_controller_config(None, 'pi'), 'adrc')",
     "check_config_kind({'beta1': 1}, 'pi')",
 ]

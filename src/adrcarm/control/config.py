@@ -315,8 +315,12 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     """
     if not isinstance(kind, str) or kind not in _KINDS:
         raise ConfigError(path, "kind", kind, f"one of {', '.join(_KINDS)}")
-    if isinstance(tick, bool) or not (isinstance(tick, (int, float)) and np.isfinite(tick)
-                                      and 1e-9 <= tick <= 1.0):
+    try:
+        tick_ok = not isinstance(tick, bool) and isinstance(tick, (int, float)) and \
+            bool(np.isfinite(float(tick))) and 1e-9 <= tick <= 1.0
+    except (TypeError, ValueError, OverflowError):
+        tick_ok = False
+    if not tick_ok:
         raise ConfigError(path, "tick", tick, "the simulator tick, a time in [1e-9, 1] s "
                           "(e.g. 2e-4)")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 64:

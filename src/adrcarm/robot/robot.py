@@ -481,9 +481,13 @@ class Robot:
                           for k, l in enumerate(links))
         payload = self.payload
         if payload_mass is not None:
-            if isinstance(payload_mass, (bool, np.bool_)) or \
-                    not isinstance(payload_mass, (int, float, np.integer, np.floating)) or \
-                    not math.isfinite(float(payload_mass)) or payload_mass < 0:
+            try:
+                ok = not isinstance(payload_mass, (bool, np.bool_)) and \
+                    isinstance(payload_mass, (int, float, np.integer, np.floating)) and \
+                    math.isfinite(float(payload_mass)) and payload_mass >= 0
+            except OverflowError:
+                ok = False
+            if not ok:
                 raise ConfigError(where, "payload_mass", _shown(payload_mass),
                                   "a finite mass >= 0 in kg")
             pl.check("payload_mass", float(payload_mass), "payload_mass")

@@ -37,6 +37,15 @@ LENGTH_SCALE = 0.3
 KNOT_DT = 2e-3
 
 
+def _finite(x) -> bool:
+    """``math.isfinite`` that is False (not an exception) for what is no real number: text,
+    None, or an integer too large for a float."""
+    try:
+        return math.isfinite(x)
+    except (TypeError, ValueError, OverflowError):
+        return False
+
+
 def _where(t: float, x) -> str:
     x = np.asarray(x, dtype=float) * 1e3
     return f"t = {t:.6f} s, tool point ({x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f}) mm"
@@ -141,7 +150,7 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
                                               "q_min", "q_max", "qd_max", "q_home")):
         raise ConfigError(None, "robot", repr(robot) if not isinstance(robot, str) else robot,
                           "a Robot, e.g. adrcarm.load_robot('jr605')")
-    if not (isinstance(knot_dt, (int, float)) and math.isfinite(knot_dt) and knot_dt > 0):
+    if not (isinstance(knot_dt, (int, float)) and _finite(knot_dt) and knot_dt > 0):
         raise ConfigError(None, "knot_dt", knot_dt, "a positive knot spacing in s")
     if knot_every is None:
         knot_every = max(1, int(round(knot_dt / traj.dt)))
@@ -149,16 +158,16 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
         raise ConfigError(None, "knot_every", knot_every, "an integer >= 1")
     for name, val in (("cond_max", cond_max), ("length_scale", length_scale),
                       ("jump_tol", jump_tol), ("speed_margin", speed_margin)):
-        if isinstance(val, bool) or not (isinstance(val, (int, float)) and math.isfinite(val)
+        if isinstance(val, bool) or not (isinstance(val, (int, float)) and _finite(val)
                                          and val > 0):
             raise ConfigError(None, name, val, "a positive number")
     if isinstance(limit_margin, bool) or not (isinstance(limit_margin, (int, float))
-                                              and math.isfinite(limit_margin) and limit_margin >= 0):
+                                              and _finite(limit_margin) and limit_margin >= 0):
         raise ConfigError(None, "limit_margin", limit_margin, "a margin >= 0 in rad")
     n = robot.n
     try:
         seed = np.array(robot.q_home if seed is None else seed, dtype=float).reshape(n)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(None, "seed", seed, f"{n} joint angles in rad") from None
     if not np.all(np.isfinite(seed)):
         raise ConfigError(None, "seed", seed.tolist(), f"{n} finite joint angles in rad")
@@ -347,17 +356,21 @@ def joint_waypoints(waypoints, durations, *, dt: float = DT_DEFAULT, kind: str =
     W = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if W.ndim != 2 or len(W) < 2 or not np.all(np.isfinite(W)):
         raise ConfigError(None, "waypoints", waypoints, "an (M >= 2, n) array of finite rad")
-    D = np.broadcast_to(np.asarray(durations, dtype=float), (len(W) - 1,))
+    try:
+        D = np.broadcast_to(np.asarray(durations, dtype=float), (len(W) - 1,))
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(None, "durations", durations, "positive durations in s, one per "
+                          "move") from None
     if not np.all(np.isfinite(D)) or np.any(D <= 0):
         raise ConfigError(None, "durations", durations, "positive durations in s, one per move")
     if kind not in ("quintic", "trapezoid"):
         raise ConfigError(None, "kind", kind, "'quintic' or 'trapezoid'")
     if kind == "trapezoid" and not (0 < ramp_fraction <= 0.5):
         raise ConfigError(None, "ramp_fraction", ramp_fraction, "a number in (0, 0.5]")
-    if not (isinstance(dt, (int, float)) and dt > 0 and math.isfinite(dt)):
+    if not (isinstance(dt, (int, float)) and dt > 0 and _finite(dt)):
         raise ConfigError(None, "dt", dt, "a positive sampling period in s")
     for name, v in (("hold_before", hold_before), ("hold_after", hold_after)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+        if not (isinstance(v, (int, float)) and _finite(v) and v >= 0):
             raise ConfigError(None, name, v, "a duration >= 0 in s")
     total = (float(np.sum(D)) + hold_before + hold_after) / dt
     if total > MAX_SAMPLES:

@@ -146,7 +146,11 @@ class Arc(Path):
         if abs(r_vec @ n) > 1e-9 * max(1.0, r):
             raise TrajectoryError("Arc start point is not in the plane normal to `normal` "
                                   "through the centre")
-        if not (math.isfinite(self.angle) and self.angle > 0):
+        try:
+            ok = math.isfinite(self.angle) and self.angle > 0
+        except (TypeError, OverflowError):
+            ok = False
+        if not ok:
             raise TrajectoryError(f"Arc angle must be > 0 rad, got {self.angle!r}")
         e1 = r_vec / r
         for k, v in (("centre", c), ("start_point", a), ("normal", n), ("radius", r),
@@ -195,8 +199,11 @@ class Circle(Arc):
     """A full circle (one revolution, or ``turns`` of them) starting at ``start_point``."""
 
     def __init__(self, centre, start_point, normal, turns: float = 1.0):
-        super().__init__(centre=centre, start_point=start_point, normal=normal,
-                         angle=2 * math.pi * float(turns))
+        try:
+            angle = 2 * math.pi * float(turns)
+        except (TypeError, ValueError, OverflowError):
+            raise TrajectoryError(f"Circle turns must be a number > 0, got {turns!r}") from None
+        super().__init__(centre=centre, start_point=start_point, normal=normal, angle=angle)
 
     @classmethod
     def through(cls, A, B, C, turns: float = 1.0) -> "Circle":

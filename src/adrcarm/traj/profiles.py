@@ -42,7 +42,7 @@ def _positive(name: str, value, allow_none: bool = False) -> float | None:
         return None
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(None, name, value, "a positive finite number") from None
     if not math.isfinite(x) or x <= 0.0:
         raise ConfigError(None, name, value, "a positive finite number")

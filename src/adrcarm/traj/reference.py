@@ -4,7 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
+
+
+def _finite(x) -> bool:
+    """``math.isfinite`` that is False (not an exception) for what is no real number: text,
+    None, or an integer too large for a float."""
+    try:
+        return math.isfinite(x)
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 @dataclass(frozen=True)
@@ -52,7 +63,7 @@ class JointReference:
             raise ConfigError(None, "q", q.tolist(), "a finite joint vector (n,) in rad")
         for name, v in (("duration", duration), ("dt", dt)):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(v) or v < 0 or (name == "dt" and v == 0):
+                    or not _finite(v) or v < 0 or (name == "dt" and v == 0):
                 raise ConfigError(None, name, v, f"a finite {name} >= 0 in s" if name ==
                                   "duration" else "a positive sampling period in s")
         if duration / dt > MAX_SAMPLES:

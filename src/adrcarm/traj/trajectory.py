@@ -134,7 +134,7 @@ class CartesianTrajectory:
 def _check_dt(dt) -> float:
     try:
         dt = float(dt)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(None, "dt", dt, "a positive sampling period in s") from None
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError(None, "dt", dt, "a positive sampling period in s")
@@ -144,7 +144,7 @@ def _check_dt(dt) -> float:
 def _nonneg(name, value) -> float:
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(None, name, value, "a duration >= 0 in s") from None
     if not (math.isfinite(x) and x >= 0):
         raise ConfigError(None, name, value, "a duration >= 0 in s")
@@ -157,7 +157,7 @@ def check_duration(duration, dt: float, key: str = "duration", file=None) -> int
     per-tick arrays, e.g. the simulator's ``duration=``)."""
     try:
         d = float(duration)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(file, key, duration, "a duration >= 0 in s") from None
     if not (math.isfinite(d) and d >= 0):
         raise ConfigError(file, key, duration, "a finite duration >= 0 in s")
@@ -362,12 +362,15 @@ def circle_trajectory(A, B, C, w: float, *, cycles: int = 1, dwell: float = 0.5,
     """
     try:
         w = float(w)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(None, "w", w, "an angular speed > 0 in rad/s") from None
     if not (math.isfinite(w) and w > 0):
         raise ConfigError(None, "w", w, "an angular speed > 0 in rad/s")
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise ConfigError(None, "cycles", cycles, "an integer >= 1")
+    if cycles > MAX_SAMPLES:
+        raise ConfigError(None, "cycles", cycles, f"a number of cycles whose run fits in "
+                          f"MAX_SAMPLES = {MAX_SAMPLES:.0e} samples")
     dt = _check_dt(dt)
     circle = Circle.through(A, B, C)
     prof = _profile(circle.length, w * circle.radius, ramp_time, a_max, j_max, shape, dt)
