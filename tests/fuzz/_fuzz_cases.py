@@ -287,12 +287,28 @@ def _urdf_cases() -> list[dict]:
         _file_case(cat, "urdf:drive file two joints", ok, suffix=".urdf",
                    drives=_b64(_ONE_DRIVES.replace(b"k_m = [0.3]", b"k_m = [0.3, 0.3]"))),
     ]
-    # the UR5 drive file mutated, loaded with example-robot-data's URDF (when installed)
-    try:
-        from _rbt_util import ur5_urdf  # noqa: F401  (tests/robot on sys.path in the worker)
-    except Exception:
-        pass
+    # the UR5 URDF of example-robot-data (when installed) with broken numbers
+    import sys
+
+    sys.path.insert(0, str(ROOT / "tests" / "robot"))
+    from _rbt_util import ur5_urdf
+
     ur5 = UR5_DRIVES.read_bytes()
+    u = ur5_urdf()
+    if u is not None:
+        xml = u.read_bytes()
+        comments = [c.span() for c in re.finditer(rb"<!--.*?-->", xml, re.S)]
+        spots = [m for m in re.finditer(rb'(value|ixx|iyy|izz|xyz|rpy|lower|upper|velocity)="([^"]*)"',
+                                        xml)
+                 if not any(a <= m.start() < b for a, b in comments)]   # not in a comment
+        rng = random.Random(5)
+        for m in rng.sample(spots, min(30, len(spots))):
+            for label, bad in ((b"nan", b"nan"), (b"text", b"x"), (b"short", b"1 2")):
+                if label == b"short" and m.group(1) not in (b"xyz", b"rpy"):
+                    bad = b"1 2"
+                mutated = xml[:m.start(2)] + bad + xml[m.end(2):]
+                out.append(_file_case(cat, f"ur5.urdf:{m.group(1).decode()}@{m.start()}={label.decode()}",
+                                      mutated, suffix=".urdf", drives=_b64(ur5)))
     udoc = tomllib.loads(ur5.decode())
     for path, _ in list(_leaves(udoc))[::3]:
         for label, v in _bad_numbers(path)[:4]:

@@ -410,12 +410,50 @@ def _read_urdf_model(path: Path) -> pin.Model:
                           "a UTF-8 XML file (this is binary data or another encoding)") from None
     if "<robot" not in text:
         raise ConfigError(path, "<urdf>", text[:60], "a URDF: an XML file with a <robot> element")
+    _check_urdf_numbers(path, text)
     try:
         model = pin.buildModelFromXML(text)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
         raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
                           "the URDF does not parse; fix the XML") from None
     return model
+
+
+#: URDF attributes that hold numbers: urdfdom reports a bad one on stderr and then builds the
+#: robot without that element (a link without its inertia), so they are checked here first.
+_URDF_NUMBERS = {"mass": ("value",), "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+                 "origin": ("xyz", "rpy"), "axis": ("xyz",),
+                 "limit": ("lower", "upper", "velocity", "effort")}
+
+
+def _check_urdf_numbers(path, text):
+    """Every numeric attribute of the URDF parses as finite numbers (ElementTree, stdlib)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ConfigError(path, "<urdf>", str(exc), "well-formed XML; fix the file") from None
+    if root.tag != "robot":
+        raise ConfigError(path, "<urdf>", f"<{root.tag}>", "a URDF whose root element is <robot>")
+    for top in root:
+        owner = f"<{top.tag} name='{top.get('name')}'>"
+        for el in top.iter():
+            attrs = _URDF_NUMBERS.get(el.tag)
+            if attrs is None:
+                continue
+            for a in attrs:
+                raw = el.get(a)
+                if raw is None:
+                    continue
+                try:
+                    vals = [float(x) for x in raw.split()]
+                except ValueError:
+                    vals = None
+                n_expected = 3 if a in ("xyz", "rpy") else 1
+                if vals is None or len(vals) != n_expected or not all(map(math.isfinite, vals)):
+                    raise ConfigError(path, f"{owner}/{el.tag}@{a}", raw,
+                                      f"{n_expected} finite number{'s' if n_expected > 1 else ''}")
 
 
 def _load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
@@ -426,6 +464,11 @@ def _load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
             raise ConfigError(path, "drives", str(drives_path),
                               "a URDF needs drive data: put <stem>.drives.toml beside it or pass "
                               "drives='path.toml'")
+    if not isinstance(drives_path, (str, Path)):
+        import os
+
+        if not isinstance(drives_path, os.PathLike):
+            raise ConfigError(path, "drives", repr(drives_path), "the path of the drive TOML")
     drives_path = Path(drives_path)
     model = _read_urdf_model(path)
     if model.nv == 0:
