@@ -236,3 +236,20 @@ def test_config_error_shows_a_deeply_nested_value():
         x["a"] = {}
         x = x["a"]
     assert str(ConfigError("f", "k", d, "e")).startswith("f: k = {'a': {'a': {")
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ('<mass value="3.7"/>', '<mass value="nan"/>', "<link name='shoulder_link'>/mass@value = 'nan'"),
+    ('xyz="0.0 0.0 0.089159"', 'xyz="0.0 0.089159"', "<joint name='shoulder_pan_joint'>/origin@xyz"),
+])
+def test_urdf_numbers_urdfdom_would_drop(tmp_path, old, new, key):
+    # urdfdom prints an error for such an attribute and builds the link without its inertia
+    src = ur5_urdf()
+    if src is None:
+        pytest.skip("example-robot-data not installed")
+    text = src.read_text()
+    assert old in text
+    p = tmp_path / "ur5.urdf"
+    p.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError, match=f"{p}: {key}".replace("[", r"\[").replace("(", r"\(")):
+        load_robot(p, drives=DATA / "ur5.drives.toml")
