@@ -29,7 +29,14 @@ class ConfigError(AdrcarmError, ValueError):
             value = value.tolist()
         self.value = value
         self.expected = expected
-        shown = repr(value)
+        try:
+            shown = repr(value)
+        except RecursionError:  # a value nested thousands deep (a TOML file can hold one)
+            import reprlib
+
+            short = reprlib.Repr()
+            short.maxlevel = 3
+            shown = short.repr(value)
         if len(shown) > 120:
             shown = shown[:117] + "..."
         super().__init__(f"{self.file}: {key} = {shown}: {expected}")
@@ -51,3 +58,10 @@ class SimulationDiverged(AdrcarmError, RuntimeError):
         self.time = time
         self.reason = reason
         super().__init__(f"simulation diverged at t = {time:.6f} s, joint {joint + 1}: {reason}")
+
+
+class PlausibilityWarning(UserWarning):
+    """A robot file holds a value that is unusual for a real arm but possible (a 4 t link, a
+    500:1 gear). Silenced by ``accept_unusual = true`` in the file or
+    ``load_robot(..., accept_unusual=True)``; the bounds are in :mod:`adrcarm.robot.plausibility`.
+    """
