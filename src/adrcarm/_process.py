@@ -69,9 +69,16 @@ def signals_interrupt():
             signal.signal(s, _handler)
         yield
     finally:
+        # once stopped by a signal, a second one arriving after the cleanup (while the interpreter
+        # shuts down) must still end the process with 128 + signum, not kill it by the default action
+        stopped = _STATE["count"] > 0
         for s, h in old.items():
-            signal.signal(s, h)
+            signal.signal(s, _exit_now if stopped else h)
         _STATE["installed"] = False
+
+
+def _exit_now(signum, frame):
+    os._exit(128 + signum)
 
 
 @contextlib.contextmanager
