@@ -15,11 +15,16 @@ Dynamics, joint side (``q`` link angle, ``theta`` motor angle divided by the gea
                       M(q) q'' + C(q, q') q' + G(q) + tau_load = tau_s
                       tau_s = K (theta - q) + D (theta' - q')
 
-``M, C, G`` come from Pinocchio (articulated-body algorithm with the implicit terms placed in
-``model.armature``), the friction ``F_j`` (joint side, the gear's friction as identified at the
+``M, C, G`` come from the compiled dynamics of :mod:`adrcarm.robot.rbd` on the robot's Pinocchio
+model (the articulated-body algorithm with the implicit terms as its armature argument), the friction ``F_j`` (joint side, the gear's friction as identified at the
 joint; on an elastic joint it acts at the gear, before the compliance -- ``joint_friction_side
 = "link"`` moves it past the spring onto the link) and ``F_m`` (motor side) from the robot's
 :class:`~adrcarm.robot.Friction` objects, so every function in adrcarm uses the same friction law.
+
+The plant is a frozen :class:`~adrcarm.plant.kernels.PlantModel` (``plant.model``) and a
+:class:`~adrcarm.plant.kernels.PlantState` of arrays (``plant.state``); every equation is one
+compiled function of :mod:`adrcarm.plant.kernels`, which this class's methods call, as does the
+compiled simulation engine.
 
 Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Friction and the
 gear spring-damper enter implicitly through their derivatives, so Stribeck friction with a narrow
@@ -33,19 +38,19 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import math
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
+from ..robot import rbd
 from ..robot._friction import friction_table
-from . import _kernels as _k
+from . import kernels
+from .kernels import OMEGA_H_MAX, SIGNALS
 
 LoadFunction = Callable[[float], np.ndarray]
 
-#: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md)
-OMEGA_H_MAX = 0.5
+_INTEGRATORS = {"aba": kernels.SCHEME_ABA, "frozen": kernels.SCHEME_FROZEN}
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,9 @@ class PlantConfig:
     start_holding : at reset the drive already holds the arm against gravity (current and gear
         deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
         from zero current.
+    integrator : ``"aba"`` one articulated-body solve per substep; ``"frozen"`` the link mass
+        matrix and bias computed once per tick and each substep a Cholesky solve with them
+        (docs/plant.md compares the two).
     """
 
     elastic: bool | None = None
@@ -111,6 +119,7 @@ class PlantConfig:
     current_noise_std: float = 0.0
     joint_friction_side: str = "gear"
     start_holding: bool = True
+    integrator: str = "aba"
 
 
 def _per_joint(value, n: int, key: str) -> np.ndarray:
@@ -133,9 +142,16 @@ class Plant:
         Eq. 4 [N m], shape ``(n,)``; a positive load needs a positive motor torque to hold.
         It is evaluated once per simulator tick and held over the tick.
 
-    State (public, joint side): ``q, qd`` link; ``theta, thetad`` motor angle / eta (equal to
-    ``q, qd`` for a rigid joint); ``i`` actual current [A].
+    State (public, joint side, views of ``plant.state``): ``q, qd`` link; ``theta, thetad`` motor
+    angle / eta (equal to ``q, qd`` for a rigid joint); ``i`` actual current [A]; ``tau_load``.
+
+    Protocol: ``plant.model`` (frozen, rebuilt by :meth:`reset`) and ``plant.state`` are what the
+    compiled kernels of :mod:`adrcarm.plant.kernels` take; :meth:`draw_noise` and
+    :meth:`load_table` give a run's noise and load as arrays; ``SIGNALS`` names what
+    ``kernels.record`` writes.
     """
+
+    SIGNALS = SIGNALS
 
     def __init__(self, robot, config: PlantConfig | None = None, tau_load: LoadFunction | None = None):
         config = config or PlantConfig()
@@ -145,6 +161,8 @@ class Plant:
         self.tau_load_fn = tau_load
         if config.substeps is not None and (int(config.substeps) != config.substeps or config.substeps < 1):
             raise ConfigError("plant", "substeps", config.substeps, "a whole number >= 1, or None (automatic)")
+        if config.integrator not in _INTEGRATORS:
+            raise ConfigError("plant", "integrator", config.integrator, " or ".join(map(repr, _INTEGRATORS)))
         self.omega_gear_max = 0.0  # the stiffest gear mode [rad/s], set at reset
         self.substeps = config.substeps
 
@@ -165,14 +183,13 @@ class Plant:
                 raise ConfigError(
                     getattr(robot, "source", robot.name), f"drives.gear_stiffness[{bad}]", K[bad],
                     "a finite stiffness [N m/rad] on every joint for an elastic plant (or elastic = false)")
-        self.K = np.where(finite, K, 0.0)
+        self.K = np.where(finite, K, 0.0) if self.elastic else np.zeros(n)
         self.D_g = _per_joint(dr.gear_damping, n, "gear_damping") if self.elastic else np.zeros(n)
 
         if config.joint_friction_side not in ("gear", "link"):
             raise ConfigError("plant", "joint_friction_side", config.joint_friction_side, '"gear" or "link"')
         self._friction_on_link = config.joint_friction_side == "link"
         self._fr = friction_table(robot.friction_joint, robot.friction_motor, self.eta)
-        self._has_friction = bool(config.friction)
 
         sens = config.sensors
         counts = dr.encoder_counts if sens.encoder_counts is None else sens.encoder_counts
@@ -190,50 +207,62 @@ class Plant:
         if int(d) != d or d < 0:
             raise ConfigError("plant", "command_delay_ticks", d, "a whole number of ticks >= 0")
         self.command_delay_ticks = int(d)
-        self._cmd_buf = np.zeros((self.command_delay_ticks + 1, n))
-        self._cmd_pos = 0
-        self._rng = np.random.default_rng(sens.seed)
         if not config.current_noise_std >= 0:
             raise ConfigError("plant", "current_noise_std", config.current_noise_std, "a standard deviation >= 0 A")
-        self._rng_i = np.random.default_rng(sens.seed + 1)
+        self._seed_noise()
 
-        # A private copy of the model: its armature carries the implicit terms of each step.
-        self.model = pin.Model(robot.model)
-        self.data = self.model.createData()
+        # Pinocchio (links + payload, no armature) for the set-up and the energy; the tick runs on
+        # the compiled chain read from the same model.
         self._model0 = pin.Model(robot.model)
         self._model0.armature = np.zeros(n)
         self._data0 = self._model0.createData()
+        self._chain = rbd.chain_from_model(self._model0)
+        self.model = self._build_model()
+        self.state = kernels.new_state(self.model)
+        self._zero = np.zeros(n)
+        self._y = np.zeros(n)
 
-        self.q = np.zeros(n)
-        self.qd = np.zeros(n)
-        self.theta = np.zeros(n)
-        self.thetad = np.zeros(n)
-        self.i = np.zeros(n)
-        self.tau_load = np.zeros(n)
-        self._const_dt = None
-        self._arm, self._tau, self._r_m, self._P_m = (np.zeros(n) for _ in range(4))
-        self._delay_buf = np.zeros((self.delay_ticks + 1, n))
-        self._delay_pos = 0
+    def _seed_noise(self):
+        seed = self.config.sensors.seed
+        self._rng = np.random.default_rng(seed)        # encoder noise
+        self._rng_i = np.random.default_rng(seed + 1)  # current-reference noise
+
+    def _build_model(self) -> kernels.PlantModel:
+        c, sens = self.config, self.config.sensors
+        f = lambda x: np.array(x, dtype=float)  # a writable copy: one numba type for every plant
+        return kernels.PlantModel(
+            chain=self._chain, n=self.n, elastic=bool(self.elastic), kt=f(self.eta * self.k_m), eta=f(self.eta),
+            J_a=f(self.J_a), i_peak=f(self.i_peak), omega_c=f(self.omega_c), current_loop=bool(c.current_loop),
+            K=f(self.K), D_g=f(self.D_g), friction=bool(c.friction), friction_on_link=bool(self._friction_on_link),
+            fr=f(self._fr), quantize=bool(sens.quantize), resolution=f(self.encoder_resolution),
+            delay_ticks=self.delay_ticks, command_delay_ticks=self.command_delay_ticks,
+            substeps=int(c.substeps or 0), omega_gear_max=float(self.omega_gear_max),
+            scheme=_INTEGRATORS[c.integrator])
+
+    def new_state(self) -> kernels.PlantState:
+        """A fresh zero state of this plant's model (fill it with :meth:`reset`)."""
+        return kernels.new_state(self.model)
 
     # ------------------------------------------------------------------ state
-    # The compiled kernels update the state in place; assignments are copied into our own
-    # contiguous float arrays so that an outside array is never written to.
-    def _state(name):
-        attr = "_" + name
-
+    # Views of plant.state; assignments are copied into it so an outside array is never written.
+    def _state(name, rigid_twin=None):
         def get(self):
-            return getattr(self, attr)
+            return getattr(self.state, name)
 
         def set(self, value):
-            setattr(self, attr, np.array(value, dtype=float).reshape(self.n))
+            a = getattr(self.state, name)
+            a[:] = np.asarray(value, dtype=float).reshape(self.n)
+            if rigid_twin and not self.elastic:  # a rigid joint: theta is q
+                getattr(self.state, rigid_twin)[:] = a
 
         return property(get, set)
 
-    q = _state("q")
-    qd = _state("qd")
+    q = _state("q", "theta")
+    qd = _state("qd", "thetad")
     theta = _state("theta")
     thetad = _state("thetad")
     i = _state("i")
+    tau_load = _state("tau_load")
     del _state
 
     # ------------------------------------------------------------------ set-up
@@ -244,37 +273,38 @@ class Plant:
         balances gravity and the load, and an elastic gear is wound to its static deflection, so
         the encoders read ``q0`` while the links sag to ``q`` with ``K (q0 - q) = G(q) + tau_load``
         (a semi-closed loop places the motor, not the link).
+
+        Rebuilds ``plant.model`` (the gear mode of the pose sets the automatic substeps) and a
+        fresh ``plant.state``, and re-seeds the noise generators: a run starts the same every time.
         """
         n = self.n
         q0 = np.array(q0, dtype=float).reshape(n)
-        self.qd = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float).reshape(n)
-        self.thetad = self.qd.copy()
-        self.tau_load = self._load(0.0)
-        self.theta = q0.copy()
-        self.q = q0.copy()
+        qd = np.zeros(n) if qd0 is None else np.array(qd0, dtype=float).reshape(n)
+        tau_load = self._load(0.0)
+        q = q0.copy()
         if self.config.start_holding:
             if self.elastic:
                 for _ in range(50):  # fixed point: converges since |dG/dq| << K
-                    hold = pin.computeGeneralizedGravity(self._model0, self._data0, self.q) + self.tau_load
+                    hold = pin.computeGeneralizedGravity(self._model0, self._data0, q) + tau_load
                     q_new = q0 - hold / self.K
-                    done = np.abs(q_new - self.q).max() < 1e-15
-                    self.q = q_new
+                    done = np.abs(q_new - q).max() < 1e-15
+                    q = q_new
                     if done:
                         break
-            hold = pin.computeGeneralizedGravity(self._model0, self._data0, self.q) + self.tau_load
-            self.i = np.clip(hold / (self.eta * self.k_m), -self.i_peak, self.i_peak)
+            hold = pin.computeGeneralizedGravity(self._model0, self._data0, q) + tau_load
+            i = np.clip(hold / (self.eta * self.k_m), -self.i_peak, self.i_peak)
         else:
-            self.i = np.zeros(n)
+            i = np.zeros(n)
         if self.elastic:
-            M = pin.crba(self._model0, self._data0, self.q)
+            M = pin.crba(self._model0, self._data0, q)
             m_link = np.diag(M)  # the link inertia each spring sees (no armature in _model0)
             self.omega_gear_max = float(np.max(np.sqrt(self.K * (1.0 / m_link + 1.0 / self.J_a))))
-        self._const_dt = None  # recompute the step constants (and automatic substeps)
-        self._cmd_buf[:] = self.i  # the drive was holding: its past commands were the holding current
-        self._cmd_pos = 0
-        y = self.eta * self.theta
-        self._delay_buf[:] = y
-        self._delay_pos = 0
+        self.model = self._build_model()
+        st = self.state = kernels.new_state(self.model)
+        st.q[:], st.qd[:], st.theta[:], st.thetad[:], st.i[:], st.tau_load[:] = q, qd, q0, qd, i, tau_load
+        st.cmd_buf[:] = i  # the drive was holding: its past commands were the holding current
+        st.y_buf[:] = self.eta * q0
+        self._seed_noise()
 
     def _load(self, t: float) -> np.ndarray:
         if self.tau_load_fn is None:
@@ -283,6 +313,29 @@ class Plant:
         if tau.shape != (self.n,):
             tau = np.broadcast_to(tau, (self.n,)).astype(float)
         return tau
+
+    def load_table(self, times) -> np.ndarray:
+        """``(N, n)`` the load torque held over the tick starting at each of ``times`` [s] (the
+        ``tau_load`` function evaluated once per tick, as :meth:`step` does)."""
+        times = np.asarray(times, dtype=float).reshape(-1)
+        out = np.zeros((times.size, self.n))
+        if self.tau_load_fn is not None:
+            for k, t in enumerate(times):
+                out[k] = self._load(float(t))
+        return out
+
+    def draw_noise(self, n_ticks: int):
+        """``(sensor (N, n) [motor rad], current (N, n) [A])``: the noise of a run's ticks, from
+        generators seeded as :meth:`reset` seeds the plant's own, so row ``k`` is what
+        :meth:`measure` / :meth:`step` add at tick ``k`` (zeros where there is no noise)."""
+        seed, n = self.config.sensors.seed, self.n
+        sensor = np.zeros((n_ticks, n))
+        current = np.zeros((n_ticks, n))
+        if self.noise_std.any():
+            sensor = self.noise_std * np.random.default_rng(seed).standard_normal((n_ticks, n))
+        if self.config.current_noise_std:
+            current = self.config.current_noise_std * np.random.default_rng(seed + 1).standard_normal((n_ticks, n))
+        return np.ascontiguousarray(sensor), np.ascontiguousarray(current)
 
     # ------------------------------------------------------------------ sensing
     @property
@@ -295,68 +348,27 @@ class Plant:
 
         Call once per simulator tick: each call pushes the true angle into the delay line.
         """
-        y = self.eta * self.theta
-        if self.delay_ticks:
-            buf = self._delay_buf
-            self._delay_pos = (self._delay_pos + 1) % buf.shape[0]
-            buf[self._delay_pos] = y
-            y = buf[(self._delay_pos + 1) % buf.shape[0]]  # the oldest: d ticks ago
-        if self.noise_std.any():
-            y = y + self.noise_std * self._rng.standard_normal(self.n)
-        if self.config.sensors.quantize:
-            res = self.encoder_resolution
-            y = np.round(y / res) * res
+        noise = self.noise_std * self._rng.standard_normal(self.n) if self.noise_std.any() else self._zero
+        y = np.empty(self.n)
+        kernels.measure(self.model, self.state, noise, y)
+        return y
+
+    def peek(self) -> np.ndarray:
+        """The encoder value of the present angle without noise or delay (for a controller's reset)."""
+        y = np.empty(self.n)
+        kernels.peek(self.model, self.state, y)
         return y
 
     # ------------------------------------------------------------------ dynamics
-    def _constants(self, dt: float):
-        """Step constants, computed once per tick length (they depend on h only)."""
-        if self._const_dt != dt:
-            if self.config.substeps is None:
-                self.substeps = max(2, math.ceil(dt * self.omega_gear_max / OMEGA_H_MAX)) if self.elastic else 2
-            h = dt / self.substeps
-            C = h * self.K + self.D_g
-            self._const = {
-                "h": h,
-                "decay": np.exp(-self.omega_c * h) if self.config.current_loop else np.zeros(self.n),
-                "C": C, "hC": h * C, "Pm0": self.J_a + h * C, "torque_per_amp": self.eta * self.k_m,
-            }
-            self._const_dt = dt
-        return self._const
-
     def step(self, i_cmd: np.ndarray, t: float, dt: float) -> None:
         """Advance from ``t`` to ``t + dt`` with the current command ``i_cmd`` [A] held."""
-        c = self._constants(dt)
-        if self.tau_load_fn is not None:
-            self.tau_load = self._load(t)
-        if self.command_delay_ticks:
-            buf = self._cmd_buf
-            self._cmd_pos = (self._cmd_pos + 1) % buf.shape[0]
-            buf[self._cmd_pos] = i_cmd
-            i_cmd = buf[(self._cmd_pos + 1) % buf.shape[0]]  # computed d ticks ago
+        tl = self._load(t) if self.tau_load_fn is not None else self.state.tau_load
         if self.config.current_noise_std:
-            i_cmd = i_cmd + self.config.current_noise_std * self._rng_i.standard_normal(self.n)
-        i_c = np.clip(i_cmd, -self.i_peak, self.i_peak)
-        if not self.elastic and self._theta is not self._q:  # a rigid joint: theta is q
-            self._theta, self._thetad = self._q, self._qd
-        h, decay, kt = c["h"], c["decay"], c["torque_per_amp"]
-        arm, tau, tl = self._arm, self._tau, np.ascontiguousarray(self.tau_load, dtype=float)
-        model, data, fr, hf = self.model, self.data, self._fr, self._has_friction
-        if self.elastic:
-            C, hC, Pm0, r_m, P_m = c["C"], c["hC"], c["Pm0"], self._r_m, self._P_m
-            for _ in range(self.substeps):
-                _k.elastic_pre(self._i, kt, self._q, self._qd, self._theta, self._thetad, self.K, C, hC, Pm0, h,
-                               fr, hf, self._friction_on_link, tl, arm, tau, r_m, P_m)
-                model.armature = arm
-                a = pin.aba(model, data, self._q, self._qd, tau)
-                _k.elastic_post(a, h, hC, r_m, P_m, self._q, self._qd, self._theta, self._thetad, self._i, i_c,
-                                decay)
+            noise = self.config.current_noise_std * self._rng_i.standard_normal(self.n)
         else:
-            for _ in range(self.substeps):
-                _k.rigid_pre(self._i, kt, self._qd, self.J_a, h, fr, hf, tl, arm, tau)
-                model.armature = arm
-                a = pin.aba(model, data, self._q, self._qd, tau)
-                _k.rigid_post(a, h, self._q, self._qd, self._i, i_c, decay)
+            noise = self._zero
+        kernels.step(self.model, self.state, np.ascontiguousarray(i_cmd, dtype=float), tl, noise, float(dt))
+        self.substeps = int(self.state.consts[4, 2])
 
     # ------------------------------------------------------------------ checks
     def energy(self) -> float:
@@ -381,6 +393,7 @@ class Plant:
             "start_holding": self.config.start_holding,
             "current_noise_std": self.config.current_noise_std,
             "joint_friction_side": self.config.joint_friction_side if self.elastic else None,
+            "integrator": self.config.integrator,
             "encoder_resolution_motor_rad": self.encoder_resolution.tolist(),
             "noise_std_motor": self.noise_std.tolist(),
             "delay_ticks": self.delay_ticks,

@@ -1,0 +1,409 @@
+"""The plant's tick, compiled: one copy of each equation of the plant (Eq. 1-7), called by both
+the Python :class:`~adrcarm.plant.Plant` and the compiled simulation engine.
+
+A plant is a frozen :class:`PlantModel` (everything fixed when the plant is built, including the
+compiled chain of :mod:`adrcarm.robot.rbd`) and a :class:`PlantState` of arrays the kernels
+update in place, as Pinocchio keeps ``Model`` and ``Data`` apart. All functions are ``@njit``
+without a disk cache (a cached caller can keep a stale copy of an edited callee), allocate
+nothing, and take no Python objects.
+
+Kernels of the protocol (``docs/architecture.md``)::
+
+    measure(model, state, noise_row, y_out)      encoder sample of this tick (delay, noise, quantisation)
+    peek(model, state, y_out)                    encoder value without advancing the delay line
+    step(model, state, i_cmd, tau_load_row, current_noise_row, dt)   one tick, command delay inside
+    record(model, state, y, i_cmd, tau_load_row, out)   the SIGNALS of tick k, out (len(SIGNALS), n)
+    check(model, state, q_ref_row, speed_limit, max_error) -> (code, joint)
+
+The equations, each written once (joint side; ``theta`` is the motor angle divided by eta)::
+
+    motor_torque        tau_m = eta K_m i                        (Eq. 5, carried through the gear, Eq. 3)
+    stribeck_friction   F(v) = [Fc + (Fs - Fc) exp(-(v/vs)^2)] tanh(v/v_eps) + Fv v   (F of Eq. 4, tau_mf of Eq. 1)
+    gear_spring         tau_s = K (theta - q) + D (theta' - q')  (the joint torque tau of Eq. 3-4 through
+                                                                  a compliant gear; an assumption)
+    current_loop        i <- i_c + (i - i_c) exp(-omega_c h)     (exact step of a first-order loop;
+                                                                  the paper assumes an ideal one)
+    encoder             y = round((eta theta + noise) / res) res (the motor angle q_m of Eq. 3 as sampled)
+
+and the motion of Eq. 4 and 6 (rigid joint: Eq. 4 with the rotor inertia of Eq. 1 added,
+``(M + eta^2 J_m) q'' + ... = tau_m``; elastic joint: Eq. 6 on the motor side, Eq. 4 with
+``tau = tau_s`` on the link side) integrated by :func:`step` (docs/plant.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..robot import rbd
+from ..robot._friction import stribeck
+
+#: the recorded signals, in the order :func:`record` writes them (motor side: eta theta, eta theta')
+SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load")
+
+#: divergence codes of :func:`check`
+OK, NONFINITE, TOO_FAST, LOST = 0, 1, 2, 3
+
+#: integration schemes (docs/plant.md)
+SCHEME_ABA, SCHEME_FROZEN = 0, 1
+
+#: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md)
+OMEGA_H_MAX = 0.5
+
+
+class PlantModel(NamedTuple):
+    """Everything fixed for a run (frozen). ``(n,)`` arrays unless said; joint side."""
+
+    chain: rbd.Chain          # links + payload of the plant's robot
+    n: int
+    elastic: bool
+    kt: np.ndarray            # eta K_m: joint torque per ampere (Eq. 5 and 3)
+    eta: np.ndarray
+    J_a: np.ndarray           # eta^2 J_m
+    i_peak: np.ndarray
+    omega_c: np.ndarray       # current-loop bandwidth [rad/s]
+    current_loop: bool        # False: ideal (i = i_c)
+    K: np.ndarray             # gear stiffness (0 on a rigid plant)
+    D_g: np.ndarray           # gear damping
+    friction: bool
+    friction_on_link: bool
+    fr: np.ndarray            # (5, 2n) Stribeck table: joint law, motor law at the joint side
+    quantize: bool
+    resolution: np.ndarray    # encoder resolution [motor rad]
+    delay_ticks: int
+    command_delay_ticks: int
+    substeps: int             # 0: automatic (omega h <= OMEGA_H_MAX)
+    omega_gear_max: float     # stiffest gear mode at the reset pose [rad/s]
+    scheme: int               # SCHEME_ABA or SCHEME_FROZEN
+
+
+class PlantState(NamedTuple):
+    """What changes over a run (arrays, updated in place by the kernels)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    theta: np.ndarray         # motor angle / eta (= q on a rigid plant)
+    thetad: np.ndarray
+    i: np.ndarray             # actual current [A]
+    tau_load: np.ndarray      # the load applied over the last step [N m]
+    y_buf: np.ndarray         # (delay_ticks + 1, n) sensor delay line, oldest first
+    cmd_buf: np.ndarray       # (command_delay_ticks + 1, n) command delay line, oldest first
+    work: rbd.Work            # dynamics workspace
+    consts: np.ndarray        # (5, n) step constants: decay, C = hK + D_g, hC, J_a + hC, [h, dt, nsub]
+    i_c: np.ndarray           # the saturated command of this tick
+    arm: np.ndarray           # implicit diagonal terms of the substep
+    tau: np.ndarray           # ABA input
+    acc: np.ndarray           # ABA output
+    r_m: np.ndarray           # elastic: motor-row residual
+    P_m: np.ndarray           # elastic: motor-row pivot
+    M: np.ndarray             # (n, n) frozen scheme: link mass matrix of the tick
+    L: np.ndarray             # (n, n) frozen scheme: Cholesky factor of a substep
+    nle: np.ndarray           # frozen scheme: C qd + G of the tick
+
+
+def new_state(model: PlantModel) -> PlantState:
+    """A zero state for ``model``."""
+    n = model.n
+    z = lambda: np.zeros(n)
+    consts = np.zeros((5, n))
+    consts[4, 1] = -1.0  # no dt cached yet
+    return PlantState(z(), z(), z(), z(), z(), z(), np.zeros((model.delay_ticks + 1, n)),
+                      np.zeros((model.command_delay_ticks + 1, n)), rbd.make_work(model.chain), consts,
+                      z(), z(), z(), z(), z(), z(), np.zeros((n, n)), np.zeros((n, n)), z())
+
+
+# ------------------------------------------------------------------------- the equations
+@njit(cache=False)
+def motor_torque(model, i, j):
+    """Eq. 5 carried to the joint by the gear (Eq. 3): ``tau_m = eta K_m i`` [N m], joint ``j``."""
+    return model.kt[j] * i[j]
+
+
+@njit(cache=False)
+def gear_spring(model, state, j):
+    """The joint torque through a compliant gear, ``tau_s = K (theta - q) + D (theta' - q')``
+    (the ``tau`` of Eq. 3-4 on an elastic joint; an assumption, the paper's gear is rigid)."""
+    return model.K[j] * (state.theta[j] - state.q[j]) + model.D_g[j] * (state.thetad[j] - state.qd[j])
+
+
+@njit(cache=False)
+def current_loop(model, state, decay):
+    """Exact step of the first-order current loop ``i' = omega_c (i_c - i)`` over one substep:
+    ``i <- i_c + (i - i_c) exp(-omega_c h)`` (``decay = 0``: an ideal loop). An assumption: the
+    paper's Eq. 5 takes the commanded current as the actual one."""
+    for j in range(model.n):
+        state.i[j] = state.i_c[j] + (state.i[j] - state.i_c[j]) * decay[j]
+
+
+@njit(cache=False)
+def encoder(model, x, j):
+    """The motor encoder of joint ``j``: ``x`` [motor rad] rounded to the resolution when the
+    model quantises (the measured ``q_m`` of Eq. 3)."""
+    if model.quantize:
+        res = model.resolution[j]
+        return np.round(x / res) * res
+    return x
+
+
+@njit(cache=False)
+def joint_friction(model, v, j):
+    """Joint-side friction ``F_j(v)`` and ``dF_j/dv`` (the Stribeck law, ``F`` of Eq. 4)."""
+    fr = model.fr
+    return stribeck(v, fr[0, j], fr[1, j], fr[2, j], fr[3, j], fr[4, j])
+
+
+@njit(cache=False)
+def motor_friction(model, w, j):
+    """Motor friction carried to the joint, ``eta F_m(eta w)`` and its derivative in ``w``
+    (the Stribeck law, ``tau_mf`` of Eq. 1 through the gear of Eq. 3)."""
+    fr = model.fr
+    k = model.n + j
+    return stribeck(w, fr[0, k], fr[1, k], fr[2, k], fr[3, k], fr[4, k])
+
+
+# ------------------------------------------------------------------------- sensing
+@njit(cache=False)
+def _push(buf, row):
+    """Delay line, oldest row first: shift up one row and append ``row``; returns the oldest."""
+    d = buf.shape[0] - 1
+    for r in range(d):
+        for j in range(buf.shape[1]):
+            buf[r, j] = buf[r + 1, j]
+    for j in range(buf.shape[1]):
+        buf[d, j] = row[j]
+    return buf[0]
+
+
+@njit(cache=False)
+def measure(model, state, noise_row, y_out):
+    """The encoder sample of this tick: the motor angle ``eta theta`` of ``delay_ticks`` ticks
+    ago, plus ``noise_row`` [motor rad], quantised. Advances the delay line (once per tick)."""
+    n = model.n
+    for j in range(n):
+        y_out[j] = model.eta[j] * state.theta[j]
+    if model.delay_ticks > 0:
+        old = _push(state.y_buf, y_out)
+        for j in range(n):
+            y_out[j] = old[j]
+    for j in range(n):
+        y_out[j] = encoder(model, y_out[j] + noise_row[j], j)
+
+
+@njit(cache=False)
+def peek(model, state, y_out):
+    """The encoder value of the present angle, without noise and without touching the delay line
+    (what a controller's ``reset`` is given)."""
+    for j in range(model.n):
+        y_out[j] = encoder(model, model.eta[j] * state.theta[j], j)
+
+
+# ------------------------------------------------------------------------- integration
+@njit(cache=False)
+def substeps_for(model, dt):
+    """Integration steps per tick: ``model.substeps``, or automatically 2 for a rigid arm and for
+    an elastic one the fewest with ``omega_gear_max h <= OMEGA_H_MAX`` (at least 2)."""
+    if model.substeps > 0:
+        return model.substeps
+    if model.elastic:
+        return max(2, int(math.ceil(dt * model.omega_gear_max / OMEGA_H_MAX)))
+    return 2
+
+
+@njit(cache=False)
+def _constants(model, state, dt):
+    """Step constants of this tick length (computed again only when ``dt`` changes)."""
+    c = state.consts
+    if c[4, 1] == dt:
+        return
+    nsub = substeps_for(model, dt)
+    h = dt / nsub
+    for j in range(model.n):
+        c[0, j] = math.exp(-model.omega_c[j] * h) if model.current_loop else 0.0
+        C = h * model.K[j] + model.D_g[j]
+        c[1, j] = C
+        c[2, j] = h * C
+        c[3, j] = model.J_a[j] + h * C
+    c[4, 0] = h
+    c[4, 1] = dt
+    c[4, 2] = nsub
+
+
+@njit(cache=False)
+def _rigid_implicit_terms(model, state, h):
+    """Rigid joint, one linearly implicit substep of ``(M + J_a + h dF/dv) dv = h (tau_m - F(v)
+    - tau_load - nle)``: the diagonal ``arm`` and the generalised force ``tau`` (before nle)."""
+    for j in range(model.n):
+        F = 0.0
+        D = 0.0
+        if model.friction:
+            v = state.qd[j]
+            F1, D1 = joint_friction(model, v, j)
+            F2, D2 = motor_friction(model, v, j)
+            F = F1 + F2
+            D = D1 + D2
+        state.arm[j] = model.J_a[j] + h * D
+        state.tau[j] = motor_torque(model, state.i, j) - F - state.tau_load[j]
+
+
+@njit(cache=False)
+def _elastic_implicit_terms(model, state, h):
+    """Elastic joint, one linearly implicit substep: the gear spring-damper backward Euler and
+    friction through its derivative; the motor row is eliminated (a diagonal Schur complement),
+    leaving ``(M + arm) dv = h (tau - nle)`` for the link; ``r_m, P_m`` give the motor's ``dw``."""
+    c = state.consts
+    for j in range(model.n):
+        hC = c[2, j]
+        # the spring-damper backward Euler: tau_s at theta + h w, q + h v (first order) ...
+        s = gear_spring(model, state, j) + h * model.K[j] * (state.thetad[j] - state.qd[j])
+        # ... and at the new speeds through hC = h (h K + D_g) in the pivots below
+        Fj = 0.0
+        Dj = 0.0
+        Fm = 0.0
+        Dm = 0.0
+        if model.friction:
+            x = state.qd[j] if model.friction_on_link else state.thetad[j]
+            Fj, Dj = joint_friction(model, x, j)
+            Fm, Dm = motor_friction(model, state.thetad[j], j)
+            if not model.friction_on_link:  # all friction at the gear: F_j(w) + eta F_m(eta w)
+                Fm += Fj
+                Dm += Dj
+                Fj = 0.0
+                Dj = 0.0
+        r = motor_torque(model, state.i, j) - s - Fm
+        P = c[3, j] + h * Dm
+        g = hC / P
+        state.arm[j] = hC - hC * g + h * Dj
+        state.tau[j] = s - Fj - state.tau_load[j] + g * r
+        state.r_m[j] = r
+        state.P_m[j] = P
+
+
+@njit(cache=False)
+def _advance(model, state, h):
+    """Symplectic Euler with the new speeds from ``state.acc`` (and, elastic, the motor row)."""
+    c = state.consts
+    for j in range(model.n):
+        dv = h * state.acc[j]
+        state.qd[j] += dv
+        if model.elastic:
+            state.thetad[j] += (h * state.r_m[j] + c[2, j] * dv) / state.P_m[j]
+        state.q[j] += h * state.qd[j]
+        if model.elastic:
+            state.theta[j] += h * state.thetad[j]
+
+
+@njit(cache=False)
+def _solve_frozen(model, state):
+    """``acc = (M + diag(arm))^-1 (tau - nle)`` with the tick's ``M`` and ``nle`` (Cholesky)."""
+    n = model.n
+    L, M = state.L, state.M
+    for r in range(n):
+        for s in range(r + 1):
+            acc = M[r, s] + (state.arm[r] if r == s else 0.0)
+            for k in range(s):
+                acc -= L[r, k] * L[s, k]
+            if r == s:
+                L[r, r] = math.sqrt(acc)
+            else:
+                L[r, s] = acc / L[s, s]
+    x = state.acc
+    for r in range(n):
+        acc = state.tau[r] - state.nle[r]
+        for k in range(r):
+            acc -= L[r, k] * x[k]
+        x[r] = acc / L[r, r]
+    for r in range(n - 1, -1, -1):
+        acc = x[r]
+        for k in range(r + 1, n):
+            acc -= L[k, r] * x[k]
+        x[r] = acc / L[r, r]
+
+
+@njit(cache=False)
+def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
+    """Advance the plant one tick of ``dt`` with the current command ``i_cmd`` [A] held.
+
+    The command enters the command delay line (the drive applies the one of
+    ``command_delay_ticks`` ticks ago), gets the current-reference noise, is clipped at
+    ``i_peak``, and is held over ``substeps_for(model, dt)`` linearly implicit Euler substeps
+    (docs/plant.md). ``SCHEME_ABA``: one articulated-body solve per substep at the substep's
+    state. ``SCHEME_FROZEN``: the link mass matrix and bias ``C qd + G`` computed once per tick
+    (CRBA + RNEA at the tick's start), each substep a 6x6 Cholesky solve with its own implicit
+    diagonal; the stiff gear, motor, friction and current-loop terms are still substepped.
+    """
+    n = model.n
+    _constants(model, state, dt)
+    c = state.consts
+    h = c[4, 0]
+    nsub = int(c[4, 2])
+    for j in range(n):
+        state.tau_load[j] = tau_load_row[j]
+    src = i_cmd
+    if model.command_delay_ticks > 0:
+        src = _push(state.cmd_buf, i_cmd)
+    for j in range(n):
+        x = src[j] + current_noise_row[j]
+        lim = model.i_peak[j]
+        state.i_c[j] = min(max(x, -lim), lim)
+    ch, wk = model.chain, state.work
+    if model.scheme == SCHEME_FROZEN:
+        rbd.crba(ch, wk, state.q, wk.zero, state.M)
+        rbd.nonlinear_effects(ch, wk, state.q, state.qd, state.nle)
+    for _ in range(nsub):
+        if model.elastic:
+            _elastic_implicit_terms(model, state, h)
+        else:
+            _rigid_implicit_terms(model, state, h)
+        if model.scheme == SCHEME_FROZEN:
+            _solve_frozen(model, state)
+        else:
+            rbd.aba(ch, wk, state.q, state.qd, state.tau, state.arm, state.acc)
+        _advance(model, state, h)
+        current_loop(model, state, c[0])
+    if not model.elastic:
+        for j in range(n):
+            state.theta[j] = state.q[j]
+            state.thetad[j] = state.qd[j]
+
+
+# ------------------------------------------------------------------------- recording, checks
+@njit(cache=False)
+def record(model, state, y, i_cmd, tau_load_row, out):
+    """Write this tick's :data:`SIGNALS` into ``out`` ``(len(SIGNALS), n)``: the state at ``t_k``,
+    motor side ``eta theta``/``eta theta'``, the sample ``y``, the command ``i_cmd`` and the load
+    ``tau_load_row`` held over ``[t_k, t_{k+1}]``."""
+    for j in range(model.n):
+        out[0, j] = state.q[j]
+        out[1, j] = state.qd[j]
+        out[2, j] = model.eta[j] * state.theta[j]
+        out[3, j] = model.eta[j] * state.thetad[j]
+        out[4, j] = y[j]
+        out[5, j] = i_cmd[j]
+        out[6, j] = state.i[j]
+        out[7, j] = tau_load_row[j]
+
+
+@njit(cache=False)
+def check(model, state, q_ref_row, speed_limit, max_error):
+    """``(code, joint)``: the first joint whose state is non-finite (``NONFINITE``), faster than
+    ``speed_limit`` (``TOO_FAST``), or the joint furthest beyond ``max_error`` [rad] from its
+    reference (``LOST``); ``(OK, -1)`` otherwise."""
+    n = model.n
+    q, qd, theta = state.q, state.qd, state.theta
+    for j in range(n):
+        if not (math.isfinite(q[j]) and math.isfinite(qd[j]) and math.isfinite(theta[j])):
+            return NONFINITE, j
+    for j in range(n):
+        if abs(qd[j]) > speed_limit[j]:
+            return TOO_FAST, j
+    worst, jw = 0.0, -1
+    for j in range(n):
+        e = abs(q[j] - q_ref_row[j])
+        if e > max_error and e > worst:
+            worst, jw = e, j
+    if jw >= 0:
+        return LOST, jw
+    return OK, -1
