@@ -1,9 +1,9 @@
-"""The friction law of :class:`adrcarm.robot.Friction`, compiled, for joint and motor together.
+"""The Stribeck friction law, compiled: the one copy that every friction value in adrcarm comes from.
 
-One stacked evaluation gives the joint friction and the motor friction carried to the joint side
-(``eta F_m(eta v)``) with their derivatives: the robot's ``friction`` / ``friction_derivative``
-and the plant's substep kernels all call it, so there is one compiled copy of the law beside the
-readable NumPy one in ``Friction.torque`` (tested equal).
+:class:`adrcarm.robot.Friction` (``torque`` / ``derivative``), the robot's joint-plus-motor
+``friction`` / ``friction_derivative`` and the plant's kernels (:mod:`adrcarm.plant.kernels`) all
+call :func:`stribeck`. The functions are compiled without numba's disk cache: a cached caller can
+keep serving an old copy of an edited callee, so every process compiles from the source it runs.
 """
 
 from __future__ import annotations
@@ -14,9 +14,15 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=False)
 def stribeck(v, Fc, ds, inv_vs, inv_eps, Fv):
-    """Friction ``[Fc + ds exp(-(v/vs)^2)] tanh(v/eps) + Fv v`` and its derivative in ``v``."""
+    """The friction ``F`` of Eq. 4 (and ``tau_mf`` of Eq. 1), a smooth Coulomb-Stribeck-viscous law,
+    and its derivative in ``v``::
+
+        F(v) = [Fc + ds exp(-(v/vs)^2)] tanh(v/eps) + Fv v,    ds = Fs - Fc
+
+    with ``inv_vs = 1/vs`` and ``inv_eps = 1/eps``. Returns ``(F, dF/dv)``.
+    """
     x = v * inv_vs
     dse = ds * math.exp(-x * x)
     th = math.tanh(v * inv_eps)
@@ -26,7 +32,15 @@ def stribeck(v, Fc, ds, inv_vs, inv_eps, Fv):
     return F, D
 
 
-@njit(cache=True)
+@njit(cache=False)
+def stribeck_columns(v, Fc, ds, inv_vs, inv_eps, Fv, out_F, out_D):
+    """:func:`stribeck` over a ``(m, n)`` array of speeds, column ``j`` with the ``j``-th parameters."""
+    for r in range(v.shape[0]):
+        for j in range(v.shape[1]):
+            out_F[r, j], out_D[r, j] = stribeck(v[r, j], Fc[j], ds[j], inv_vs[j], inv_eps[j], Fv[j])
+
+
+@njit(cache=False)
 def friction_pair(v, fr, out_F, out_D):
     """Stacked friction: ``fr`` is (5, 2n) = Fc, ds, inv_vs, inv_eps, Fv for [joint, motor]; the
     joint law is evaluated at ``v[:n]`` and the motor law at ``v[n:]``."""

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from ._friction import stribeck_columns
+
 __all__ = [
     "DHJoint",
     "LinkInertia",
@@ -178,7 +180,8 @@ class Drives:
 class Friction:
     """Smooth Coulomb-Stribeck-viscous friction, one set of ``(n,)`` parameters per joint.
 
-    ``F(v) = [Fc + (Fs - Fc) exp(-(v/vs)^2)] tanh(v/v_eps) + Fv v``.
+    ``F(v) = [Fc + (Fs - Fc) exp(-(v/vs)^2)] tanh(v/v_eps) + Fv v`` (the ``F`` of Eq. 4), evaluated
+    by the one compiled law :func:`adrcarm.robot._friction.stribeck`.
 
     Attributes
     ----------
@@ -207,6 +210,7 @@ class Friction:
         object.__setattr__(self, "smoothing_velocity", float(self.smoothing_velocity))
         object.__setattr__(self, "_ds", frozen_array(self.static - self.coulomb))
         object.__setattr__(self, "_inv_vs", frozen_array(1.0 / self.stribeck_velocity))
+        object.__setattr__(self, "_inv_eps", frozen_array(1.0 / self.smoothing_velocity, n))
 
     @property
     def n(self) -> int:
@@ -219,23 +223,23 @@ class Friction:
         z = np.zeros(n)
         return Friction(z, z, z, np.ones(n), smoothing_velocity)
 
+    def _evaluate(self, v):
+        """``(F, dF/dv)`` of the compiled Stribeck law (:func:`adrcarm.robot._friction.stribeck`)."""
+        v = np.asarray(v, dtype=float)
+        shape = np.broadcast_shapes(v.shape, (self.n,))
+        vv = np.ascontiguousarray(np.broadcast_to(v, shape)).reshape(-1, self.n)
+        F = np.empty_like(vv)
+        D = np.empty_like(vv)
+        stribeck_columns(vv, self.coulomb, self._ds, self._inv_vs, self._inv_eps, self.viscous, F, D)
+        return F.reshape(shape), D.reshape(shape)
+
     def torque(self, v) -> np.ndarray:
         """Friction torque ``F(v)`` [N m] at speed ``v`` [rad/s], ``(n,)`` (or broadcast ``(N, n)``)."""
-        v = np.asarray(v, dtype=float)
-        x = v * self._inv_vs
-        return (self.coulomb + self._ds * np.exp(-x * x)) * np.tanh(v / self.smoothing_velocity) + (
-            self.viscous * v
-        )
+        return self._evaluate(v)[0]
 
     def derivative(self, v) -> np.ndarray:
         """``dF/dv`` [N m s/rad] at speed ``v`` [rad/s] (for implicit integration)."""
-        v = np.asarray(v, dtype=float)
-        x = v * self._inv_vs
-        e = np.exp(-x * x)
-        th = np.tanh(v / self.smoothing_velocity)
-        level = self.coulomb + self._ds * e
-        dlevel = self._ds * e * (-2.0 * x * self._inv_vs)
-        return dlevel * th + level * (1.0 - th * th) / self.smoothing_velocity + self.viscous
+        return self._evaluate(v)[1]
 
     def scaled(self, s) -> "Friction":
         """Return a copy with ``coulomb``, ``viscous`` and ``static`` multiplied by ``s``."""
