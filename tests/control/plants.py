@@ -3,9 +3,14 @@ produced by the library)."""
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
+from numba import njit
+
+from adrcarm.sim import SimOptions, simulate
 
 
 @dataclass(frozen=True)
@@ -41,56 +46,119 @@ class FakeRobot:
         return np.diag(d.eta**2 * (d.J_m + self.J_extra))
 
 
+MotorModel = namedtuple("MotorModel", "J k_m eta wc substeps quantum")
+MotorState = namedtuple("MotorState", "q qd i")
+
+
+@njit
+def _measure(model, state, noise, y):
+    for j in range(y.size):
+        v = state.q[j] + noise[j]
+        y[j] = np.round(v / model.quantum) * model.quantum if model.quantum > 0 else v
+
+
+@njit
+def _peek(model, state, y):
+    _measure(model, state, np.zeros(y.size), y)
+
+
+@njit
+def _step(model, state, i_cmd, tau_motor, cur_noise, dt):
+    n = i_cmd.size
+    if model.wc[0] <= 0.0:           # ideal current: exact ZOH of J q'' = k_m i - tau
+        for j in range(n):
+            a = (model.k_m[j] * i_cmd[j] - tau_motor[j]) / model.J[j]
+            state.q[j] = state.q[j] + state.qd[j] * dt + 0.5 * a * dt * dt
+            state.qd[j] = state.qd[j] + a * dt
+            state.i[j] = i_cmd[j]
+        return
+    h = dt / model.substeps
+    for _ in range(model.substeps):
+        for j in range(n):
+            state.i[j] = state.i[j] + (1.0 - np.exp(-model.wc[j] * h)) * (i_cmd[j] - state.i[j])
+            a = (model.k_m[j] * state.i[j] - tau_motor[j]) / model.J[j]
+            state.q[j] = state.q[j] + state.qd[j] * h + 0.5 * a * h * h
+            state.qd[j] = state.qd[j] + a * h
+
+
+@njit
+def _record(model, state, y, i_cmd, tau_motor, out):
+    for j in range(y.size):
+        out[0, j] = state.q[j] / model.eta[j]
+        out[1, j] = state.qd[j] / model.eta[j]
+        out[2, j] = state.q[j]
+        out[3, j] = state.qd[j]
+        out[4, j] = y[j]
+        out[5, j] = i_cmd[j]
+        out[6, j] = state.i[j]
+        out[7, j] = tau_motor[j]
+
+
+@njit
+def _check(model, state, q_ref, speed_limit, max_error):
+    for j in range(q_ref.size):
+        if not (np.isfinite(state.q[j]) and np.isfinite(state.qd[j])):
+            return 1, j
+    for j in range(q_ref.size):
+        if abs(state.qd[j] / model.eta[j]) > speed_limit[j]:
+            return 2, j
+    for j in range(q_ref.size):
+        if abs(state.q[j] / model.eta[j] - q_ref[j]) > max_error:
+            return 3, j
+    return 0, -1
+
+
+MOTOR_KERNELS = SimpleNamespace(measure=_measure, peek=_peek, step=_step, record=_record,
+                                check=_check)
+
+
 class MotorPlant:
     """J q'' = k_m i_act - tau_load_motor (motor side), exact ZOH over each tick; optional
-    first-order current loop ``i_act' = wc (i_cmd - i_act)`` integrated in fine substeps."""
+    first-order current loop ``i_act' = wc (i_cmd - i_act)`` integrated in fine substeps.
 
-    def __init__(self, n=1, J=1.3e-4, k_m=0.354, wc=None, substeps=20, quantum=0.0):
+    A plant of the simulator's protocol (model, state, compiled kernels) written here, not by the
+    library. Joint side = motor side / eta; ``load(t)`` is the motor-side load torque [N m].
+    """
+
+    SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load")
+    kernels = MOTOR_KERNELS
+
+    def __init__(self, n=1, J=1.3e-4, k_m=0.354, wc=None, substeps=20, quantum=0.0, eta=100.0,
+                 load=None, qd_max=5.0):
         self.n = n
-        self.J = np.full(n, float(J))
-        self.k_m = np.full(n, float(k_m))
-        self.wc = wc
-        self.substeps = substeps
-        self.quantum = quantum
-        self.q = np.zeros(n)
-        self.qd = np.zeros(n)
-        self.i = np.zeros(n)
+        v = lambda x: np.full(n, float(x))
+        self.model = MotorModel(v(J), v(k_m), v(eta), v(0.0 if wc is None else wc), int(substeps),
+                                float(quantum))
+        self.robot = SimpleNamespace(qd_max=v(qd_max), name="motor", source="",
+                                     drives=SimpleNamespace(eta=v(eta)))
+        self.load = load
+        self.state = MotorState(np.zeros(n), np.zeros(n), np.zeros(n))
 
-    def measure(self):
-        if self.quantum > 0:
-            return np.round(self.q / self.quantum) * self.quantum
-        return self.q.copy()
+    def reset(self, q0):
+        self.state.q[:] = np.asarray(q0, float) * self.model.eta
+        self.state.qd[:] = 0.0
+        self.state.i[:] = 0.0
 
-    def step(self, i_cmd, tau_motor, dt):
-        if self.wc is None:
-            a = (self.k_m * i_cmd - tau_motor) / self.J
-            self.q = self.q + self.qd * dt + 0.5 * a * dt * dt
-            self.qd = self.qd + a * dt
-            self.i = np.array(i_cmd, float)
-            return
-        h = dt / self.substeps
-        for _ in range(self.substeps):
-            self.i = self.i + (1 - np.exp(-self.wc * h)) * (i_cmd - self.i)
-            a = (self.k_m * self.i - tau_motor) / self.J
-            self.q = self.q + self.qd * h + 0.5 * a * h * h
-            self.qd = self.qd + a * h
+    def draw_noise(self, N):
+        return np.zeros((N, self.n)), np.zeros((N, self.n))
+
+    def load_table(self, times):
+        if self.load is None:
+            return np.zeros((len(times), self.n))
+        return np.array([np.broadcast_to(self.load(t), (self.n,)) for t in times], dtype=float)
+
+    def resolved_config(self):
+        return {"plant": "motor"}
 
 
-def run(ctrl, plant, N, dt=2e-4, tau_motor=None, y0=None):
-    """The contract's tick order: sample, update tasks in order, hold, integrate. Returns logs."""
-    tasks = [(int(round(tk.period / dt)), tk.update) for tk in ctrl.tasks()]
-    ctrl.reset(plant.measure() if y0 is None else y0)
-    Q = np.zeros((N, plant.n)); U = np.zeros((N, plant.n)); V = np.zeros((N, plant.n))
-    P = {k: np.zeros((N, plant.n)) for k in ctrl.probes()}
-    for k in range(N):
-        y = plant.measure()
-        for m, upd in tasks:
-            if k % m == 0:
-                upd(k, k * dt, y)
-        u = np.array(ctrl.command, float)
-        Q[k] = plant.q; V[k] = plant.qd; U[k] = u
-        for name, val in ctrl.probes().items():
-            P[name][k] = val
-        tau = np.zeros(plant.n) if tau_motor is None else tau_motor(k * dt)
-        plant.step(u, tau, dt)
-    return Q, V, U, P
+def run(ctrl, plant, N, dt=2e-4, tau_motor=None, engine="compiled"):
+    """``simulate()`` for N ticks of the controller's own reference; returns the motor angle,
+    motor speed, command and probe logs ``(Q, V, U, P)`` (the contract's tick order). The runaway
+    checks are off: some tests drive the motor far on purpose."""
+    if tau_motor is not None:
+        plant.load = tau_motor
+    res = simulate(plant, ctrl, ctrl.reference, duration=(N - 1) * dt,
+                   options=SimOptions(dt=dt, max_speed_factor=np.inf, max_position_error=np.inf),
+                   engine=engine)
+    P = {k[len("ctrl."):]: v for k, v in res.signals.items() if k.startswith("ctrl.")}
+    return res["q_motor"], res["qd_motor"], res["i_cmd"], P

@@ -150,19 +150,22 @@ def test_td_vectorised_channels_independent():
     assert abs(td.x1[1]) > abs(td.x1[0])
 
 
-def test_td_compiled_and_numpy_paths_agree():
+def test_td_steps_equal_eq18_with_han_piecewise_fhan_per_channel_r():
+    """Five compiled Eq. 18 steps against the same steps written here with the independent
+    piecewise fhan, each channel with its own r (no second copy of the TD in the library)."""
     rng = np.random.default_rng(5)
     n = 400
     x1 = rng.normal(size=n) * rng.choice([1e-7, 1e-3, 1.0], n)
     x2 = rng.normal(size=n) * rng.choice([1e-3, 1.0, 30.0], n)
     v = rng.normal(size=n) * 1e-3
     r = 10 ** rng.uniform(0, 7, n)
-    a = TrackingDifferentiator(r, 2e-4, n)
-    b = TrackingDifferentiator(r, 2e-4, n)
-    b.use_compiled = False
-    for td in (a, b):
-        td.reset(x1, x2)
-        for _ in range(5):
-            td.update(v)
-    np.testing.assert_allclose(a.x1, b.x1, rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(a.x2, b.x2, rtol=1e-12, atol=1e-12)
+    h = 2e-4
+    td = TrackingDifferentiator(r, h, n)
+    td.reset(x1, x2)
+    a, b = x1.copy(), x2.copy()
+    for _ in range(5):
+        td.update(v)
+        fh = np.array([fhan_han_piecewise(a[j] - v[j], b[j], r[j], h) for j in range(n)])
+        a, b = a + h * b, b + h * fh
+    np.testing.assert_allclose(td.x1, a, rtol=1e-12, atol=1e-15)
+    assert np.all(np.abs(td.x2 - b) <= 1e-9 * (np.abs(b) + r * h))

@@ -11,35 +11,49 @@ from adrcarm.traj import JointReference
 
 
 class ScriptedPlant:
-    """A plant whose encoder reads the number of integration steps taken so far."""
+    """A plant of the simulator's protocol whose encoder reads the number of integration steps
+    taken so far; its kernels are Python functions that log (the Python engine runs them)."""
+
+    SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load")
 
     def __init__(self, log, n=2):
         self.n = n
         self.log = log
-        self.eta = np.ones(n)
         self.robot = SimpleNamespace(qd_max=np.full(n, 1.0))
-        self.config = SimpleNamespace(sensors=SimpleNamespace(quantize=False))
-        self.encoder_resolution = np.ones(n)
-        self.steps = 0
         self.blow_up_at = None
+        self.model = SimpleNamespace(n=n)
+        self.kernels = SimpleNamespace(measure=self._measure, peek=self._peek, step=self._step,
+                                       record=self._record, check=self._check)
 
     def reset(self, q0):
-        self.q = np.array(q0, float)
-        self.qd = np.zeros(self.n)
-        self.theta = self.q.copy()
-        self.thetad = self.qd
-        self.i = np.zeros(self.n)
-        self.tau_load = np.zeros(self.n)
+        self.state = SimpleNamespace(q=np.array(q0, float), qd=np.zeros(self.n), steps=0)
 
-    def measure(self):
-        self.log.append(("sample", self.steps))
-        return np.full(self.n, float(self.steps))
+    def draw_noise(self, N):
+        return np.zeros((N, self.n)), np.zeros((N, self.n))
 
-    def step(self, i_cmd, t, dt):
-        self.log.append(("integrate", self.steps, float(i_cmd[0]), round(t / dt)))
-        self.steps += 1
-        if self.blow_up_at is not None and self.steps >= self.blow_up_at:
-            self.qd = np.array([0.0, np.nan])
+    def load_table(self, times):
+        return np.zeros((len(times), self.n))
+
+    def _peek(self, model, state, y):
+        y[:] = state.steps
+
+    def _measure(self, model, state, noise, y):
+        self.log.append(("sample", state.steps))
+        y[:] = state.steps
+
+    def _step(self, model, state, i_cmd, load, cur_noise, dt):
+        self.log.append(("integrate", state.steps, float(i_cmd[0])))
+        state.steps += 1
+        if self.blow_up_at is not None and state.steps >= self.blow_up_at:
+            state.qd = np.array([0.0, np.nan])
+
+    def _record(self, model, state, y, i_cmd, load, out):
+        out[:] = 0.0
+        out[0], out[1], out[4], out[5] = state.q, state.qd, y, i_cmd
+
+    def _check(self, model, state, q_ref, speed_limit, max_error):
+        bad = ~np.isfinite(state.qd)
+        return (1, int(np.argmax(bad))) if bad.any() else (0, -1)
 
     def resolved_config(self):
         return {}
@@ -86,9 +100,9 @@ def test_tick_order_sample_update_hold_integrate():
     assert log[0] == ("reset", 0.0)
     body = log[1:]
     # tick 0: sample, position (slow loop first), velocity, then the plant integrates
-    assert body[:4] == [("sample", 0), ("position", 0, 0.0), ("velocity", 0, 0.0), ("integrate", 0, 0.0, 0)]
+    assert body[:4] == [("sample", 0), ("position", 0, 0.0), ("velocity", 0, 0.0), ("integrate", 0, 0.0)]
     # tick 1: only the fast loop; it sees the sample taken after one step
-    assert body[4:7] == [("sample", 1), ("velocity", 1, 1.0), ("integrate", 1, 1.0, 1)]
+    assert body[4:7] == [("sample", 1), ("velocity", 1, 1.0), ("integrate", 1, 1.0)]
     pos_ticks = [e[1] for e in log if e[0] == "position"]
     assert pos_ticks == [0, 10, 20]
     vel_ticks = [e[1] for e in log if e[0] == "velocity"]
@@ -104,7 +118,7 @@ def test_tasks_in_one_tick_see_the_same_sample_and_command_is_held():
     # the command held over tick k is the one computed in tick k (no extra delay)
     for e in log:
         if e[0] == "integrate":
-            assert e[2] == float(e[3])
+            assert e[2] == float(e[1])
     np.testing.assert_array_equal(res["ctrl.u"][:, 0], np.arange(25.0))
     np.testing.assert_array_equal(res["y_motor"][:, 0], np.arange(25.0))
     np.testing.assert_allclose(res.time, np.arange(25) * 2e-4)

@@ -39,27 +39,177 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sim.controller import Task
-from ._ops import FalGain, LimitFilter, clip_into
-from .base import ControllerBase
+from .._jit import njit
+from ._ops import limit, limit_filter, low_pass_gain
+from .base import ControllerBase, position_inputs, record_types, reset_feedback, sample_feedback
 from .config import ADRC2Config, ADRCConfig, vff_mode
-from .eso import DiscreteESO, EulerESO, bandwidth_gains
+from .eso import (bandwidth_gains, discrete_eso_correct, discrete_eso_gains, discrete_eso_predict,
+                  eso_error, euler_eso_predict)
+from .primitives import fal
 
 __all__ = ["CascadeADRC", "SecondOrderADRC"]
 
+#: observer kinds of the parameter records (``eso``)
+ESO_EULER, ESO_EXACT = 0, 1
+#: velocity feedforward modes (``vff``)
+VFF_OFF, VFF_VELOCITY, VFF_POSITION = 0, 1, 2
+_VFF = {"off": VFF_OFF, "velocity": VFF_VELOCITY, "position": VFF_POSITION}
 
-def _make_eso1(cfg: ADRCConfig, which: int):
-    h = cfg.h1 if which == 1 else cfg.h2
-    if cfg.eso == "nonlinear":
-        if which == 1:
-            b, a, d = [cfg.beta01, cfg.beta02], [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta]
+
+# ---------------------------------------------------------------------------- ESO dispatch
+@njit
+def eso_correct(kind, z, y, e, L, live, use_live):
+    """The measurement half of an ESO step (Euler: the error only; exact: the correction)."""
+    if kind == ESO_EXACT:
+        discrete_eso_correct(z, y, L, e, live, use_live)
+    else:
+        eso_error(z, y, e)
+
+
+@njit
+def eso_predict(kind, z, e, u, h, beta, alpha, delta, live, use_live):
+    """The input half of an ESO step (Euler step of Eq. 19/20/30, or the exact prediction)."""
+    if kind == ESO_EXACT:
+        discrete_eso_predict(z, u, h)
+    else:
+        euler_eso_predict(z, e, u, h, beta, alpha, delta, live, use_live)
+
+
+def _eso_params(kind: str, h, betas, alphas, deltas, omega_o, order, n):
+    """``(kind, beta, alpha, delta, L)`` arrays of one observer (unused ones are zeros/ones)."""
+    s = order + 1
+    ones = np.ones((s, n))
+    if kind == "nonlinear":
+        beta = np.array([np.broadcast_to(np.asarray(b, float), (n,)) for b in betas], dtype=float)
+        alpha = np.array([np.broadcast_to(np.asarray(a, float), (n,)) for a in alphas])
+        delta = np.array([np.broadcast_to(np.asarray(d, float), (n,)) for d in deltas])
+        return ESO_EULER, beta, alpha, delta, np.zeros((s, n))
+    w = np.broadcast_to(np.asarray(omega_o, float), (n,))
+    if kind == "linear_euler":
+        beta = np.array([np.broadcast_to(b, (n,)) for b in bandwidth_gains(w, order)])
+        return ESO_EULER, beta, ones, ones.copy(), np.zeros((s, n))
+    return ESO_EXACT, np.zeros((s, n)), ones, ones.copy(), discrete_eso_gains(h, w, order)
+
+
+# ---------------------------------------------------------------------------- cascade ADRC
+CascadeADRCParams, CascadeADRCState = record_types(
+    "CascadeADRC",
+    ("h1", "h2", "P", "inv_h1", "eso1", "beta_e1", "alpha_e1", "delta_e1", "L1",
+     "eso2", "beta_e2", "alpha_e2", "delta_e2", "L2", "beta1", "beta2", "law_alpha", "law_delta",
+     "v_max", "c1", "filt1", "c2", "filt2", "vff", "aligned", "add_acc", "freeze"),
+    ("z1", "e_o1", "live1", "z2", "e_o2", "live2", "z11", "z12", "z21", "z22", "e1", "u1",
+     "u1_fb", "u1_eso", "u1_clip", "e2", "u_i", "u_ff", "u_clip", "sat2", "tmp"), __name__)
+
+
+@njit
+def adrc_reset(p, s, y0):
+    """Start at rest at ``y0``: ESO1 at ``(y0, 0)``, ESO2 at ``(0, 0)``, ``u1 = 0``,
+    ``u = sat(u_ff[0])``."""
+    reset_feedback(p, s, y0)
+    for j in range(y0.size):
+        s.z1[0, j] = y0[j]
+        s.z1[1, j] = 0.0
+        s.z2[0, j] = 0.0
+        s.z2[1, j] = 0.0
+        s.e_o1[j] = 0.0
+        s.e_o2[j] = 0.0
+        s.live1[j] = 1.0
+        s.live2[j] = 1.0
+        s.z11[j] = y0[j]
+        s.z12[j] = 0.0
+        s.z21[j] = 0.0
+        s.z22[j] = 0.0
+        s.u1[j] = 0.0
+        s.u1_fb[j] = 0.0
+        s.u1_eso[j] = 0.0
+        s.u_i[j] = 0.0
+        s.e1[j] = 0.0
+        s.e2[j] = 0.0
+        s.u_ff[j] = p.u_ff_table[0, j]
+        s.u[j] = limit(s.u_ff[j], p.i_max[j])
+        s.sat2[j] = False
+
+
+@njit
+def adrc_position(p, s, k, y):
+    """Position task of the cascade ADRC at tick ``k`` (period h1), Eq. 19.
+
+    ``e = z11 - y_k``; ``e1 = q_m - z11``; ``u1 = sat(beta1 fal(e1, alpha, delta) - z12)`` (+ the
+    velocity feedforward, see the module docstring); ESO1 step with the velocity command that acts
+    over ``[t_k, t_k + h1]`` (``aligned``) or the previous one (``paper`` order, Eq. 19 literal).
+    """
+    kr = position_inputs(p, s, k, y)
+    n = y.size
+    if p.freeze:                      # current limited since the last position sample: hold z12
+        for j in range(n):
+            s.live1[j] = 0.0 if s.sat2[j] else 1.0
+            s.sat2[j] = False
+    eso_correct(p.eso1, s.z1, s.y_pos, s.e_o1, p.L1, s.live1, p.freeze)
+    if not p.aligned:                 # Eq. 19 order: previous u1, z -> t_{k+1}
+        eso_predict(p.eso1, s.z1, s.e_o1, s.u1_eso, p.h1, p.beta_e1, p.alpha_e1, p.delta_e1,
+                    s.live1, p.freeze)
+    for j in range(n):
+        s.z11[j] = s.z1[0, j]
+        s.z12[j] = s.z1[1, j]
+        s.e1[j] = s.q_m[j] - s.z11[j]
+        s.tmp[j] = p.beta1[j] * fal(s.e1[j], p.law_alpha[j], p.law_delta[j]) - s.z12[j]
+        if p.vff == VFF_POSITION:     # eta qd_ref(t_k), held over h1
+            s.tmp[j] = s.tmp[j] + s.qd_m[j]
+    limit_filter(s.tmp, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat2)
+    for j in range(n):
+        if p.vff == VFF_VELOCITY:
+            # feedback part here, eta qd_ref added every h2; ESO1 input: the mean velocity
+            # command over [t_k, t_k + h1], exact for the reference
+            if not p.td_ref_on:
+                kn = kr + p.P if kr + p.P < p.N else p.N - 1
+                v = (p.qm_ref[kn, j] - p.qm_ref[kr, j]) * p.inv_h1 + s.u1_fb[j]
+            else:                     # arranged command: its TD speed
+                v = s.qd_m[j] + s.u1_fb[j]
+            s.u1_eso[j] = limit(v, p.v_max[j])
         else:
-            b, a, d = [cfg.beta03, cfg.beta04], [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta]
-        return EulerESO(h, b, a, d, cfg.n)
-    w = cfg.omega_o1 if which == 1 else cfg.omega_o2
-    if cfg.eso == "linear_euler":
-        return EulerESO(h, bandwidth_gains(w, 1), [1.0, 1.0], [1.0, 1.0], cfg.n)
-    return DiscreteESO(h, w, 1, cfg.n)
+            s.u1[j] = s.u1_fb[j]
+            s.u1_eso[j] = s.u1_fb[j]
+    if p.aligned:                     # the u1 that acts over [t_k, t_k + h1]
+        eso_predict(p.eso1, s.z1, s.e_o1, s.u1_eso, p.h1, p.beta_e1, p.alpha_e1, p.delta_e1,
+                    s.live1, p.freeze)
+
+
+@njit
+def adrc_velocity(p, s, k, y):
+    """Velocity task of the cascade ADRC at tick ``k`` (period h2), Eq. 20.
+
+    ``u1 = sat(u1_fb + eta qd_ref)``; ``e = z21 - x2``; ``u_i = beta2 fal(u1 - z21) - z22``;
+    ``u = sat(u_i / b0 + u_ff)``; ESO2 step with the applied ``u_i = b0 (u - u_ff)`` (+ ``eta
+    qdd_ref`` with ``add_acc``).
+    """
+    kr = sample_feedback(p, s, k, y)
+    n = y.size
+    for j in range(n):
+        s.u_ff[j] = p.u_ff_table[kr, j]
+        if p.vff == VFF_VELOCITY:     # u1 = sat(u1_fb + eta qd_ref(t_k))
+            qd = p.qdm_ref[kr, j] if not p.td_ref_on else s.qd_m[j]
+            s.u1[j] = limit(s.u1_fb[j] + qd, p.v_max[j])
+    eso_correct(p.eso2, s.z2, s.y_vel, s.e_o2, p.L2, s.live2, False)
+    if not p.aligned:
+        eso_predict(p.eso2, s.z2, s.e_o2, s.u_i, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
+                    s.live2, False)
+    for j in range(n):
+        s.z21[j] = s.z2[0, j]
+        s.z22[j] = s.z2[1, j]
+        s.e2[j] = s.u1[j] - s.z21[j]
+        u_a = p.beta2[j] * fal(s.e2[j], p.law_alpha[j], p.law_delta[j])
+        s.tmp[j] = (u_a - s.z22[j]) * p.inv_b0[j] + s.u_ff[j]     # u_m + u_ff
+    limit_filter(s.tmp, p.i_max, p.c2, p.filt2, s.u, s.u_clip, p.freeze, s.sat2)
+    for j in range(n):
+        s.u_i[j] = (s.u[j] - s.u_ff[j]) * p.b0[j]                 # u_i applied = b0 (u - u_ff)
+        if p.add_acc:                 # observer input u_i + eta qdd_ref
+            s.tmp[j] = s.u_i[j] + p.qddm_ref[kr, j]
+            if not p.aligned:         # the paper order feeds it at the next sample
+                s.u_i[j] = s.tmp[j]
+    if p.aligned:
+        u_in = s.tmp if p.add_acc else s.u_i
+        eso_predict(p.eso2, s.z2, s.e_o2, u_in, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
+                    s.live2, False)
 
 
 class CascadeADRC(ControllerBase):
@@ -84,153 +234,106 @@ class CascadeADRC(ControllerBase):
 
     Notes
     -----
-    Tasks: ``"position"`` (period h1, listed first), ``"velocity"`` (period h2). Probes (``(n,)``
-    views, updated in place): ``z11, z12`` (ESO1 estimates used by the law at the last position
-    sample: instant t_k), ``z21, z22`` (ESO2, same convention), ``u1`` [motor rad/s], ``u_ff``,
-    ``u`` [A], ``q_m`` [motor rad] (the reference used).
+    Tasks: ``"position"`` (period h1, listed first, :func:`adrc_position`), ``"velocity"`` (period
+    h2, :func:`adrc_velocity`). Probes (rows of ``state.probes``): ``z11, z12`` (ESO1 estimates
+    used by the law at the last position sample: instant t_k), ``z21, z22`` (ESO2, same
+    convention), ``u1`` [motor rad/s], ``u_ff``, ``u`` [A], ``q_m`` [motor rad] (the reference used).
     """
 
     def __init__(self, config: ADRCConfig, robot, reference, tick: float | None = None, u_ff=None):
         tick = config.tick if tick is None else tick
-        self._setup_common(config, robot, reference, tick, u_ff, config.h2)
+        common = self._common(config, robot, reference, tick, u_ff, config.h2)
         n = self.n
         c = config
-        self.eso1 = _make_eso1(c, 1)
-        self.eso2 = _make_eso1(c, 2)
+        e1 = _eso_params(c.eso, c.h1, [c.beta01, c.beta02], [1.0, c.eso1_alpha], [1.0, c.eso1_delta],
+                         c.omega_o1, 1, n)
+        e2 = _eso_params(c.eso, c.h2, [c.beta03, c.beta04], [1.0, c.eso2_alpha], [1.0, c.eso2_delta],
+                         c.omega_o2, 1, n)
         a = c.law_alpha if c.law == "nonlinear" else np.ones(n)
-        self.law1 = FalGain(c.beta1, a, c.law_delta, n)
-        self.law2 = FalGain(c.beta2, a, c.law_delta, n)
-        self.lim1 = LimitFilter(self.v_max, c.u1_filter_hz, c.h1, n)
-        self.lim2 = LimitFilter(self.i_max, c.u_filter_hz, c.h2, n)
-        # velocity feedforward eta qd_ref: "velocity" = added in the velocity loop at every h2 (the
-        # default), "position" = added to u1 at h1 and held, "off"
-        self.vff_mode = vff_mode(c.velocity_feedforward)
-        self._P = int(round(c.h1 / tick))  # rows of the reference table (one per tick) in h1
-        self._inv_h1 = np.full(n, 1.0 / c.h1)
-        self._nv_max = -self.v_max
-        self.aligned = c.eso_timing == "aligned"
-        # outer-loop anti-windup: while the current is limited the velocity loop cannot deliver
-        # u1; ESO1 would integrate that shortfall into z12 (a windup through the cascade).
-        # the rotor part of u_ff accelerates the rotor along the reference: tell ESO2 (see module doc)
-        self.add_acc = bool(c.eso_reference_acceleration) and c.feedforward == "full"
-        self.freeze = bool(c.eso1_freeze_on_saturation)
-        if self.freeze:
-            self.lim2.track = True
-            self.eso1.use_live = True
-        # signals (preallocated, probes are views)
-        self.z11 = np.zeros(n)
-        self.z12 = np.zeros(n)
-        self.z21 = np.zeros(n)
-        self.z22 = np.zeros(n)
-        self.e1 = np.zeros(n)
-        self.u_v = np.zeros(n)
-        self.u1 = np.zeros(n)             # velocity command of the velocity loop [motor rad/s]
-        self.u1_fb = np.zeros(n)          # its feedback part u_v - z12 (limited, filtered)
-        self.u1_eso = np.zeros(n)         # ESO1's input: mean velocity command over h1
-        self.e2 = np.zeros(n)
-        self.u_a = np.zeros(n)
-        self.u_i = np.zeros(n)
-        self.u_ff = np.zeros(n)
-        self.u = self.lim2.y              # the limited (filtered) current IS the command
-        self._t = np.zeros(n)
-        self._probes = {"z11": self.z11, "z12": self.z12, "z21": self.z21, "z22": self.z22,
-                        "u1": self.u1, "u_ff": self.u_ff, "u": self.u, "q_m": self.q_m}
-        self._tasks = [Task("position", c.h1, self._position), Task("velocity", c.h2, self._velocity)]
-        self._zr1 = (self.eso1.z[0], self.eso1.z[1])
-        self._zr2 = (self.eso2.z[0], self.eso2.z[1])
+        c1, c2 = low_pass_gain(c.u1_filter_hz, c.h1), low_pass_gain(c.u_filter_hz, c.h2)
+        v = lambda x: np.array(np.broadcast_to(np.asarray(x, float), (n,)))   # own, writable: one record type
+        self.params = CascadeADRCParams(
+            **common, h1=float(c.h1), h2=float(c.h2), P=int(round(c.h1 / tick)),
+            inv_h1=float(1.0 / c.h1),
+            eso1=e1[0], beta_e1=e1[1], alpha_e1=e1[2], delta_e1=e1[3], L1=e1[4],
+            eso2=e2[0], beta_e2=e2[1], alpha_e2=e2[2], delta_e2=e2[3], L2=e2[4],
+            beta1=v(c.beta1), beta2=v(c.beta2), law_alpha=v(a), law_delta=v(c.law_delta),
+            v_max=v(self.v_max), c1=v(c1), filt1=bool(np.any(np.asarray(c.u1_filter_hz) > 0)),
+            c2=v(c2), filt2=bool(np.any(np.asarray(c.u_filter_hz) > 0)),
+            vff=_VFF[vff_mode(c.velocity_feedforward)], aligned=c.eso_timing == "aligned",
+            # the rotor part of u_ff accelerates the rotor along the reference: tell ESO2
+            add_acc=bool(c.eso_reference_acceleration) and c.feedforward == "full",
+            # outer-loop anti-windup: while the current is limited the velocity loop cannot
+            # deliver u1; ESO1 would integrate that shortfall into z12 (a windup through the cascade)
+            freeze=bool(c.eso1_freeze_on_saturation))
+        self.state = self._state(
+            CascadeADRCState, ("z11", "z12", "z21", "z22", "u1", "u_ff", "u", "q_m"),
+            {"z1": np.zeros((2, n)), "z2": np.zeros((2, n)), "sat2": np.zeros(n, dtype=np.bool_)})
+        self._task_fns = [("position", c.h1, adrc_position), ("velocity", c.h2, adrc_velocity)]
+        self._reset_fn = adrc_reset
 
-    # --- Controller protocol -------------------------------------------------------------
-    def reset(self, y_motor0) -> None:
-        """Start at rest at the encoder value ``y_motor0``: ESO1 at ``(y0, 0)``, ESO2 at ``(0, 0)``,
-        ``u1 = 0``, ``u = u_ff[0]``."""
-        self._reset_common(y_motor0)
-        y0 = np.asarray(y_motor0, float)
-        self.eso1.reset(y0, 0.0)
-        self.eso2.reset(np.zeros(self.n), 0.0)
-        for a in (self.z12, self.z21, self.z22, self.u1, self.u1_fb, self.u1_eso, self.u_i, self.e1,
-                  self.e2):
-            a[:] = 0.0
-        self.z11[:] = y0
-        self.lim1.reset(np.zeros(self.n))
-        self.u_ff[:] = self.u_ff_table[0]
-        self.lim2.reset(self.u_ff)
-        self.lim2.saturated[:] = False
 
-    # --- loops -----------------------------------------------------------------------------
-    def _position(self, k, t, y):
-        """Eq. 19 at tick k (period h1)."""
-        kr = self._position_inputs(k, y)
-        eso = self.eso1
-        z1, z2 = self._zr1
-        if self.freeze:                           # current limited since the last position sample
-            np.logical_not(self.lim2.saturated, eso.live)
-            self.lim2.saturated[:] = False
-        if self.aligned:
-            eso.correct(self.y_pos)               # e = z11 - y(t_k); z = estimate at t_k
-        else:
-            eso.update(self.y_pos, self.u1_eso)   # Eq. 19 order: previous u1, z -> t_{k+1}
-        self.z11[:] = z1
-        self.z12[:] = z2
-        np.subtract(self.q_m, z1, self.e1)        # e1 = q_m - z11
-        self.law1(self.e1, self.u_v)              # u_v = beta1 fal(e1, 0.5, 1)
-        t_ = self._t
-        np.subtract(self.u_v, z2, t_)             # u1 = u_v - z12 (+ velocity feedforward)
-        if self.vff_mode == "position":           # eta qd_ref(t_k), held over h1
-            np.add(t_, self.qd_m, t_)
-            self.u1_fb[:] = self.lim1(t_)
-            self.u1[:] = self.u1_fb
-            self.u1_eso[:] = self.u1_fb
-        elif self.vff_mode == "velocity":         # feedback part here, eta qd_ref added every h2
-            self.u1_fb[:] = self.lim1(t_)
-            # ESO1 input: the mean velocity command over [t_k, t_k + h1], exact for the reference
-            if self.td_ref is None:
-                kn = kr + self._P if kr + self._P < self.N else self.N - 1
-                np.subtract(self.qm_ref[kn], self.qm_ref[kr], t_)
-                np.multiply(t_, self._inv_h1, t_)
-                np.add(t_, self.u1_fb, t_)
-            else:                                 # arranged command: its TD speed
-                np.add(self.qd_m, self.u1_fb, t_)
-            clip_into(t_, self._nv_max, self.v_max, self.u1_eso)
-        else:
-            self.u1_fb[:] = self.lim1(t_)
-            self.u1[:] = self.u1_fb
-            self.u1_eso[:] = self.u1_fb
-        if self.aligned:
-            eso.predict(self.u1_eso)              # the u1 that acts over [t_k, t_k + h1]
+# ---------------------------------------------------------------------------- second order
+SecondOrderADRCParams, SecondOrderADRCState = record_types(
+    "SecondOrderADRC",
+    ("h", "eso", "beta_e", "alpha_e", "delta_e", "L", "kp", "kd", "alpha1", "alpha2", "law_delta",
+     "c", "filt", "aligned", "add_acc"),
+    ("z", "e_o", "live", "z1", "z2", "z3", "e1", "e2", "u_i", "u_ff", "u_clip", "sat", "tmp"), __name__)
 
-    def _velocity(self, k, t, y):
-        """Eq. 20 at tick k (period h2)."""
-        kr = self._sample(k, y)
-        eso = self.eso2
-        z1, z2 = self._zr2
-        self.u_ff[:] = self.u_ff_table[kr]
-        if self.vff_mode == "velocity":           # u1 = sat(u1_fb + eta qd_ref(t_k))
-            u1 = self.u1
-            np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
-            clip_into(u1, self._nv_max, self.v_max, u1)
-        if self.aligned:
-            eso.correct(self.y_vel)
-        else:
-            eso.update(self.y_vel, self.u_i)
-        self.z21[:] = z1
-        self.z22[:] = z2
-        np.subtract(self.u1, z1, self.e2)         # e2 = u1 - z21
-        self.law2(self.e2, self.u_a)              # u_a = beta2 fal(e2, 0.5, 1)
-        t = self._t
-        np.subtract(self.u_a, z2, t)              # u_i = u_a - z22
-        np.multiply(t, self.inv_b0, t)            # u_m = u_i / b0
-        np.add(t, self.u_ff, t)                   # u = u_m + u_ff
-        u = self.lim2(t)                          # limited (and filtered) current (= self.u)
-        np.subtract(u, self.u_ff, self.u_i)       # u_i applied = b0 (u - u_ff)
-        np.multiply(self.u_i, self.b0, self.u_i)
-        if self.add_acc:                          # observer input u_i + eta qdd_ref
-            np.add(self.u_i, self.qddm_ref[kr], self._t)
-            if self.aligned:
-                eso.predict(self._t)
-            else:
-                self.u_i[:] = self._t             # the paper order feeds it at the next sample
-        elif self.aligned:
-            eso.predict(self.u_i)
+
+@njit
+def adrc2_reset(p, s, y0):
+    """Start at rest at ``y0``: ESO at ``(y0, 0, 0)``, ``u = sat(u_ff[0])``."""
+    reset_feedback(p, s, y0)
+    for j in range(y0.size):
+        s.z[0, j] = y0[j]
+        s.z[1, j] = 0.0
+        s.z[2, j] = 0.0
+        s.e_o[j] = 0.0
+        s.live[j] = 1.0
+        s.z1[j] = y0[j]
+        s.z2[j] = 0.0
+        s.z3[j] = 0.0
+        s.u_i[j] = 0.0
+        s.e1[j] = 0.0
+        s.e2[j] = 0.0
+        s.u_ff[j] = p.u_ff_table[0, j]
+        s.u[j] = limit(s.u_ff[j], p.i_max[j])
+
+
+@njit
+def adrc2_update(p, s, k, y):
+    """The one task of the second-order ADRC (Fig. 4, Eq. 30/32), period h.
+
+    ``e = z1 - y_k``; ``u0 = kp fal(q_m - z1, a1, d) + kd fal(eta qd_ref - z2, a2, d)``;
+    ``u_i = u0 - z3``; ``u = sat(u_i / b0 + u_ff)``; ESO step with ``u_i = b0 (u - u_ff)``.
+    """
+    kr = position_inputs(p, s, k, y)
+    n = y.size
+    for j in range(n):
+        s.u_ff[j] = p.u_ff_table[kr, j]
+    eso_correct(p.eso, s.z, s.y_pos, s.e_o, p.L, s.live, False)
+    if not p.aligned:
+        eso_predict(p.eso, s.z, s.e_o, s.u_i, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)
+    for j in range(n):
+        s.z1[j] = s.z[0, j]
+        s.z2[j] = s.z[1, j]
+        s.z3[j] = s.z[2, j]
+        s.e1[j] = s.q_m[j] - s.z1[j]
+        s.e2[j] = s.qd_m[j] - s.z2[j]
+        u0 = (p.kp[j] * fal(s.e1[j], p.alpha1[j], p.law_delta[j])
+              + p.kd[j] * fal(s.e2[j], p.alpha2[j], p.law_delta[j]))
+        s.tmp[j] = (u0 - s.z3[j]) * p.inv_b0[j] + s.u_ff[j]
+    limit_filter(s.tmp, p.i_max, p.c, p.filt, s.u, s.u_clip, False, s.sat)
+    for j in range(n):
+        s.u_i[j] = (s.u[j] - s.u_ff[j]) * p.b0[j]
+        if p.add_acc:
+            s.tmp[j] = s.u_i[j] + p.qddm_ref[kr, j]
+            if not p.aligned:
+                s.u_i[j] = s.tmp[j]
+    if p.aligned:
+        u_in = s.tmp if p.add_acc else s.u_i
+        eso_predict(p.eso, s.z, s.e_o, u_in, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)
 
 
 class SecondOrderADRC(ControllerBase):
@@ -245,80 +348,29 @@ class SecondOrderADRC(ControllerBase):
         z <- Euler / exact step with input u_i
 
     Parameters are as :class:`CascadeADRC` with an :class:`ADRC2Config`. Task ``"position"`` at
-    period h. Probes: ``z1, z2, z3, u_ff, u, q_m``.
+    period h (:func:`adrc2_update`). Probes: ``z1, z2, z3, u_ff, u, q_m``.
     """
 
     def __init__(self, config: ADRC2Config, robot, reference, tick: float | None = None, u_ff=None):
         tick = config.tick if tick is None else tick
-        self._setup_common(config, robot, reference, tick, u_ff, config.h, with_velocity=False)
+        common = self._common(config, robot, reference, tick, u_ff, config.h, with_velocity=False)
         c = config
         n = self.n
-        self.use_td = self.use_td and self.fb_pos_td
-        self.fb_vel = "none"           # no velocity feedback is used; keep _sample cheap
-        if c.eso == "nonlinear":
-            self.eso = EulerESO(c.h, [c.beta01, c.beta02, c.beta03], [1.0, c.eso_alpha2, c.eso_alpha3],
-                                [1.0, c.eso_delta, c.eso_delta], n)
-        elif c.eso == "linear_euler":
-            self.eso = EulerESO(c.h, bandwidth_gains(c.omega_o, 2), [1.0] * 3, [1.0] * 3, n)
-        else:
-            self.eso = DiscreteESO(c.h, c.omega_o, 2, n)
+        e = _eso_params(c.eso, c.h, [c.beta01, c.beta02, c.beta03], [1.0, c.eso_alpha2, c.eso_alpha3],
+                        [1.0, c.eso_delta, c.eso_delta], c.omega_o, 2, n)
         if c.law == "nonlinear":
             a1, a2 = c.law_alpha1, c.law_alpha2
         else:
             a1 = a2 = np.ones(n)
-        self.lawp = FalGain(c.kp, a1, c.law_delta, n)
-        self.lawd = FalGain(c.kd, a2, c.law_delta, n)
-        self.lim = LimitFilter(self.i_max, c.u_filter_hz, c.h, n)
-        self.aligned = c.eso_timing == "aligned"
-        self.add_acc = bool(c.eso_reference_acceleration) and c.feedforward == "full"
-        self.z1, self.z2, self.z3 = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.e1, self.e2 = np.zeros(n), np.zeros(n)
-        self.u0, self.u_i, self.u_ff = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.u = self.lim.y
-        self._t = np.zeros(n)
-        self._probes = {"z1": self.z1, "z2": self.z2, "z3": self.z3, "u_ff": self.u_ff, "u": self.u,
-                        "q_m": self.q_m}
-        self._tasks = [Task("position", c.h, self._update)]
-        self._zr = tuple(self.eso.z[i] for i in range(3))
-
-    def reset(self, y_motor0) -> None:
-        self._reset_common(y_motor0)
-        y0 = np.asarray(y_motor0, float)
-        self.eso.reset(y0, 0.0, 0.0)
-        for a in (self.z2, self.z3, self.u_i, self.e1, self.e2):
-            a[:] = 0.0
-        self.z1[:] = y0
-        self.u_ff[:] = self.u_ff_table[0]
-        self.lim.reset(self.u_ff)
-
-    def _update(self, k, t, y):
-        kr = self._position_inputs(k, y)
-        z1, z2, z3 = self._zr
-        self.u_ff[:] = self.u_ff_table[kr]
-        if self.aligned:
-            self.eso.correct(self.y_pos)
-        else:
-            self.eso.update(self.y_pos, self.u_i)
-        self.z1[:] = z1
-        self.z2[:] = z2
-        self.z3[:] = z3
-        np.subtract(self.q_m, z1, self.e1)
-        np.subtract(self.qd_m, z2, self.e2)
-        self.lawp(self.e1, self.u0)
-        t = self._t
-        self.lawd(self.e2, t)
-        np.add(self.u0, t, self.u0)
-        np.subtract(self.u0, z3, t)
-        np.multiply(t, self.inv_b0, t)
-        np.add(t, self.u_ff, t)
-        u = self.lim(t)
-        np.subtract(u, self.u_ff, self.u_i)
-        np.multiply(self.u_i, self.b0, self.u_i)
-        if self.add_acc:
-            np.add(self.u_i, self.qddm_ref[kr], self._t)
-            if self.aligned:
-                self.eso.predict(self._t)
-            else:
-                self.u_i[:] = self._t
-        elif self.aligned:
-            self.eso.predict(self.u_i)
+        v = lambda x: np.array(np.broadcast_to(np.asarray(x, float), (n,)))   # own, writable: one record type
+        self.params = SecondOrderADRCParams(
+            **common, h=float(c.h), eso=e[0], beta_e=e[1], alpha_e=e[2], delta_e=e[3], L=e[4],
+            kp=v(c.kp), kd=v(c.kd), alpha1=v(a1), alpha2=v(a2), law_delta=v(c.law_delta),
+            c=v(low_pass_gain(c.u_filter_hz, c.h)), filt=bool(np.any(np.asarray(c.u_filter_hz) > 0)),
+            aligned=c.eso_timing == "aligned",
+            add_acc=bool(c.eso_reference_acceleration) and c.feedforward == "full")
+        self.state = self._state(
+            SecondOrderADRCState, ("z1", "z2", "z3", "u_ff", "u", "q_m"),
+            {"z": np.zeros((3, n)), "sat": np.zeros(n, dtype=np.bool_)})
+        self._task_fns = [("position", c.h, adrc2_update)]
+        self._reset_fn = adrc2_reset

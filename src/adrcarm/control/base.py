@@ -1,14 +1,44 @@
-"""Pieces shared by the controllers: nominal-model quantities, reference tables, feedback."""
+"""Pieces shared by the controllers: nominal-model quantities, the parameter and state records,
+the feedback of a tick (TD, Eq. 18/36) and the reference, compiled.
+
+A controller is a **parameter record** (a ``namedtuple`` of arrays and scalars, frozen for the
+run) plus a **state record** (a ``namedtuple`` of arrays, changed in place) and compiled tasks
+``task(params, state, k, y)``. Every state record has ``probes`` (P, n), whose rows are the
+probe signals (views named in the record, e.g. ``state.u``), and ``u``, the command [A]. The
+Python objects (:class:`ControllerBase` subclasses) only build the records and serve the
+``Controller`` protocol; both engines call the same compiled tasks.
+"""
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
+from .._jit import njit
 from ..errors import ConfigError
+from ..sim.controller import CompiledController, Task
 from .feedforward import feedforward_current
-from .primitives import TrackingDifferentiator
+from .primitives import td_step
 
-__all__ = ["nominal_b0", "ControllerBase"]
+__all__ = ["nominal_b0", "ControllerBase", "COMMON_PARAMS", "COMMON_STATE", "record_types"]
+
+#: velocity feedback kinds (``feedback_velocity``)
+FB_VEL_TD, FB_VEL_DIFFERENCE, FB_VEL_NONE = 0, 1, 2
+
+#: fields every controller's parameter record starts with
+COMMON_PARAMS = ("N", "h0", "td_r", "td_ref_r", "use_td", "fb_pos_td", "fb_vel", "td_ref_on",
+                 "inv_h_fast", "qm_ref", "qdm_ref", "qddm_ref", "u_ff_table", "b0", "inv_b0",
+                 "i_max")
+#: fields every controller's state record starts with (``q_m``, ``u`` are rows of ``probes``)
+COMMON_STATE = ("td", "tdr", "y_pos", "y_vel", "y_prev", "k_done", "probes", "u", "q_m", "qd_m")
+
+
+def record_types(name: str, params: tuple, state: tuple, module: str):
+    """The ``(<name>Params, <name>State)`` namedtuple classes of a controller (common fields then
+    its own), to be bound to those names in ``module`` (so that they pickle, for the disk cache)."""
+    return (namedtuple(name + "Params", COMMON_PARAMS + tuple(params), module=module),
+            namedtuple(name + "State", COMMON_STATE + tuple(state), module=module))
 
 
 def nominal_b0(robot, zeta, inertia: str = "rotor") -> np.ndarray:
@@ -27,27 +57,122 @@ def nominal_b0(robot, zeta, inertia: str = "rotor") -> np.ndarray:
     return np.asarray(zeta, float) * np.asarray(d.k_m, float) / J
 
 
-class ControllerBase:
-    """Reference tables in motor units, u_ff table, feedback TD (Eq. 18/36), tick bookkeeping.
+# ---------------------------------------------------------------------------- compiled
+@njit
+def reset_feedback(p, s, y0):
+    """Start the feedback at the encoder value ``y0``: TD at ``(y0, 0)``, the command TD (if on)
+    at the first reference sample, the reference of tick 0."""
+    n = y0.size
+    for j in range(n):
+        s.td[0, j] = y0[j]
+        s.td[1, j] = 0.0
+        s.tdr[0, j] = p.qm_ref[0, j]
+        s.tdr[1, j] = p.qdm_ref[0, j]
+        s.y_prev[j] = y0[j]
+        s.y_pos[j] = y0[j]
+        s.y_vel[j] = 0.0
+        s.q_m[j] = p.qm_ref[0, j]
+        s.qd_m[j] = p.qdm_ref[0, j]
+    s.k_done[0] = -1
 
-    The feedback is sampled once per tick of the fastest loop (``_sample``), whichever task runs
-    first in that tick; every task of the tick then sees the same values.
+
+@njit
+def sample_feedback(p, s, k, y):
+    """Feedback of tick ``k``, once per tick whichever task runs first (TD step of Eq. 18 on the
+    encoder, velocity feedback, the command TD). Returns the reference row index ``kr``.
+
+    Velocity feedback ``y_vel``: the TD's ``x2`` (Eq. 18/36) or the backward difference
+    ``(y_k - y_{k-1}) / h`` (the velocity at ``t_{k-1/2}``). The arranged reference (command TD)
+    is read at the same instant as the feedback: ``q_m = r1 + h0 r2``, ``qd_m = r2``.
+    """
+    kr = k if k < p.N else p.N - 1
+    if k == s.k_done[0]:
+        return kr
+    s.k_done[0] = k
+    n = y.size
+    if p.use_td:
+        td_step(s.td[0], s.td[1], y, p.td_r, p.h0)
+    if p.fb_vel == FB_VEL_TD:
+        for j in range(n):
+            s.y_vel[j] = s.td[1, j]
+    elif p.fb_vel == FB_VEL_DIFFERENCE:
+        for j in range(n):
+            s.y_vel[j] = (y[j] - s.y_prev[j]) * p.inv_h_fast
+            s.y_prev[j] = y[j]
+    if p.td_ref_on:
+        td_step(s.tdr[0], s.tdr[1], p.qm_ref[kr], p.td_ref_r, p.h0)
+        for j in range(n):
+            s.q_m[j] = s.tdr[1, j] * p.h0 + s.tdr[0, j]
+            s.qd_m[j] = s.tdr[1, j]
+    return kr
+
+
+@njit
+def position_inputs(p, s, k, y):
+    """Sample tick ``k`` (if not yet) and set the position feedback ``y_pos`` and the reference
+    ``q_m, qd_m`` of instant ``t_k``. Returns ``kr``.
+
+    With TD position feedback: after Eq. 18 the TD's ``x1`` is the sample of ``t_{k-1}`` (linear
+    zone of fhan); ``x1 + h0 x2`` is that of ``t_k``.
+    """
+    kr = sample_feedback(p, s, k, y)
+    n = y.size
+    for j in range(n):
+        if p.fb_pos_td:
+            s.y_pos[j] = s.td[1, j] * p.h0 + s.td[0, j]
+        else:
+            s.y_pos[j] = y[j]
+        if not p.td_ref_on:
+            s.q_m[j] = p.qm_ref[kr, j]
+            s.qd_m[j] = p.qdm_ref[kr, j]
+    return kr
+
+
+# ---------------------------------------------------------------------------- Python side
+class ControllerBase:
+    """Builds the common part of the records and serves the ``Controller`` protocol.
+
+    A subclass sets ``self.params``, ``self.state`` (its records), ``self._task_fns`` (a list of
+    ``(name, period, compiled task)``), ``self._reset_fn`` and ``self.PROBES`` (names of the rows
+    of ``state.probes``).
     """
 
-    # --- Controller protocol: a subclass sets self._tasks, self.u (the held command, a view of
-    # its output limiter) and self._probes (views of preallocated arrays) -----------------------
+    PROBES: tuple = ()
+
+    def __getattr__(self, name):
+        """The arrays of the state record read as attributes (``ctrl.u1``, ``ctrl.z22``)."""
+        state = self.__dict__.get("state")
+        if state is not None and name in state._fields:
+            return getattr(state, name)
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r}")
+
+    # --- Controller protocol ---------------------------------------------------------------
     def tasks(self) -> list:
-        return list(self._tasks)
+        p, s = self.params, self.state
+        return [Task(name, period, _bind(fn, p, s)) for name, period, fn in self._task_fns]
+
+    def reset(self, y_motor0) -> None:
+        """Start at rest at the encoder value ``y_motor0`` (see the subclass)."""
+        y0 = np.ascontiguousarray(np.broadcast_to(np.asarray(y_motor0, float), (self.n,)))
+        self._reset_fn(self.params, self.state, y0)
 
     @property
     def command(self) -> np.ndarray:
         """Current command [A] ``(n,)``, held by the simulator until the next update."""
-        return self.u
+        return self.state.u
 
     def probes(self) -> dict[str, np.ndarray]:
-        return self._probes
+        return {name: self.state.probes[i] for i, name in enumerate(self.PROBES)}
 
-    def _setup_common(self, config, robot, reference, tick, u_ff, period_fast, with_velocity=True):
+    def compiled(self) -> CompiledController:
+        """The records and compiled tasks, for the compiled engine."""
+        return CompiledController(params=self.params, state=self.state,
+                                  tasks=tuple(self._task_fns), reset=self._reset_fn,
+                                  probe_names=tuple(self.PROBES))
+
+    # --- building ---------------------------------------------------------------------------
+    def _common(self, config, robot, reference, tick, u_ff, period_fast, with_velocity=True):
+        """Check the inputs; return the common parameter fields (dict) and state arrays."""
         if reference.n != config.n:
             raise ConfigError("reference", "q", reference.q.shape, f"(N, {config.n}) references")
         if robot.n != config.n:
@@ -60,88 +185,72 @@ class ControllerBase:
         n = self.n = config.n
         self.config = config
         self.robot = robot
+        self.reference = reference
         self.tick = float(tick)
         d = robot.drives
         self.eta = np.asarray(d.eta, float).copy()
-        self.qm_ref = np.ascontiguousarray(reference.q * self.eta)        # (N, n) motor rad
-        self.qdm_ref = np.ascontiguousarray(reference.qd * self.eta)      # (N, n) motor rad/s
-        self.qddm_ref = np.ascontiguousarray(reference.qdd * self.eta)    # (N, n) motor rad/s^2
-        self.N = len(reference)
+        qm_ref = np.ascontiguousarray(reference.q * self.eta)        # (N, n) motor rad (own arrays)
+        qdm_ref = np.ascontiguousarray(reference.qd * self.eta)      # (N, n) motor rad/s
+        qddm_ref = np.ascontiguousarray(reference.qdd * self.eta)    # (N, n) motor rad/s^2
+        N = len(reference)
         if u_ff is None:
             u_ff = feedforward_current(robot, reference, config.feedforward)
-        u_ff = np.ascontiguousarray(np.asarray(u_ff, float))
-        if u_ff.shape != self.qm_ref.shape:
-            raise ConfigError("u_ff", "shape", u_ff.shape, f"{self.qm_ref.shape} like the reference")
-        self.u_ff_table = u_ff
-        self.b0 = nominal_b0(robot, config.zeta, config.b0_inertia)
-        self.inv_b0 = 1.0 / self.b0
+        u_ff = np.array(u_ff, dtype=float)        # own, writable copy (a shared table may be read-only)
+        if u_ff.shape != qm_ref.shape:
+            raise ConfigError("u_ff", "shape", u_ff.shape, f"{qm_ref.shape} like the reference")
+        b0 = nominal_b0(robot, config.zeta, config.b0_inertia)
         self.i_max = config.current_limit_scale * np.asarray(d.i_peak, float)
         if with_velocity:
             self.v_max = config.velocity_limit_scale * self.eta * np.asarray(robot.qd_max, float)
-        self.h_fast = float(period_fast)
-        self.fb_pos_td = config.feedback_position == "td"
-        self.fb_vel = getattr(config, "feedback_velocity", "td")
-        self.td = TrackingDifferentiator(config.td_r, config.h0, n)
-        self.use_td = self.fb_pos_td or self.fb_vel == "td"
-        self.td_ref = None
-        if getattr(config, "td_reference", False):
-            self.td_ref = TrackingDifferentiator(config.td_reference_r, config.h0, n)
-        self.y_pos = np.zeros(n)        # position feedback of this tick [motor rad], instant t_k
-        # velocity feedback of this tick [motor rad/s]: the TD's x2 itself, or a difference
-        self.y_vel = self.td.x2 if self.fb_vel == "td" else np.zeros(n)
-        self._y_prev = np.zeros(n)
-        self._inv_h = np.full(n, 1.0 / self.h_fast)
-        self._h0 = np.full(n, config.h0)
-        self.q_m = np.zeros(n)          # reference used at this tick [motor rad]
-        self.qd_m = np.zeros(n)         # its derivative [motor rad/s]
-        self._k_done = -1
+        fb_pos_td = config.feedback_position == "td"
+        fb_vel = {"td": FB_VEL_TD, "difference": FB_VEL_DIFFERENCE, "none": FB_VEL_NONE}[
+            getattr(config, "feedback_velocity", "td") if with_velocity else "none"]
+        td_ref_on = bool(getattr(config, "td_reference", False))
+        td_ref_r = getattr(config, "td_reference_r", config.td_r)
+        for key, r in (("td_r", config.td_r), ("td_reference_r", td_ref_r)):
+            if np.any(np.asarray(r) <= 0):
+                raise ConfigError(config.source, key, np.asarray(r).tolist(), "a TD speed factor > 0")
+        use_td = fb_pos_td or fb_vel == FB_VEL_TD
+        common = dict(
+            N=int(N), h0=float(config.h0), td_r=_arr(config.td_r, n), td_ref_r=_arr(td_ref_r, n),
+            use_td=bool(use_td), fb_pos_td=bool(fb_pos_td), fb_vel=int(fb_vel),
+            td_ref_on=td_ref_on, inv_h_fast=float(1.0 / period_fast), qm_ref=qm_ref,
+            qdm_ref=qdm_ref, qddm_ref=qddm_ref, u_ff_table=u_ff, b0=_arr(b0, n),
+            inv_b0=_arr(1.0 / b0, n), i_max=_arr(self.i_max, n))
+        return common
 
-    def _reset_common(self, y0):
-        y0 = np.asarray(y0, float)
-        self.td.reset(y0, 0.0)
-        if self.td_ref is not None:
-            self.td_ref.reset(self.qm_ref[0], self.qdm_ref[0])
-        self._y_prev[:] = y0
-        self.y_pos[:] = y0
-        self.y_vel[:] = 0.0
-        self.q_m[:] = self.qm_ref[0]
-        self.qd_m[:] = self.qdm_ref[0]
-        self._k_done = -1
+    def _state(self, State, probes: tuple, own: dict):
+        """A state record: ``probes`` rows named by ``probes`` (``u`` and ``q_m`` among them),
+        the common arrays, and the subclass's ``own`` arrays (anything not given is a zero (n,)
+        array)."""
+        n = self.n
+        self.PROBES = tuple(probes)
+        P = np.zeros((len(probes), n))
+        rows = {name: P[i] for i, name in enumerate(probes)}
+        fields = {}
+        for f in State._fields:
+            if f == "probes":
+                fields[f] = P
+            elif f in rows:
+                fields[f] = rows[f]
+            elif f in own:
+                fields[f] = own[f]
+            elif f in ("td", "tdr"):
+                fields[f] = np.zeros((2, n))
+            elif f == "k_done":
+                fields[f] = np.full(1, -1, dtype=np.int64)
+            else:
+                fields[f] = np.zeros(n)
+        return State(**fields)
 
-    def _sample(self, k, y):
-        """Feedback of tick ``k``, once per tick (TD step, velocity). Returns the table row index.
 
-        ``y_vel`` is the velocity feedback (a view of the TD's x2, or the backward difference).
-        The position feedback and the reference are only needed by the position loop:
-        :meth:`_position_inputs`.
-        """
-        kr = k if k < self.N else self.N - 1
-        if k == self._k_done:
-            return kr
-        self._k_done = k
-        if self.use_td:
-            self.td.update(y)
-        if self.fb_vel == "difference":  # backward difference, the velocity at t_{k-1/2}
-            np.subtract(y, self._y_prev, self.y_vel)
-            np.multiply(self.y_vel, self._inv_h, self.y_vel)
-            self._y_prev[:] = y
-        if self.td_ref is not None:      # arranging the transition runs every h0
-            r1, r2 = self.td_ref.update(self.qm_ref[kr])
-            np.multiply(r2, self._h0, self.q_m)      # same instant convention as the feedback
-            np.add(self.q_m, r1, self.q_m)
-            self.qd_m[:] = r2
-        return kr
+def _arr(x, n) -> np.ndarray:
+    """An own, writable (n,) float copy (so every run's record has the same numba type)."""
+    return np.array(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
 
-    def _position_inputs(self, k, y):
-        """Sample tick ``k`` (if not yet) and set ``y_pos`` (instant t_k) and ``q_m, qd_m``."""
-        kr = self._sample(k, y)
-        if self.fb_pos_td:
-            # after Eq. 18 the TD's x1 is the sample of t_{k-1} (linear zone); x1 + h0 x2 is t_k
-            np.multiply(self.td.x2, self._h0, self.y_pos)
-            np.add(self.y_pos, self.td.x1, self.y_pos)
-        else:
-            self.y_pos[:] = y
-        if self.td_ref is None:
-            self.q_m[:] = self.qm_ref[kr]
-            self.qd_m[:] = self.qdm_ref[kr]
-        return kr
+
+def _bind(fn, p, s):
+    def update(k, t, y):
+        fn(p, s, k, y)
+    update.__name__ = getattr(fn, "__name__", "task")
+    return update

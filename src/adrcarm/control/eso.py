@@ -41,7 +41,15 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._jit import njit
+from .primitives import fal
+
 __all__ = [
+    "eso_error",
+    "euler_eso_predict",
+    "discrete_eso_correct",
+    "discrete_eso_predict",
+    "discrete_eso_gains",
     "EulerESO",
     "DiscreteESO",
     "FirstOrderESO",
@@ -114,11 +122,125 @@ def euler_stable(h: float, betas, alphas=None, deltas=None, margin: float = 1.0)
     return rho < margin
 
 
+# ---------------------------------------------------------------------------- compiled updates
+# z is (order + 1, n): z[0] estimates y, z[-1] the extended state; e is (n,).
+
+@njit
+def eso_error(z, y, e):
+    """Observer error ``e = z1 - y_k`` of tick ``k`` (every ESO form)."""
+    for j in range(e.size):
+        e[j] = z[0, j] - y[j]
+
+
+@njit
+def euler_eso_predict(z, e, u, h, beta, alpha, delta, live, use_live):
+    """Euler step of the nonlinear ESO, Eq. 19/20 (order 1) and Eq. 30/32 (order 2), in place.
+
+    With the error ``e = z1 - y_k`` of :func:`eso_error` and gains ``g_i(e) = beta_0i fal(e,
+    alpha_i, delta_i)`` (Eq. 32; ``alpha_i = 1`` is the linear ESO with bandwidth gains)::
+
+        order 1:  z1 += h (z2 + u - g1);  z2 += -h g2
+        order 2:  z1 += h (z2 - g1);  z2 += h (z3 + u - g2);  z3 += -h g3
+
+    (old states on the right). ``u`` acts over ``[t_k, t_k + h]``; afterwards ``z`` is the estimate
+    for ``t_{k+1}``. With ``use_live``, a joint whose ``live`` is 0 keeps its extended state.
+    """
+    s = z.shape[0]
+    for j in range(e.size):
+        ej = e[j]
+        g0 = -h * beta[0, j] * fal(ej, alpha[0, j], delta[0, j])
+        g1 = -h * beta[1, j] * fal(ej, alpha[1, j], delta[1, j])
+        if s == 2:
+            if use_live:
+                g1 = g1 * live[j]
+            z[0, j] = z[0, j] + (g0 + (z[1, j] + u[j]) * h)
+            z[1, j] = z[1, j] + g1
+        else:
+            g2 = -h * beta[2, j] * fal(ej, alpha[2, j], delta[2, j])
+            if use_live:
+                g2 = g2 * live[j]
+            z1, z2, z3 = z[0, j], z[1, j], z[2, j]
+            z[0, j] = z1 + (g0 + z2 * h)
+            z[1, j] = z2 + (g1 + (z3 + u[j]) * h)
+            z[2, j] = z3 + g2
+
+
+@njit
+def discrete_eso_correct(z, y, L, e, live, use_live):
+    """Current-estimator correction of the exactly discretised linear ESO: ``z <- z + L (y_k - z1)``
+    (``e = z1 - y_k``); afterwards ``z`` is the estimate at ``t_k``. ``live`` as in
+    :func:`euler_eso_predict`, on the extended state's correction."""
+    s = z.shape[0]
+    for j in range(e.size):
+        ej = z[0, j] - y[j]
+        e[j] = ej
+        for i in range(s):
+            le = L[i, j] * ej
+            if use_live and i == s - 1:
+                le = le * live[j]
+            z[i, j] = z[i, j] - le
+
+
+@njit
+def discrete_eso_predict(z, u, h):
+    """Exact ZOH prediction of the linear ESO, ``z <- Phi z + Gamma u_k``, in place::
+
+        order 1:  z1 += h (z2 + u)
+        order 2:  z1 += h^2/2 (z3 + u) + h z2;  z2 += h (z3 + u)
+    """
+    s = z.shape[0]
+    for j in range(z.shape[1]):
+        if s == 2:
+            z[0, j] = z[0, j] + (z[1, j] + u[j]) * h
+        else:
+            t = z[2, j] + u[j]
+            z[0, j] = z[0, j] + t * (h * h / 2)
+            z[0, j] = z[0, j] + z[1, j] * h
+            z[1, j] = z[1, j] + t * h
+
+
+def discrete_eso_gains(h: float, omega_o, order: int) -> np.ndarray:
+    """Gains ``L`` ``(order+1, n)`` of the current-estimator ESO placing every eigenvalue of
+    ``(I - L C) Phi`` at ``exp(-omega_o h)`` (Ackermann); construction only, not per tick."""
+    Phi, _ = _phi_gamma(h, order)
+    s = order + 1
+    w = np.atleast_1d(np.asarray(omega_o, dtype=float))
+    p = np.exp(-w * h)
+    C = np.zeros(s)
+    C[0] = 1.0
+    O = np.array([C @ np.linalg.matrix_power(Phi, i + 1) for i in range(s)])
+    es = np.zeros(s)
+    es[-1] = 1.0
+    Oinv_es = np.linalg.solve(O, es)
+    L = np.zeros((s, w.size))
+    for j in range(w.size):
+        poly = np.poly(np.full(s, p[j]))
+        phi = sum(c * np.linalg.matrix_power(Phi, s - i) for i, c in enumerate(poly))
+        L[:, j] = phi @ Oinv_es
+    return L
+
+
+def _phi_gamma(h, order):
+    if order == 1:
+        return np.array([[1.0, h], [0.0, 1.0]]), np.array([h, 0.0])
+    if order == 2:
+        return (np.array([[1.0, h, h * h / 2], [0.0, 1.0, h], [0.0, 0.0, 1.0]]),
+                np.array([h * h / 2, h, 0.0]))
+    raise ValueError("order must be 1 or 2")
+
+
+# ---------------------------------------------------------------------------- Python holders
 class _ObserverState:
     """The state ``z`` (one row per observer state) and error ``e`` shared by both ESO forms."""
 
     z: np.ndarray
     e: np.ndarray
+
+    def _init_state(self, s):
+        self.z = np.zeros((s, self.n))
+        self.e = np.zeros(self.n)
+        self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
+        self.use_live = False
 
     def reset(self, y0, *rest) -> None:
         """Start at ``z1 = y0``, other states ``rest`` (default 0)."""
@@ -128,9 +250,20 @@ class _ObserverState:
             self.z[i + 1] = v
         self.e[:] = 0.0
 
+    def _v(self, x):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (self.n,)))
+
+    def update(self, y, u) -> None:
+        """``correct(y); predict(u)`` (the paper's one-line form)."""
+        self.correct(y)
+        self.predict(u)
+
 
 class EulerESO(_ObserverState):
     """Nonlinear (or linear) ESO of order 1 or 2 in the paper's Euler form, Eq. 19/20/30/32.
+
+    Holds the state for Python callers; the update is :func:`eso_error` +
+    :func:`euler_eso_predict`, the functions the controllers' compiled tasks call.
 
     Parameters
     ----------
@@ -149,7 +282,8 @@ class EulerESO(_ObserverState):
     ----------
     z : (order+1, n) ndarray
         The state; ``z[0]`` estimates y, ``z[-1]`` the extended state (lumped disturbance).
-        See the module docstring for the instant it refers to after ``correct``/``predict``.
+        After ``correct(y_k)`` it is the estimate of t_k (the prior made at the previous step);
+        after ``predict(u_k)`` the estimate for t_{k+1}.
     e : (n,) ndarray
         Last observer error ``z1 - y``.
     """
@@ -172,63 +306,16 @@ class EulerESO(_ObserverState):
             raise ValueError("EulerESO needs beta > 0 and 0 < alpha <= 1")
         if np.any(self.deltas <= 0):
             raise ValueError("EulerESO needs delta > 0")
-        self._linear = [bool(np.all(self.alphas[i] == 1.0)) for i in range(s)]
-        self._am1 = self.alphas - 1.0
-        self._nhb = -self.h * self.betas        # -h beta_0i, (s, n)
-        self._hvec = np.full(self.n, self.h)
-        self.z = np.zeros((s, self.n))
-        self.e = np.zeros(self.n)
-        self._g = np.zeros((s, self.n))         # -h g_i(e): the correction part of the step
-        self._t = np.zeros(self.n)
-        self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
-        self.use_live = False
-        # row views and per-channel constants, built once (no indexing per tick)
-        self._zr = [self.z[i] for i in range(s)]
-        self._gr = [self._g[i] for i in range(s)]
-        self._chan = [
-            (self._g[i], self._nhb[i], self._linear[i], self.deltas[i], self._am1[i]) for i in range(s)
-        ]
+        self._init_state(s)
 
     def correct(self, y) -> None:
         """Observer error ``e = z1 - y_k`` (z unchanged: it already is the estimate of t_k)."""
-        e, t = self.e, self._t
-        np.subtract(self._zr[0], y, e)
-        for g, nhb, lin, dl, am1 in self._chan:    # 2 or 3 channels, vectorised over joints
-            if lin:
-                np.multiply(nhb, e, g)
-            else:                                  # -h beta fal(e) = -h beta e max(|e|, delta)^(a-1)
-                np.absolute(e, t)
-                np.maximum(t, dl, out=t)
-                np.power(t, am1, t)
-                np.multiply(t, e, t)
-                np.multiply(nhb, t, g)
+        eso_error(self.z, self._v(y), self.e)
 
     def predict(self, u) -> None:
         """Euler step with the input ``u_k`` over ``[t_k, t_k + h]``; z becomes the t_{k+1} estimate."""
-        t, hv = self._t, self._hvec
-        g = self._gr
-        z = self._zr
-        if self.use_live:
-            np.multiply(g[-1], self.live, g[-1])
-        if self.order == 1:
-            # z1 += h (z2 + u) - h b1 fal1(e);  z2 += -h b2 fal2(e)   (one add on the stacked state)
-            np.add(z[1], u, t)
-            np.multiply(t, hv, t)
-            np.add(g[0], t, g[0])
-            np.add(self.z, self._g, self.z)
-        else:
-            # z1 += h z2 - h g1;  z2 += h (z3 + u) - h g2;  z3 += -h g3  (old z2, z3 on the right)
-            np.multiply(z[1], hv, t)
-            np.add(g[0], t, g[0])
-            np.add(z[2], u, t)
-            np.multiply(t, hv, t)
-            np.add(g[1], t, g[1])
-            np.add(self.z, self._g, self.z)
-
-    def update(self, y, u) -> None:
-        """``correct(y); predict(u)`` (Eq. 19/20 written in one step)."""
-        self.correct(y)
-        self.predict(u)
+        euler_eso_predict(self.z, self.e, self._v(u), self.h, self.betas, self.alphas, self.deltas,
+                          self.live, self.use_live)
 
     def error_matrix(self) -> np.ndarray:
         """``(n, s, s)`` Euler error matrices in the fal linear zone (see :func:`euler_error_matrix`)."""
@@ -251,6 +338,9 @@ def SecondOrderESO(h, beta01, beta02, beta03, n, alpha=(1.0, 0.5, 0.25), delta=N
 class DiscreteESO(_ObserverState):
     """Linear ESO, exact ZOH discretisation, current-estimator form (order 1 or 2).
 
+    Holds the state for Python callers; the update is :func:`discrete_eso_correct` +
+    :func:`discrete_eso_predict`.
+
     Parameters
     ----------
     h : float
@@ -269,80 +359,29 @@ class DiscreteESO(_ObserverState):
         After ``correct(y_k)``: the filtered estimate at t_k (uses y_k). After ``predict(u_k)``:
         the prediction for t_{k+1}.
     L : (order+1, n)
-        Observer gains.
+        Observer gains (:func:`discrete_eso_gains`).
     """
 
     def __init__(self, h: float, omega_o, order: int = 1, n: int = 1):
         self.h = float(h)
         self.n = int(n)
         self.order = int(order)
-        s = self.order + 1
         w = _vec(omega_o, self.n)
         if np.any(w <= 0):
             raise ValueError("DiscreteESO needs omega_o > 0")
         self.omega_o = w
-        h = self.h
-        if self.order == 1:
-            Phi = np.array([[1.0, h], [0.0, 1.0]])
-            Gam = np.array([h, 0.0])
-        elif self.order == 2:
-            Phi = np.array([[1.0, h, h * h / 2], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
-            Gam = np.array([h * h / 2, h, 0.0])
-        else:
-            raise ValueError("order must be 1 or 2")
-        self.Phi, self.Gamma = Phi, Gam
-        C = np.zeros(s)
-        C[0] = 1.0
-        self.p = np.exp(-w * h)
-        self.L = np.zeros((s, self.n))
-        # Ackermann for the current estimator: L = phi(Phi) [C Phi; C Phi^2; ...]^-1 e_s
-        O = np.array([C @ np.linalg.matrix_power(Phi, i + 1) for i in range(s)])
-        es = np.zeros(s)
-        es[-1] = 1.0
-        Oinv_es = np.linalg.solve(O, es)
-        for j in range(self.n):            # construction only, not per tick
-            poly = np.poly(np.full(s, self.p[j]))
-            phi = sum(c * np.linalg.matrix_power(Phi, s - i) for i, c in enumerate(poly))
-            self.L[:, j] = phi @ Oinv_es
-        self.z = np.zeros((s, self.n))
-        self.e = np.zeros(self.n)
-        self._t = np.zeros(self.n)
-        self._t2 = np.zeros(self.n)
-        self._Le = np.zeros((s, self.n))
-        self.live = np.ones(self.n)     # 0 freezes the extended state of a joint (anti-windup)
-        self.use_live = False
-        self._hvec = np.full(self.n, h)
-        self._h2 = np.full(self.n, h * h / 2)
+        self.Phi, self.Gamma = _phi_gamma(self.h, self.order)
+        self.p = np.exp(-w * self.h)
+        self.L = discrete_eso_gains(self.h, w, self.order)
+        self._init_state(self.order + 1)
 
     def correct(self, y) -> None:
         """``z <- z + L (y_k - z1)``: z becomes the estimate at t_k."""
-        np.subtract(self.z[0], y, out=self.e)
-        np.multiply(self.L, self.e, out=self._Le)
-        if self.use_live:
-            np.multiply(self._Le[-1], self.live, self._Le[-1])
-        np.subtract(self.z, self._Le, out=self.z)
+        discrete_eso_correct(self.z, self._v(y), self.L, self.e, self.live, self.use_live)
 
     def predict(self, u) -> None:
         """``z <- Phi z + Gamma u_k``: z becomes the prediction for t_{k+1}."""
-        z, t = self.z, self._t
-        if self.order == 1:
-            np.add(z[1], u, out=t)
-            np.multiply(t, self._hvec, out=t)
-            np.add(z[0], t, out=z[0])
-        else:
-            t2 = self._t2
-            np.add(z[2], u, out=t)                 # x2' = x3 + u, constant over the step
-            np.multiply(t, self._h2, out=t2)
-            np.add(z[0], t2, out=z[0])             # z1 += h^2/2 (z3 + u)
-            np.multiply(z[1], self._hvec, out=t2)
-            np.add(z[0], t2, out=z[0])             # z1 += h z2
-            np.multiply(t, self._hvec, out=t)
-            np.add(z[1], t, out=z[1])              # z2 += h (z3 + u)
-
-    def update(self, y, u) -> None:
-        """``correct(y); predict(u)``."""
-        self.correct(y)
-        self.predict(u)
+        discrete_eso_predict(self.z, self._v(u), self.h)
 
     def error_matrix(self) -> np.ndarray:
         """``(n, s, s)`` error dynamics matrices ``(I - L C) Phi`` (eigenvalues = ``p``)."""

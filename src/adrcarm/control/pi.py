@@ -35,12 +35,118 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sim.controller import Task
-from ._ops import FalGain, LimitFilter, clip_into
-from .base import ControllerBase
+from .._jit import njit
+from ._ops import limit, limit_filter, low_pass_gain
+from .base import ControllerBase, position_inputs, record_types, reset_feedback, sample_feedback
 from .config import PIConfig, vff_mode
+from .primitives import fal
 
 __all__ = ["CascadePI"]
+
+VFF_OFF, VFF_VELOCITY, VFF_POSITION = 0, 1, 2
+_VFF = {"off": VFF_OFF, "velocity": VFF_VELOCITY, "position": VFF_POSITION}
+
+CascadePIParams, CascadePIState = record_types(
+    "CascadePI",
+    ("h1", "h2", "beta0", "beta1", "beta2", "beta3", "int_alpha", "prop_alpha", "fal_delta",
+     "has_i1", "has_i2", "v_max", "c1", "filt1", "c2", "filt2", "vff", "ff_on", "clamp"),
+    ("x1", "x2", "e0", "e1", "e2", "e3", "u1", "u1_fb", "u1_clip", "u_acc", "u_ff", "u_clip",
+     "raw", "v_excess", "sat"), __name__)
+
+
+@njit
+def integrate_clamped(e_int, e, h, raw, sat, clamp):
+    """Advance an integrator ``e_int += h e`` after the output ``raw`` was limited to ``sat``.
+
+    ``clamp`` (conditional integration): the integrator does not move in a sample where the loop
+    output is saturated and the error would drive it further into saturation,
+    ``(raw - sat) e > 0``.
+    """
+    for j in range(e.size):
+        if not clamp or (raw[j] - sat[j]) * e[j] <= 0.0:
+            e_int[j] = e_int[j] + e[j] * h
+
+
+@njit
+def pi_reset(p, s, y0):
+    """Start at rest at ``y0``: integrators zero, ``u1 = 0``, current ``sat(u_ff[0])`` (0 without
+    feedforward)."""
+    reset_feedback(p, s, y0)
+    for j in range(y0.size):
+        s.x1[j] = y0[j]
+        s.x2[j] = 0.0
+        s.e0[j] = 0.0
+        s.e1[j] = 0.0
+        s.e2[j] = 0.0
+        s.e3[j] = 0.0
+        s.u1[j] = 0.0
+        s.u1_fb[j] = 0.0
+        s.u_acc[j] = 0.0
+        s.v_excess[j] = 0.0
+        s.u_ff[j] = p.u_ff_table[0, j] if p.ff_on else 0.0
+        s.u[j] = limit(s.u_ff[j], p.i_max[j])
+
+
+@njit
+def pi_position(p, s, k, y):
+    """Position task of the PI cascade at tick ``k`` (period h1), Eq. 37.
+
+    ``e1 = q_m - x1``; ``u1 = sat(beta0 fal(e0, 0.25, 1) + beta1 fal(e1, 0.5, 1))`` (+ ``eta
+    qd_ref`` held, ``velocity_feedforward = "position"``); ``e0 += h1 e1`` (anti-windup).
+    """
+    position_inputs(p, s, k, y)
+    n = y.size
+    for j in range(n):
+        s.x1[j] = s.y_pos[j]
+        s.e1[j] = s.q_m[j] - s.x1[j]
+        r = p.beta1[j] * fal(s.e1[j], p.prop_alpha[j], p.fal_delta[j])
+        if p.has_i1:
+            r = r + p.beta0[j] * fal(s.e0[j], p.int_alpha[j], p.fal_delta[j])
+        if p.vff == VFF_POSITION:
+            r = r + s.qd_m[j]
+        s.raw[j] = r
+    limit_filter(s.raw, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat)
+    for j in range(n):
+        if p.vff != VFF_VELOCITY:
+            s.u1[j] = s.u1_fb[j]
+        elif p.has_i1:
+            s.raw[j] = s.raw[j] + s.v_excess[j]   # the total excess over the limits of u1
+    if p.has_i1:
+        integrate_clamped(s.e0, s.e1, p.h1, s.raw, s.u1_clip, p.clamp)
+
+
+@njit
+def pi_velocity(p, s, k, y):
+    """Velocity task of the PI cascade at tick ``k`` (period h2), Eq. 38.
+
+    ``u1 = sat(u1_fb + eta qd_ref)`` (``velocity_feedforward = "velocity"``); ``e3 = u1 - x2``;
+    ``u = beta2 fal(e2, 0.25, 1) + beta3 fal(e3, 0.5, 1)`` [motor rad/s^2];
+    ``i = sat(u / b0 [+ u_ff])``; ``e2 += h2 e3`` (anti-windup).
+    """
+    kr = sample_feedback(p, s, k, y)
+    n = y.size
+    for j in range(n):
+        s.x2[j] = s.y_vel[j]
+        if p.vff == VFF_VELOCITY:
+            qd = p.qdm_ref[kr, j] if not p.td_ref_on else s.qd_m[j]
+            u1 = s.u1_fb[j] + qd
+            s.u1[j] = limit(u1, p.v_max[j])
+            # what the clip cut off: the position integrator must see it too, or e0 winds up
+            # while u1 sits at its limit
+            s.v_excess[j] = u1 - s.u1[j]
+        s.e3[j] = s.u1[j] - s.x2[j]
+        acc = p.beta3[j] * fal(s.e3[j], p.prop_alpha[j], p.fal_delta[j])
+        if p.has_i2:
+            acc = acc + p.beta2[j] * fal(s.e2[j], p.int_alpha[j], p.fal_delta[j])
+        s.u_acc[j] = acc
+        r = acc * p.inv_b0[j]                       # i = u / b0
+        if p.ff_on:
+            s.u_ff[j] = p.u_ff_table[kr, j]
+            r = r + s.u_ff[j]
+        s.raw[j] = r
+    limit_filter(s.raw, p.i_max, p.c2, p.filt2, s.u, s.u_clip, False, s.sat)
+    if p.has_i2:
+        integrate_clamped(s.e2, s.e3, p.h2, s.raw, s.u_clip, p.clamp)
 
 
 class CascadePI(ControllerBase):
@@ -61,109 +167,29 @@ class CascadePI(ControllerBase):
 
     Notes
     -----
-    Tasks ``"position"`` (h1, first) and ``"velocity"`` (h2). Probes: ``x1, x2`` (feedback used),
-    ``e0, e2`` (integrator states), ``u1`` [motor rad/s], ``u_acc`` [motor rad/s^2], ``u_ff``,
-    ``u`` [A], ``q_m``.
+    Tasks ``"position"`` (h1, first, :func:`pi_position`) and ``"velocity"`` (h2,
+    :func:`pi_velocity`). Probes: ``x1, x2`` (feedback used), ``e0, e2`` (integrator states),
+    ``u1`` [motor rad/s], ``u_acc`` [motor rad/s^2], ``u_ff``, ``u`` [A], ``q_m``.
     """
 
     def __init__(self, config: PIConfig, robot, reference, tick: float | None = None, u_ff=None):
         tick = config.tick if tick is None else tick
-        self._setup_common(config, robot, reference, tick, u_ff, config.h2)
+        common = self._common(config, robot, reference, tick, u_ff, config.h2)
         c = config
         n = self.n
-        self.law0 = FalGain(c.beta0, c.int_alpha, c.fal_delta, n)
-        self.law1 = FalGain(c.beta1, c.prop_alpha, c.fal_delta, n)
-        self.law2 = FalGain(c.beta2, c.int_alpha, c.fal_delta, n)
-        self.law3 = FalGain(c.beta3, c.prop_alpha, c.fal_delta, n)
-        self.has_i1 = bool(np.any(c.beta0 > 0))
-        self.has_i2 = bool(np.any(c.beta2 > 0))
-        self.lim1 = LimitFilter(self.v_max, c.u1_filter_hz, c.h1, n)
-        self.lim2 = LimitFilter(self.i_max, c.u_filter_hz, c.h2, n)
-        self.vff_mode = vff_mode(c.velocity_feedforward)
-        self._nv_max = -self.v_max
-        self.ff_on = c.feedforward != "off"
-        self.aw = c.anti_windup
-        self._h1 = np.full(n, c.h1)
-        self._h2 = np.full(n, c.h2)
-        self.x1 = self.y_pos            # views: the feedback of this tick
-        self.x2 = self.y_vel
-        self.e0, self.e1, self.e2, self.e3 = (np.zeros(n) for _ in range(4))
-        self.u1, self.u1_fb, self.u_acc, self.u_ff = (np.zeros(n) for _ in range(4))
-        self.u = self.lim2.y
-        self._t, self._p, self._raw = np.zeros(n), np.zeros(n), np.zeros(n)
-        # what the velocity task's clip of u1_fb + eta qd_ref cut off (vff "velocity"): the
-        # position integrator must see it too, or e0 winds up while u1 sits at its limit
-        self._v_excess = np.zeros(n)
-        self._probes = {"x1": self.x1, "x2": self.x2, "e0": self.e0, "e2": self.e2,
-                        "u1": self.u1, "u_acc": self.u_acc, "u_ff": self.u_ff, "u": self.u,
-                        "q_m": self.q_m}
-        self._tasks = [Task("position", c.h1, self._position), Task("velocity", c.h2, self._velocity)]
-
-    def reset(self, y_motor0) -> None:
-        """Start at rest at ``y_motor0``: integrators zero, ``u1 = 0``, current = ``u_ff[0]``."""
-        self._reset_common(y_motor0)
-        for a in (self.e0, self.e1, self.e2, self.e3, self.u1, self.u1_fb, self.u_acc):
-            a[:] = 0.0
-        self.lim1.reset(np.zeros(self.n))
-        self.u_ff[:] = self.u_ff_table[0] if self.ff_on else 0.0
-        self.lim2.reset(self.u_ff)
-
-    def _integrate(self, e_int, e, h, raw, sat, has):
-        """Advance an integrator after the output ``raw`` was limited to ``sat``."""
-        if not has:
-            return
-        t = self._p
-        if self.aw == "clamp":
-            # integrate unless saturated (raw != sat) and e pushes the same way as the excess
-            np.subtract(raw, sat, t)
-            np.multiply(t, e, t)
-            mask = t <= 0.0             # not saturated (0) or the error pulls back (< 0)
-            np.multiply(e, h, t)
-            np.multiply(t, mask, t)
-            np.add(e_int, t, e_int)
-        else:
-            np.multiply(e, h, t)
-            np.add(e_int, t, e_int)
-
-    def _position(self, k, t, y):
-        """Eq. 37 at tick k (period h1)."""
-        self._position_inputs(k, y)
-        np.subtract(self.q_m, self.x1, self.e1)          # e1 = q_m - x1
-        raw, tmp = self._raw, self._t
-        self.law1(self.e1, raw)                          # beta1 fal(e1, 0.5, 1)
-        if self.has_i1:
-            self.law0(self.e0, tmp)                      # beta0 fal(e0, 0.25, 1)
-            np.add(raw, tmp, raw)
-        if self.vff_mode == "position":
-            np.add(raw, self.qd_m, raw)
-        self.u1_fb[:] = self.lim1(raw)
-        if self.vff_mode != "velocity":
-            self.u1[:] = self.u1_fb
-        elif self.has_i1:
-            np.add(raw, self._v_excess, raw)   # the total excess over the limits of u1
-        self._integrate(self.e0, self.e1, self._h1, raw, self.lim1.clipped, self.has_i1)
-
-    def _velocity(self, k, t, y):
-        """Eq. 38 at tick k (period h2); current = u / b0 (+ u_ff)."""
-        kr = self._sample(k, y)
-        if self.vff_mode == "velocity":                  # u1 = sat(u1_fb + eta qd_ref(t_k))
-            u1 = self.u1
-            np.add(self.u1_fb, self.qdm_ref[kr] if self.td_ref is None else self.qd_m, u1)
-            if self.has_i1:
-                self._v_excess[:] = u1
-            clip_into(u1, self._nv_max, self.v_max, u1)
-            if self.has_i1:
-                np.subtract(self._v_excess, u1, self._v_excess)
-        np.subtract(self.u1, self.x2, self.e3)           # e3 = u1 - x2
-        acc, tmp = self.u_acc, self._t
-        self.law3(self.e3, acc)                          # beta3 fal(e3, 0.5, 1)
-        if self.has_i2:
-            self.law2(self.e2, tmp)                      # beta2 fal(e2, 0.25, 1)
-            np.add(acc, tmp, acc)
-        raw = self._raw
-        np.multiply(acc, self.inv_b0, raw)               # i = u / b0
-        if self.ff_on:
-            self.u_ff[:] = self.u_ff_table[kr]
-            np.add(raw, self.u_ff, raw)
-        self.lim2(raw)
-        self._integrate(self.e2, self.e3, self._h2, raw, self.lim2.clipped, self.has_i2)
+        v = lambda x: np.array(np.broadcast_to(np.asarray(x, float), (n,)))   # own, writable: one record type
+        self.params = CascadePIParams(
+            **common, h1=float(c.h1), h2=float(c.h2), beta0=v(c.beta0), beta1=v(c.beta1),
+            beta2=v(c.beta2), beta3=v(c.beta3), int_alpha=v(c.int_alpha),
+            prop_alpha=v(c.prop_alpha), fal_delta=v(c.fal_delta),
+            has_i1=bool(np.any(c.beta0 > 0)), has_i2=bool(np.any(c.beta2 > 0)),
+            v_max=v(self.v_max), c1=v(low_pass_gain(c.u1_filter_hz, c.h1)),
+            filt1=bool(np.any(np.asarray(c.u1_filter_hz) > 0)),
+            c2=v(low_pass_gain(c.u_filter_hz, c.h2)), filt2=bool(np.any(np.asarray(c.u_filter_hz) > 0)),
+            vff=_VFF[vff_mode(c.velocity_feedforward)], ff_on=c.feedforward != "off",
+            clamp=c.anti_windup == "clamp")
+        self.state = self._state(
+            CascadePIState, ("x1", "x2", "e0", "e2", "u1", "u_acc", "u_ff", "u", "q_m"),
+            {"sat": np.zeros(n, dtype=np.bool_)})
+        self._task_fns = [("position", c.h1, pi_position), ("velocity", c.h2, pi_velocity)]
+        self._reset_fn = pi_reset

@@ -1,8 +1,9 @@
-"""Multi-rate scheduler, simulator and result container."""
+"""Multi-rate scheduler, simulator (compiled and Python engines) and result container."""
 
-from .controller import Controller, Task
+from .controller import CompiledController, Controller, Task
 from .result import SimResult
 from .simple import JointPD
-from .simulator import SimOptions, simulate, ticks_per_period
+from .simulator import SimOptions, simulate, simulate_batch, ticks_per_period
 
-__all__ = ["Controller", "JointPD", "SimOptions", "SimResult", "Task", "simulate", "ticks_per_period"]
+__all__ = ["CompiledController", "Controller", "JointPD", "SimOptions", "SimResult", "Task",
+           "simulate", "simulate_batch", "ticks_per_period"]

@@ -35,3 +35,22 @@ class Controller(Protocol):
     def command(self) -> np.ndarray: ...
 
     def probes(self) -> dict[str, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """What the compiled engine needs of a controller whose tasks are compiled.
+
+    ``params``: a numba-compatible record (namedtuple of arrays and scalars) fixed for the run;
+    ``state``: a record of arrays changed in place, with ``state.u`` the command [A] ``(n,)`` and
+    ``state.probes`` ``(P, n)`` the probe signals named by ``probe_names``; ``tasks``: tuple of
+    ``(name, period, fn)`` with ``fn(params, state, k, y)`` compiled (numba), run in this order;
+    ``reset(params, state, y_motor0)`` compiled. A controller offers it through ``compiled()``;
+    its ``tasks()`` must call the same functions.
+    """
+
+    params: tuple
+    state: tuple
+    tasks: tuple
+    reset: Callable
+    probe_names: tuple

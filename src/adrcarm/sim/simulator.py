@@ -10,24 +10,37 @@ The order of a tick is a contract (docs/architecture.md, tested in tests/sim):
 5. **record** -- the sample, the command and the state at ``t_k`` are stored; a non-finite or
    runaway state stops the run with :class:`~adrcarm.errors.SimulationDiverged`.
 
-Controllers never run inside the integrator.
+Two engines run this contract. ``engine="compiled"`` (the default) runs all ticks in one numba
+loop (:mod:`adrcarm.sim.engine`); ``engine="python"`` is the readable reference below
+(:func:`_python_loop`), which calls the same compiled plant kernels and controller tasks from
+Python once per tick, and the path for a controller written in Python (a ``Controller`` without
+``compiled()``; the default engine then runs it too). Both see the same noise, drawn before the
+run from the plant's seeded generator, and record what the plant (``plant.SIGNALS``) and the
+controller (``probes()``) declare.
+
+The plant protocol (docs/plant.md): ``plant.reset(q0)`` fills ``plant.state``; ``plant.model`` is
+frozen; ``plant.kernels`` (default :mod:`adrcarm.plant.kernels`) has ``measure, peek, step,
+record, check``; ``plant.draw_noise(N)``, ``plant.load_table(times)``, ``plant.SIGNALS``,
+``plant.resolved_config()``, ``plant.n`` and ``plant.robot`` (for its ``qd_max``, ``name``).
 """
 
 from __future__ import annotations
 
+import importlib
 import time as _time
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numba import typed
 
 from ..errors import ConfigError, SimulationDiverged
-from ._check import NONFINITE, OK, TOO_FAST, state_status
+from . import engine as _engine
+from ._check import LOST, NONFINITE, OK, TOO_FAST
 from .controller import Controller
 from .result import SimResult
 
-#: signals recorded from the plant every recorded tick
-PLANT_SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load")
+ENGINES = ("compiled", "python")
 
 
 @dataclass(frozen=True)
@@ -58,112 +71,246 @@ def ticks_per_period(period: float, dt: float, name: str) -> int:
     return k
 
 
+def plant_kernels(plant):
+    """The plant's compiled kernels (``plant.kernels``, default :mod:`adrcarm.plant.kernels`)."""
+    k = getattr(plant, "kernels", None)
+    return k if k is not None else importlib.import_module("adrcarm.plant.kernels")
+
+
+class _Run:
+    """Everything one run needs, prepared in Python before the loop (shared by both engines)."""
+
+    def __init__(self, plant, controller, reference, duration, options):
+        opt = options or SimOptions()
+        self.opt = opt
+        dt = self.dt = opt.dt
+        n = self.n = plant.n
+        if reference.n != n:
+            raise ConfigError("reference", "q", reference.q.shape, f"(N, {n}) for this {n}-joint plant")
+        if len(reference) > 1 and abs(reference.dt - dt) > 1e-12:
+            raise ConfigError("reference", "dt", reference.dt, f"the simulator tick {dt:g} s")
+        if opt.record_every < 1 or int(opt.record_every) != opt.record_every:
+            raise ConfigError("simulator", "record_every", opt.record_every, "a whole number >= 1")
+        if duration is not None and not (np.isfinite(duration) and duration >= 0):
+            raise ConfigError("simulator", "duration", duration, "a time >= 0 s")
+        self.T = duration if duration is not None else float(reference.t[-1])
+        N = self.N = int(round(self.T / dt)) + 1
+        self.plant, self.controller, self.reference = plant, controller, reference
+        self.task_list = controller.tasks()
+        self.periods = [ticks_per_period(tk.period, dt, tk.name) for tk in self.task_list]
+        self.rec = int(opt.record_every)
+        self.n_rec = (N - 1) // self.rec + 1
+        self.K = plant_kernels(plant)
+        self.signals = tuple(plant.SIGNALS)
+        self.q_ref = np.ascontiguousarray(reference.q, dtype=float)
+        qd_max = getattr(getattr(plant, "robot", None), "qd_max", None)
+        qd_max = np.full(n, 10.0) if qd_max is None else np.asarray(qd_max, dtype=float)
+        self.speed_limit = np.ascontiguousarray(opt.max_speed_factor * qd_max)
+        # before the run: the plant at rest at the first reference sample, the noise of every
+        # tick from the run's seeded generator, the load of every tick
+        plant.reset(reference.q[0])
+        self.model, self.state = plant.model, plant.state
+        ny, ni = plant.draw_noise(N)
+        self.noise_y = np.ascontiguousarray(ny, dtype=float).reshape(N, n)
+        self.noise_i = np.ascontiguousarray(ni, dtype=float).reshape(N, n)
+        self.load = np.ascontiguousarray(plant.load_table(np.arange(N) * dt), dtype=float).reshape(N, n)
+        self.y = np.zeros(n)
+        self.i_cmd = np.zeros(n)
+        self.K.peek(self.model, self.state, self.y)      # the encoder at reset, delay line untouched
+        controller.reset(self.y.copy())
+        self.out_sig = np.zeros((self.n_rec, len(self.signals), n))
+
+    def diverged(self, status, joint, tick):
+        """The :class:`SimulationDiverged` of a check's status, with the state that caused it."""
+        t = tick * self.dt
+        sig = np.zeros((len(self.signals), self.n))
+        kl = min(tick, self.N - 1)
+        self.K.record(self.model, self.state, self.y, self.i_cmd, self.load[kl], sig)
+        val = {name: sig[a, joint] for a, name in enumerate(self.signals)}
+        q, qd, i_cmd = val.get("q", np.nan), val.get("qd", np.nan), self.i_cmd[joint]
+        opt = self.opt
+        if status == NONFINITE:
+            cause = "non-finite current command" if not np.isfinite(i_cmd) else "non-finite state"
+            return SimulationDiverged(joint, t, f"{cause} (q = {q}, qd = {qd}, i_cmd = {i_cmd})")
+        if status == TOO_FAST:
+            lim = self.speed_limit[joint]
+            return SimulationDiverged(joint, t, f"joint speed {qd:.3g} rad/s exceeds {lim:.3g} rad/s "
+                                                f"({opt.max_speed_factor:g}x its limit): the loop is "
+                                                f"unstable; check the gains and periods")
+        if status == LOST:
+            kr = min(tick, len(self.q_ref) - 1)
+            err = abs(q - self.q_ref[kr, joint])
+            return SimulationDiverged(joint, t, f"tracking error {err:.3g} rad exceeds "
+                                                f"{opt.max_position_error} rad: the loop has lost "
+                                                f"the reference")
+        return SimulationDiverged(joint, t, f"divergence check status {status}")
+
+    def result(self, store_sig, probes, r, wall, engine, config):
+        rec, dt = self.rec, self.dt
+        ticks = np.arange(r) * rec
+        kr = np.minimum(ticks, len(self.reference) - 1)
+        store = {"q_ref": self.reference.q[kr], "qd_ref": self.reference.qd[kr]}
+        for a, name in enumerate(self.signals):
+            store[name] = np.ascontiguousarray(store_sig[:r, a, :])
+        for name, arr in probes.items():
+            store[f"ctrl.{name}"] = arr[:r]
+        plant = self.plant
+        robot = getattr(plant, "robot", None)
+        eta = getattr(getattr(robot, "drives", None), "eta", None)
+        cfg = {"simulator": {"dt": dt, "duration": self.T, "record_every": rec, "engine": engine,
+                             "tasks": [{"name": tk.name, "period": tk.period} for tk in self.task_list]},
+               "plant": plant.resolved_config(),
+               "robot": {"name": getattr(robot, "name", "?"), "source": str(getattr(robot, "source", "")),
+                         "eta": None if eta is None else np.asarray(eta).tolist()}}
+        if config:
+            cfg.update(config)
+        return SimResult(time=ticks * dt, signals=store, config=cfg,
+                         meta={"wall_time_s": wall, "ticks": self.N, "engine": engine,
+                               "real_time_factor": self.T / wall if wall > 0 else None})
+
+
 def simulate(plant, controller: Controller, reference, *, duration: float | None = None,
              options: SimOptions | None = None, progress: Callable[[float], None] | None = None,
-             config: dict | None = None) -> SimResult:
+             config: dict | None = None, engine: str = "compiled") -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` (a :class:`~adrcarm.traj.JointReference`).
 
     The reference's sample step must equal the tick; past its end the last sample is held. The
-    plant starts at rest at ``reference.q[0]``. ``progress(fraction)`` is called now and then.
+    plant starts at rest at ``reference.q[0]``. ``engine``: ``"compiled"`` (one numba loop; a
+    controller without ``compiled()`` runs on the Python engine) or ``"python"`` (the reference
+    loop; ``progress(fraction)`` is called now and then there, and at the end with both).
     Returns a :class:`SimResult`; ``config`` is stored in it alongside the plant's own.
     """
-    opt = options or SimOptions()
-    dt = opt.dt
-    n = plant.n
-    if reference.n != n:
-        raise ConfigError("reference", "q", reference.q.shape, f"(N, {n}) for this {n}-joint plant")
-    if len(reference) > 1 and abs(reference.dt - dt) > 1e-12:
-        raise ConfigError("reference", "dt", reference.dt, f"the simulator tick {dt:g} s")
-    T = duration if duration is not None else float(reference.t[-1])
-    N = int(round(T / dt)) + 1
-    if opt.record_every < 1:
-        raise ConfigError("simulator", "record_every", opt.record_every, "a whole number >= 1")
+    if engine not in ENGINES:
+        raise ConfigError("simulator", "engine", engine, f"one of {', '.join(ENGINES)}")
+    if engine == "compiled" and not hasattr(controller, "compiled"):
+        engine = "python"
+    run = _Run(plant, controller, reference, duration, options)
+    if engine == "python":
+        return _python_loop(run, progress, config)
+    return _compiled_loop(run, progress, config)
 
-    tasks = controller.tasks()
-    schedule = [(ticks_per_period(tk.period, dt, tk.name), tk.update) for tk in tasks]
 
-    plant.reset(reference.q[0])
-    controller.reset(_peek(plant))
-
-    rec = opt.record_every
-    n_rec = (N - 1) // rec + 1
-    probes = controller.probes()
-    store = {name: np.empty((n_rec, n)) for name in PLANT_SIGNALS}
-    store.update({f"ctrl.{k}": np.empty((n_rec, np.size(v))) for k, v in probes.items()})
-    probe_store = [(k, store[f"ctrl.{k}"]) for k in probes]
-    s_q, s_qd, s_qm, s_qdm, s_y, s_icmd, s_i, s_tl = (store[k] for k in PLANT_SIGNALS)
-
-    N_ref = len(reference)
-    speed_limit = np.ascontiguousarray(opt.max_speed_factor * np.asarray(getattr(plant.robot, "qd_max", np.full(n, 10.0)), dtype=float))
-    t_wall = _time.perf_counter()
+def _python_loop(run: _Run, progress, config) -> SimResult:
+    """The tick contract, one Python iteration per tick (the readable reference)."""
+    K, model, state = run.K, run.model, run.state
+    ctrl = run.controller
+    schedule = [(m, tk.update) for m, tk in zip(run.periods, run.task_list)]
+    probes = ctrl.probes()
+    probe_store = {name: np.zeros((run.n_rec, np.size(v))) for name, v in probes.items()}
+    N, rec, dt, y, i_cmd = run.N, run.rec, run.dt, run.y, run.i_cmd
+    n_ref = len(run.q_ref)
     every = max(1, N // 100)
     r = 0
+    t_wall = _time.perf_counter()
     for k in range(N):
         t = k * dt
-        y = plant.measure()                                   # 1 sample
-        for m, update in schedule:                            # 2 update
+        K.measure(model, state, run.noise_y[k], y)            # 1 sample
+        for m, update in schedule:                            # 2 update, in list order
             if k % m == 0:
                 update(k, t, y)
-        i_cmd = np.array(controller.command, dtype=float)     # 3 hold
+        i_cmd[:] = ctrl.command                               # 3 hold
         if k % rec == 0:                                      # record the state at t_k
-            s_q[r] = plant.q
-            s_qd[r] = plant.qd
-            s_qm[r] = plant.theta
-            s_qdm[r] = plant.thetad
-            s_y[r] = y
-            s_icmd[r] = i_cmd
-            s_i[r] = plant.i
-            s_tl[r] = plant.tau_load
-            probes = controller.probes()  # asked every time: a controller may rebind its arrays
-            for name, dst in probe_store:
+            K.record(model, state, y, i_cmd, run.load[k], run.out_sig[r])
+            probes = ctrl.probes()  # asked every time: a controller may rebind its arrays
+            for name, dst in probe_store.items():
                 dst[r] = probes[name]
             r += 1
         if k == N - 1:
             break
-        plant.step(i_cmd, t, dt)                              # 4 integrate
-        _check(plant, reference, min(k + 1, N_ref - 1), (k + 1) * dt, speed_limit, opt, i_cmd)
+        K.step(model, state, i_cmd, run.load[k], run.noise_i[k], dt)   # 4 integrate
+        kr = k + 1 if k + 1 < n_ref else n_ref - 1                     # 5 check t_{k+1}
+        status, joint = K.check(model, state, run.q_ref[kr], run.speed_limit,
+                                run.opt.max_position_error)
+        if status != OK:
+            raise run.diverged(status, joint, k + 1)
         if progress is not None and k % every == 0:
             progress(k / N)
     if progress is not None:
         progress(1.0)
     wall = _time.perf_counter() - t_wall
-    # what follows from the recorded ticks alone is filled in after the loop
-    ticks = np.arange(r) * rec
-    s_qm[:r] *= plant.eta                                     # motor side: eta theta
-    s_qdm[:r] *= plant.eta
-    kr = np.minimum(ticks, N_ref - 1)
-    store = {"q_ref": reference.q[kr], "qd_ref": reference.qd[kr], **store}
-    cfg = {"simulator": {"dt": dt, "duration": T, "record_every": rec,
-                         "tasks": [{"name": tk.name, "period": tk.period} for tk in tasks]},
-           "plant": plant.resolved_config(),
-           "robot": {"name": getattr(plant.robot, "name", "?"), "source": str(getattr(plant.robot, "source", "")),
-                     "eta": np.asarray(plant.eta).tolist()}}
-    if config:
-        cfg.update(config)
-    return SimResult(time=ticks * dt, signals={k: v[:r] for k, v in store.items()}, config=cfg,
-                     meta={"wall_time_s": wall, "ticks": N, "real_time_factor": T / wall if wall > 0 else None})
+    return run.result(run.out_sig, probe_store, r, wall, "python", config)
 
 
-def _peek(plant) -> np.ndarray:
-    """The encoder value at reset without advancing the delay line (for controller.reset)."""
-    y = plant.eta * plant.theta
-    if plant.config.sensors.quantize:
-        y = np.round(y / plant.encoder_resolution) * plant.encoder_resolution
-    return y
+def _task_slots(run: _Run, cc):
+    """``(m0, f0, m1, f1, m2, f2)`` of a compiled controller (``m = 0``: empty slot)."""
+    if len(cc.tasks) > 3:
+        raise ConfigError("controller", "tasks", len(cc.tasks), "at most 3 tasks for the compiled "
+                                                               "engine (use engine='python')")
+    slots = []
+    for m, (_, _, fn) in zip(run.periods, cc.tasks):
+        slots += [m, fn]
+    while len(slots) < 6:
+        slots += [0, _engine.no_task]
+    return slots
 
 
-def _check(plant, reference, kr, t, speed_limit, opt, i_cmd) -> None:
-    q, qd = plant.q, plant.qd
-    status, j = state_status(q, qd, plant.theta, reference.q[kr], speed_limit, opt.max_position_error)
-    if status == OK:
-        return
-    if status == NONFINITE:
-        cause = "non-finite current command" if not np.isfinite(i_cmd[j]) else "non-finite state"
-        raise SimulationDiverged(j, t, f"{cause} (q = {q[j]}, qd = {qd[j]}, i_cmd = {i_cmd[j]})")
-    if status == TOO_FAST:
-        raise SimulationDiverged(j, t, f"joint speed {qd[j]:.3g} rad/s exceeds {speed_limit[j]:.3g} rad/s "
-                                       f"({opt.max_speed_factor:g}x its limit): the loop is unstable; "
-                                       f"check the gains and periods")
-    err = abs(q[j] - reference.q[kr][j])
-    raise SimulationDiverged(j, t, f"tracking error {err:.3g} rad exceeds {opt.max_position_error} rad: "
-                                   f"the loop has lost the reference")
+def _compiled_loop(run: _Run, progress, config) -> SimResult:
+    cc = run.controller.compiled()
+    slots = _task_slots(run, cc)
+    P = cc.state.probes.shape[0]
+    out_probe = np.zeros((run.n_rec, P, run.n))
+    K = run.K
+    t_wall = _time.perf_counter()
+    status, joint, tick, r = _engine.run_loop(
+        K.measure, K.step, K.record, K.check, run.model, run.state, run.noise_y, run.noise_i,
+        run.load, *slots, cc.params, cc.state, run.q_ref, run.speed_limit,
+        float(run.opt.max_position_error), float(run.dt), run.N, run.rec, run.out_sig, out_probe,
+        run.y, run.i_cmd)
+    wall = _time.perf_counter() - t_wall
+    if status != OK:
+        raise run.diverged(status, joint, tick)
+    if progress is not None:
+        progress(1.0)
+    probes = {name: out_probe[:, a, :] for a, name in enumerate(cc.probe_names)}
+    return run.result(run.out_sig, probes, r, wall, "compiled", config)
+
+
+def simulate_batch(plants, controllers, references, *, duration: float | None = None,
+                   options: SimOptions | None = None, configs=None) -> list:
+    """Run a batch of runs in ONE compiled call; returns a list with a :class:`SimResult` per run,
+    or the :class:`SimulationDiverged` of a run that diverged (the others still complete).
+
+    The runs must share the plant kernels, the controller's compiled tasks and periods and the
+    types of their records (same robot structure and controller class); they may differ in every
+    parameter, seed, reference and duration. Compilation happens once per process and per
+    structure.
+    """
+    if not (len(plants) == len(controllers) == len(references)) or not plants:
+        raise ConfigError("simulator", "batch", (len(plants), len(controllers), len(references)),
+                          "as many plants as controllers and references (at least one run)")
+    runs = [_Run(p, c, r, duration, options) for p, c, r in zip(plants, controllers, references)]
+    ccs = [run.controller.compiled() for run in runs]
+    first = runs[0]
+    slots = _task_slots(first, ccs[0])
+    for run, cc in zip(runs[1:], ccs[1:]):
+        same = (run.K is first.K and run.periods == first.periods and run.rec == first.rec
+                and [t[2] for t in cc.tasks] == [t[2] for t in ccs[0].tasks])
+        if not same:
+            raise ConfigError("simulator", "batch", type(run.controller).__name__,
+                              "runs that share plant kernels, controller tasks, periods and "
+                              "record_every (split the batch)")
+    L = lambda xs: typed.List(xs)
+    out_probes = [np.zeros((run.n_rec, cc.state.probes.shape[0], run.n)) for run, cc in zip(runs, ccs)]
+    result = np.zeros((len(runs), 4), dtype=np.int64)
+    K = first.K
+    t_wall = _time.perf_counter()
+    _engine.run_batch(
+        K.measure, K.step, K.record, K.check, L([r.model for r in runs]), L([r.state for r in runs]),
+        L([r.noise_y for r in runs]), L([r.noise_i for r in runs]), L([r.load for r in runs]),
+        *slots, L([cc.params for cc in ccs]), L([cc.state for cc in ccs]),
+        L([r.q_ref for r in runs]), L([r.speed_limit for r in runs]),
+        float(first.opt.max_position_error), float(first.dt), np.array([r.N for r in runs], np.int64),
+        first.rec, L([r.out_sig for r in runs]), L(out_probes), L([r.y for r in runs]),
+        L([r.i_cmd for r in runs]), result)
+    wall = (_time.perf_counter() - t_wall) / len(runs)
+    out = []
+    configs = configs or [None] * len(runs)
+    for b, (run, cc) in enumerate(zip(runs, ccs)):
+        status, joint, tick, r = (int(v) for v in result[b])
+        if status != OK:
+            out.append(run.diverged(status, joint, tick))
+            continue
+        probes = {name: out_probes[b][:, a, :] for a, name in enumerate(cc.probe_names)}
+        res = run.result(run.out_sig, probes, r, wall, "compiled-batch", configs[b])
+        out.append(res)
+    return out

@@ -1,0 +1,85 @@
+"""``njit`` with a disk cache that cannot serve stale code.
+
+Numba's own ``cache=True`` keys a function's cache on its own source file only, but a compiled
+function contains the code of every compiled function it calls: after an edit of a callee in
+another module the caller's cache still holds the old callee (reproduced in issue 7: the robot's
+friction returned 3.0, the plant kernel still 1.0). Here every function of adrcarm compiled with
+:func:`njit` is keyed on a hash of **all** of adrcarm's Python sources, so an edit anywhere in the
+package invalidates every cached function of the package (tests/sim/test_jit_cache.py edits a
+callee in a temporary copy of the package and sees the change in its callers).
+
+Functions from outside the package (a user's compiled controller task) are never cached by this
+decorator; the simulation loop that calls them is not cached either.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserWideCacheLocator
+
+__all__ = ["njit", "package_source_hash"]
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+@functools.lru_cache(maxsize=None)
+def package_source_hash(root: str = str(_PACKAGE)) -> str:
+    """SHA-256 over the relative paths and contents of every ``.py`` file under ``root``."""
+    h = hashlib.sha256()
+    for path in sorted(Path(root).rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+class _PackageLocator(UserWideCacheLocator):
+    """The user-wide numba cache directory, a sub-directory per package source hash, and the
+    package hash as every function's source stamp."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        if numba.config.CACHE_DIR:      # NUMBA_CACHE_DIR, as numba's own locators honour it
+            self._cache_path = os.path.join(numba.config.CACHE_DIR,
+                                            self.get_suitable_cache_subpath(py_file))
+        self._cache_path = os.path.join(self._cache_path, "adrcarm-" + package_source_hash()[:16])
+
+    def get_source_stamp(self):
+        return package_source_hash()
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not Path(py_file).resolve().is_relative_to(_PACKAGE):
+            return None
+        return super().from_function(py_func, py_file)
+
+
+class _PackageCacheImpl(CompileResultCacheImpl):
+    _locator_classes = [_PackageLocator]
+
+
+class _PackageCache(FunctionCache):
+    _impl_class = _PackageCacheImpl
+
+
+def njit(fn=None, **options):
+    """``numba.njit`` whose disk cache is invalidated by an edit of any adrcarm source (see the
+    module docstring). ``ADRCARM_NUMBA_CACHE=0`` in the environment turns the cache off."""
+    options.pop("cache", None)
+
+    def wrap(f):
+        disp = numba.njit(**options)(f)
+        if os.environ.get("ADRCARM_NUMBA_CACHE", "1") != "0":
+            try:
+                disp._cache = _PackageCache(f)
+            except RuntimeError:      # no writable cache directory: compile in memory
+                pass
+        return disp
+
+    return wrap(fn) if fn is not None else wrap
