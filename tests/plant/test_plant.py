@@ -13,10 +13,13 @@ def robot():
     return adrcarm.load_robot("jr605")
 
 
-def free_swing(robot, elastic, h_tick, seconds=0.5, substeps=4):
+INTEGRATORS = ("aba", "multirate")
+
+
+def free_swing(robot, elastic, h_tick, seconds=0.5, substeps=4, integrator="aba"):
     """Energy history of the frictionless, unforced arm swinging under gravity."""
     plant = Plant(robot, PlantConfig(elastic=elastic, friction=False, current_loop=False,
-                                     start_holding=False, substeps=substeps))
+                                     start_holding=False, substeps=substeps, integrator=integrator))
     plant.D_g = np.zeros(robot.n)  # no gear damping either
     plant.reset(robot.q_home + np.array([0.0, 0.3, -0.2, 0.0, 0.0, 0.0]))
     if elastic:
@@ -29,21 +32,23 @@ def free_swing(robot, elastic, h_tick, seconds=0.5, substeps=4):
     return np.array(energy)
 
 
-def test_rigid_frictionless_unforced_energy_is_conserved_to_first_order(robot):
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_rigid_frictionless_unforced_energy_is_conserved_to_first_order(robot, integrator):
     # Symplectic Euler keeps the energy error bounded and O(h): halving the step halves it.
     # Bound: 0.1 % of the energy (28 J here) at the default 50 us integration step.
-    e1 = free_swing(robot, False, 2e-4)
-    e2 = free_swing(robot, False, 1e-4)
+    e1 = free_swing(robot, False, 2e-4, integrator=integrator)
+    e2 = free_swing(robot, False, 1e-4, integrator=integrator)
     d1, d2 = np.abs(e1 - e1[0]).max(), np.abs(e2 - e2[0]).max()
     assert d1 < 1e-3 * abs(e1[0]), (d1, e1[0])
     assert 0.35 < d2 / d1 < 0.65, (d1, d2)
 
 
-def test_elastic_frictionless_energy_never_grows_and_its_loss_vanishes_with_the_step(robot):
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_elastic_frictionless_energy_never_grows_and_its_loss_vanishes_with_the_step(robot, integrator):
     # The gear spring is integrated backward-Euler (unconditionally stable for stiff gears): the
     # scheme may only remove energy, never add it, and the removed part is O(h).
-    e1 = free_swing(robot, True, 2e-4)
-    e2 = free_swing(robot, True, 1e-4)
+    e1 = free_swing(robot, True, 2e-4, integrator=integrator)
+    e2 = free_swing(robot, True, 1e-4, integrator=integrator)
     assert np.all(np.diff(e1) < 1e-9 * abs(e1[0]))
     loss1, loss2 = e1[0] - e1[-1], e2[0] - e2[-1]
     assert loss1 > 0
@@ -186,9 +191,10 @@ def test_compiled_friction_equals_the_robot_friction_law(robot):
         np.testing.assert_allclose(D[6:], eta**2 * robot.friction_motor.derivative(eta * w), rtol=1e-9, atol=1e-12)  # the same formula, another operation order
 
 
-def test_rigid_step_with_friction_matches_the_implicit_formula(robot):
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_rigid_step_with_friction_matches_the_implicit_formula(robot, integrator):
     # One substep by hand with the robot's own functions: (M + h D) dv = h (tau_m - F(v) - nle).
-    plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, substeps=1))
+    plant = Plant(robot, PlantConfig(elastic=False, current_loop=False, substeps=1, integrator=integrator))
     plant.reset(robot.q_home)
     plant.qd = np.array([0.05, -0.002, 0.0005, 0.1, -0.03, 0.2])
     q0, v0, i0 = plant.q.copy(), plant.qd.copy(), plant.i.copy()
@@ -237,11 +243,16 @@ def test_command_delay_applies_the_command_of_d_ticks_ago(robot):
     assert plant.measure()[0] == pytest.approx(plant.eta[0] * plant.theta[0], abs=plant.encoder_resolution[0])
 
 
-def test_elastic_step_solves_the_linearised_implicit_system(robot):
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("side", ["gear", "link"])
+def test_elastic_step_solves_the_linearised_implicit_system(robot, integrator, side):
     # One substep against a direct 12 x 12 solve built from the robot's own functions:
-    #   [M + hC, -hC; -hC, J_a + hC + h D_F] [dv; dw] = h [s - C qd - g - tau_load; tau_m - s - F(w)]
-    # with C = h K + D_g, s = K (theta - q) + C (w - v), F the gear-side friction at the motor speed.
-    plant = Plant(robot, PlantConfig(elastic=True, current_loop=False, substeps=1))
+    #   [M + hC + h D_j, -hC; -hC, J_a + hC + h D_m] [dv; dw] = h [s - C qd - g - tau_load - F_j; tau_m - s - F_m]
+    # with C = h K + D_g, s = K (theta - q) + C (w - v). Gear side: all friction at the motor speed
+    # (F_j = 0, F_m = robot.friction(w)); link side: the joint law at the link speed v, its
+    # derivative D_j in the link row, the motor law alone at w.
+    plant = Plant(robot, PlantConfig(elastic=True, current_loop=False, substeps=1, integrator=integrator,
+                                     joint_friction_side=side))
     plant.reset(robot.q_home + np.array([0.1, 0.2, -0.1, 0.3, 0.2, -0.2]))
     rng = np.random.default_rng(4)
     plant.qd = 0.05 * rng.standard_normal(6)
@@ -256,9 +267,18 @@ def test_elastic_step_solves_the_linearised_implicit_system(robot):
     M = robot.mass_matrix(q) - np.diag(Ja)
     nle = robot.coriolis(q, v) + robot.gravity(q)
     tau_m = robot.drives.eta * robot.drives.k_m * i
-    A = np.block([[M + np.diag(h * C), -np.diag(h * C)],
-                  [-np.diag(h * C), np.diag(Ja + h * C + h * robot.friction_derivative(w))]])
-    b = h * np.concatenate([s - nle, tau_m - s - robot.friction(w)])
+    if side == "gear":
+        Fj, Dj = np.zeros(6), np.zeros(6)
+        Fm, Dm = robot.friction(w), robot.friction_derivative(w)
+    else:
+        eta = robot.drives.eta
+        Fj, Dj = robot.friction_joint.torque(v), robot.friction_joint.derivative(v)
+        Fm = eta * robot.friction_motor.torque(eta * w)
+        Dm = eta**2 * robot.friction_motor.derivative(eta * w)
+        assert np.abs(h * Dj).max() > 1e-3 * np.abs(np.diag(M)).min()  # the link-side derivative matters here
+    A = np.block([[M + np.diag(h * C + h * Dj), -np.diag(h * C)],
+                  [-np.diag(h * C), np.diag(Ja + h * C + h * Dm)]])
+    b = h * np.concatenate([s - nle - Fj, tau_m - s - Fm])
     dx = np.linalg.solve(A, b)
     np.testing.assert_allclose(plant.qd, v + dx[:6], rtol=1e-9, atol=1e-13)
     np.testing.assert_allclose(plant.thetad, w + dx[6:], rtol=1e-9, atol=1e-13)

@@ -1,6 +1,6 @@
 """What the controller drives: current loop, gear, rigid or elastic joints, friction, encoders."""
 
-from . import loads
+from . import kernels, loads
 from .plant import Plant, PlantConfig, SensorConfig
 
-__all__ = ["Plant", "PlantConfig", "SensorConfig", "loads"]
+__all__ = ["Plant", "PlantConfig", "SensorConfig", "kernels", "loads"]

@@ -3,9 +3,10 @@ the Python :class:`~adrcarm.plant.Plant` and the compiled simulation engine.
 
 A plant is a frozen :class:`PlantModel` (everything fixed when the plant is built, including the
 compiled chain of :mod:`adrcarm.robot.rbd`) and a :class:`PlantState` of arrays the kernels
-update in place, as Pinocchio keeps ``Model`` and ``Data`` apart. All functions are ``@njit``
-without a disk cache (a cached caller can keep a stale copy of an edited callee), allocate
-nothing, and take no Python objects.
+update in place, as Pinocchio keeps ``Model`` and ``Data`` apart. All functions are compiled with
+:func:`adrcarm._jit.njit` (a disk cache keyed on a hash of every adrcarm source, so an edit of a
+callee can never leave a stale copy in a cached caller), allocate nothing, and take no Python
+objects.
 
 Kernels of the protocol (``docs/architecture.md``)::
 
@@ -36,7 +37,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..robot import rbd
 from ..robot._friction import stribeck
@@ -48,9 +49,10 @@ SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load"
 OK, NONFINITE, TOO_FAST, LOST = 0, 1, 2, 3
 
 #: integration schemes (docs/plant.md)
-SCHEME_ABA, SCHEME_FROZEN = 0, 1
+SCHEME_ABA, SCHEME_MULTIRATE = 0, 1
 
-#: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md)
+#: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md); the
+#: multirate scheme halves it (its substeps are cheap)
 OMEGA_H_MAX = 0.5
 
 
@@ -77,7 +79,7 @@ class PlantModel(NamedTuple):
     command_delay_ticks: int
     substeps: int             # 0: automatic (omega h <= OMEGA_H_MAX)
     omega_gear_max: float     # stiffest gear mode at the reset pose [rad/s]
-    scheme: int               # SCHEME_ABA or SCHEME_FROZEN
+    scheme: int               # SCHEME_ABA or SCHEME_MULTIRATE
 
 
 class PlantState(NamedTuple):
@@ -99,9 +101,9 @@ class PlantState(NamedTuple):
     acc: np.ndarray           # ABA output
     r_m: np.ndarray           # elastic: motor-row residual
     P_m: np.ndarray           # elastic: motor-row pivot
-    M: np.ndarray             # (n, n) frozen scheme: link mass matrix of the tick
-    L: np.ndarray             # (n, n) frozen scheme: Cholesky factor of a substep
-    nle: np.ndarray           # frozen scheme: C qd + G of the tick
+    M: np.ndarray             # (n, n) multirate scheme: link mass matrix of the tick
+    L: np.ndarray             # (n, n) multirate scheme: Cholesky factor of a substep
+    nle: np.ndarray           # multirate scheme: the link bias C qd + G
 
 
 def new_state(model: PlantModel) -> PlantState:
@@ -116,56 +118,55 @@ def new_state(model: PlantModel) -> PlantState:
 
 
 # ------------------------------------------------------------------------- the equations
-@njit(cache=False)
-def motor_torque(model, i, j):
-    """Eq. 5 carried to the joint by the gear (Eq. 3): ``tau_m = eta K_m i`` [N m], joint ``j``."""
-    return model.kt[j] * i[j]
+# Scalars in, scalar out: the hot loops below pass numbers, never the model or state records
+# (a record passed to a compiled function is copied and reference-counted member by member).
+@njit
+def motor_torque(kt, i):
+    """Eq. 5 carried to the joint by the gear (Eq. 3): ``tau_m = eta K_m i`` [N m] (``kt = eta K_m``)."""
+    return kt * i
 
 
-@njit(cache=False)
-def gear_spring(model, state, j):
+@njit
+def gear_spring(K, D, theta, q, thetad, qd):
     """The joint torque through a compliant gear, ``tau_s = K (theta - q) + D (theta' - q')``
     (the ``tau`` of Eq. 3-4 on an elastic joint; an assumption, the paper's gear is rigid)."""
-    return model.K[j] * (state.theta[j] - state.q[j]) + model.D_g[j] * (state.thetad[j] - state.qd[j])
+    return K * (theta - q) + D * (thetad - qd)
 
 
-@njit(cache=False)
-def current_loop(model, state, decay):
-    """Exact step of the first-order current loop ``i' = omega_c (i_c - i)`` over one substep:
-    ``i <- i_c + (i - i_c) exp(-omega_c h)`` (``decay = 0``: an ideal loop). An assumption: the
-    paper's Eq. 5 takes the commanded current as the actual one."""
-    for j in range(model.n):
-        state.i[j] = state.i_c[j] + (state.i[j] - state.i_c[j]) * decay[j]
+@njit
+def current_loop(i, i_c, decay):
+    """Exact step of the first-order current loop ``i' = omega_c (i_c - i)`` over one substep,
+    ``i <- i_c + (i - i_c) exp(-omega_c h)`` (``decay = exp(-omega_c h)``; 0: an ideal loop). An
+    assumption: the paper's Eq. 5 takes the commanded current as the actual one."""
+    return i_c + (i - i_c) * decay
 
 
-@njit(cache=False)
-def encoder(model, x, j):
-    """The motor encoder of joint ``j``: ``x`` [motor rad] rounded to the resolution when the
-    model quantises (the measured ``q_m`` of Eq. 3)."""
-    if model.quantize:
-        res = model.resolution[j]
-        return np.round(x / res) * res
+@njit
+def encoder(x, resolution, quantize):
+    """The motor encoder: ``x`` [motor rad] rounded to the ``resolution`` when ``quantize`` (the
+    measured ``q_m`` of Eq. 3)."""
+    if quantize:
+        return np.round(x / resolution) * resolution
     return x
 
 
-@njit(cache=False)
-def joint_friction(model, v, j):
-    """Joint-side friction ``F_j(v)`` and ``dF_j/dv`` (the Stribeck law, ``F`` of Eq. 4)."""
-    fr = model.fr
+@njit
+def joint_friction(fr, j, v):
+    """Joint-side friction ``F_j(v)`` and ``dF_j/dv`` of joint ``j`` (the Stribeck law, ``F`` of
+    Eq. 4; ``fr`` the model's (5, 2n) table)."""
     return stribeck(v, fr[0, j], fr[1, j], fr[2, j], fr[3, j], fr[4, j])
 
 
-@njit(cache=False)
-def motor_friction(model, w, j):
+@njit
+def motor_friction(fr, j, w):
     """Motor friction carried to the joint, ``eta F_m(eta w)`` and its derivative in ``w``
     (the Stribeck law, ``tau_mf`` of Eq. 1 through the gear of Eq. 3)."""
-    fr = model.fr
-    k = model.n + j
+    k = fr.shape[1] // 2 + j
     return stribeck(w, fr[0, k], fr[1, k], fr[2, k], fr[3, k], fr[4, k])
 
 
 # ------------------------------------------------------------------------- sensing
-@njit(cache=False)
+@njit
 def _push(buf, row):
     """Delay line, oldest row first: shift up one row and append ``row``; returns the oldest."""
     d = buf.shape[0] - 1
@@ -177,7 +178,7 @@ def _push(buf, row):
     return buf[0]
 
 
-@njit(cache=False)
+@njit
 def measure(model, state, noise_row, y_out):
     """The encoder sample of this tick: the motor angle ``eta theta`` of ``delay_ticks`` ticks
     ago, plus ``noise_row`` [motor rad], quantised. Advances the delay line (once per tick)."""
@@ -189,30 +190,42 @@ def measure(model, state, noise_row, y_out):
         for j in range(n):
             y_out[j] = old[j]
     for j in range(n):
-        y_out[j] = encoder(model, y_out[j] + noise_row[j], j)
+        y_out[j] = encoder(y_out[j] + noise_row[j], model.resolution[j], model.quantize)
 
 
-@njit(cache=False)
+@njit
 def peek(model, state, y_out):
     """The encoder value of the present angle, without noise and without touching the delay line
     (what a controller's ``reset`` is given)."""
     for j in range(model.n):
-        y_out[j] = encoder(model, model.eta[j] * state.theta[j], j)
+        y_out[j] = encoder(model.eta[j] * state.theta[j], model.resolution[j], model.quantize)
 
 
 # ------------------------------------------------------------------------- integration
-@njit(cache=False)
+@njit
 def substeps_for(model, dt):
     """Integration steps per tick: ``model.substeps``, or automatically 2 for a rigid arm and for
-    an elastic one the fewest with ``omega_gear_max h <= OMEGA_H_MAX`` (at least 2)."""
+    an elastic one the fewest with ``omega_gear_max h <= OMEGA_H_MAX`` (``OMEGA_H_MAX / 2`` for
+    the multirate scheme), at least 2."""
     if model.substeps > 0:
         return model.substeps
     if model.elastic:
-        return max(2, int(math.ceil(dt * model.omega_gear_max / OMEGA_H_MAX)))
+        lim = OMEGA_H_MAX if model.scheme == SCHEME_ABA else 0.5 * OMEGA_H_MAX
+        return max(2, int(math.ceil(dt * model.omega_gear_max / lim)))
     return 2
 
 
-@njit(cache=False)
+@njit
+def bias_every(model, nsub):
+    """Multirate scheme: the link bias ``C qd + G`` is computed afresh every this many substeps --
+    at the start of each half tick on an elastic plant (its links ring at the gear modes within
+    a tick), once per tick on a rigid one."""
+    if model.elastic:
+        return (nsub + 1) // 2
+    return nsub
+
+
+@njit
 def _constants(model, state, dt):
     """Step constants of this tick length (computed again only when ``dt`` changes)."""
     c = state.consts
@@ -231,87 +244,83 @@ def _constants(model, state, dt):
     c[4, 2] = nsub
 
 
-@njit(cache=False)
-def _rigid_implicit_terms(model, state, h):
+@njit
+def _rigid_implicit_terms(h, friction, fr, kt, J_a, qd, i, tau_load, arm, tau):
     """Rigid joint, one linearly implicit substep of ``(M + J_a + h dF/dv) dv = h (tau_m - F(v)
     - tau_load - nle)``: the diagonal ``arm`` and the generalised force ``tau`` (before nle)."""
-    for j in range(model.n):
+    for j in range(qd.size):
         F = 0.0
         D = 0.0
-        if model.friction:
-            v = state.qd[j]
-            F1, D1 = joint_friction(model, v, j)
-            F2, D2 = motor_friction(model, v, j)
+        if friction:
+            F1, D1 = joint_friction(fr, j, qd[j])
+            F2, D2 = motor_friction(fr, j, qd[j])
             F = F1 + F2
             D = D1 + D2
-        state.arm[j] = model.J_a[j] + h * D
-        state.tau[j] = motor_torque(model, state.i, j) - F - state.tau_load[j]
+        arm[j] = J_a[j] + h * D
+        tau[j] = motor_torque(kt[j], i[j]) - F - tau_load[j]
 
 
-@njit(cache=False)
-def _elastic_implicit_terms(model, state, h):
+@njit
+def _elastic_implicit_terms(h, friction, on_link, fr, kt, K, D_g, c, q, qd, theta, thetad, i, tau_load,
+                            arm, tau, r_m, P_m):
     """Elastic joint, one linearly implicit substep: the gear spring-damper backward Euler and
     friction through its derivative; the motor row is eliminated (a diagonal Schur complement),
-    leaving ``(M + arm) dv = h (tau - nle)`` for the link; ``r_m, P_m`` give the motor's ``dw``."""
-    c = state.consts
-    for j in range(model.n):
+    leaving ``(M + arm) dv = h (tau - nle)`` for the link; ``r_m, P_m`` give the motor's ``dw``.
+    ``c`` holds the step constants (``C = h K + D_g``, ``hC``, ``J_a + hC`` in rows 1-3)."""
+    for j in range(q.size):
         hC = c[2, j]
+        w, v = thetad[j], qd[j]
         # the spring-damper backward Euler: tau_s at theta + h w, q + h v (first order) ...
-        s = gear_spring(model, state, j) + h * model.K[j] * (state.thetad[j] - state.qd[j])
+        s = gear_spring(K[j], D_g[j], theta[j], q[j], w, v) + h * K[j] * (w - v)
         # ... and at the new speeds through hC = h (h K + D_g) in the pivots below
         Fj = 0.0
         Dj = 0.0
         Fm = 0.0
         Dm = 0.0
-        if model.friction:
-            x = state.qd[j] if model.friction_on_link else state.thetad[j]
-            Fj, Dj = joint_friction(model, x, j)
-            Fm, Dm = motor_friction(model, state.thetad[j], j)
-            if not model.friction_on_link:  # all friction at the gear: F_j(w) + eta F_m(eta w)
+        if friction:
+            Fj, Dj = joint_friction(fr, j, v if on_link else w)
+            Fm, Dm = motor_friction(fr, j, w)
+            if not on_link:  # all friction at the gear: F_j(w) + eta F_m(eta w)
                 Fm += Fj
                 Dm += Dj
                 Fj = 0.0
                 Dj = 0.0
-        r = motor_torque(model, state.i, j) - s - Fm
+        r = motor_torque(kt[j], i[j]) - s - Fm
         P = c[3, j] + h * Dm
         g = hC / P
-        state.arm[j] = hC - hC * g + h * Dj
-        state.tau[j] = s - Fj - state.tau_load[j] + g * r
-        state.r_m[j] = r
-        state.P_m[j] = P
+        arm[j] = hC - hC * g + h * Dj
+        tau[j] = s - Fj - tau_load[j] + g * r
+        r_m[j] = r
+        P_m[j] = P
 
 
-@njit(cache=False)
-def _advance(model, state, h):
-    """Symplectic Euler with the new speeds from ``state.acc`` (and, elastic, the motor row)."""
-    c = state.consts
-    for j in range(model.n):
-        dv = h * state.acc[j]
-        state.qd[j] += dv
-        if model.elastic:
-            state.thetad[j] += (h * state.r_m[j] + c[2, j] * dv) / state.P_m[j]
-        state.q[j] += h * state.qd[j]
-        if model.elastic:
-            state.theta[j] += h * state.thetad[j]
+@njit
+def _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad):
+    """Symplectic Euler with the new speeds from ``acc`` (and, elastic, the motor row)."""
+    for j in range(q.size):
+        dv = h * acc[j]
+        qd[j] += dv
+        q[j] += h * qd[j]
+        if elastic:
+            thetad[j] += (h * r_m[j] + c[2, j] * dv) / P_m[j]
+            theta[j] += h * thetad[j]
 
 
-@njit(cache=False)
-def _solve_frozen(model, state):
-    """``acc = (M + diag(arm))^-1 (tau - nle)`` with the tick's ``M`` and ``nle`` (Cholesky)."""
-    n = model.n
-    L, M = state.L, state.M
+@njit
+def _solve_multirate(M, arm, tau, nle, L, x):
+    """``x = (M + diag(arm))^-1 (tau - nle)`` with the tick's ``M`` and ``nle`` (Cholesky)."""
+    n = x.size
     for r in range(n):
         for s in range(r + 1):
-            acc = M[r, s] + (state.arm[r] if r == s else 0.0)
+            acc = M[r, s] + (arm[r] if r == s else 0.0)
             for k in range(s):
                 acc -= L[r, k] * L[s, k]
             if r == s:
                 L[r, r] = math.sqrt(acc)
             else:
                 L[r, s] = acc / L[s, s]
-    x = state.acc
     for r in range(n):
-        acc = state.tau[r] - state.nle[r]
+        acc = tau[r] - nle[r]
         for k in range(r):
             acc -= L[r, k] * x[k]
         x[r] = acc / L[r, r]
@@ -322,7 +331,7 @@ def _solve_frozen(model, state):
         x[r] = acc / L[r, r]
 
 
-@njit(cache=False)
+@njit
 def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     """Advance the plant one tick of ``dt`` with the current command ``i_cmd`` [A] held.
 
@@ -330,9 +339,10 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     ``command_delay_ticks`` ticks ago), gets the current-reference noise, is clipped at
     ``i_peak``, and is held over ``substeps_for(model, dt)`` linearly implicit Euler substeps
     (docs/plant.md). ``SCHEME_ABA``: one articulated-body solve per substep at the substep's
-    state. ``SCHEME_FROZEN``: the link mass matrix and bias ``C qd + G`` computed once per tick
-    (CRBA + RNEA at the tick's start), each substep a 6x6 Cholesky solve with its own implicit
-    diagonal; the stiff gear, motor, friction and current-loop terms are still substepped.
+    state. ``SCHEME_MULTIRATE``: the slow link side at a lower rate -- the mass matrix once per
+    tick (CRBA at the tick's start), the bias ``C qd + G`` every :func:`bias_every` substeps
+    (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
+    motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``.
     """
     n = model.n
     _constants(model, state, dt)
@@ -349,28 +359,37 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
         lim = model.i_peak[j]
         state.i_c[j] = min(max(x, -lim), lim)
     ch, wk = model.chain, state.work
-    if model.scheme == SCHEME_FROZEN:
-        rbd.crba(ch, wk, state.q, wk.zero, state.M)
-        rbd.nonlinear_effects(ch, wk, state.q, state.qd, state.nle)
-    for _ in range(nsub):
-        if model.elastic:
-            _elastic_implicit_terms(model, state, h)
+    q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
+    arm, tau, acc, r_m, P_m, tl = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
+    M, L, nle, decay = state.M, state.L, state.nle, c[0]
+    elastic, friction, fr, kt = model.elastic, model.friction, model.fr, model.kt
+    multirate = model.scheme == SCHEME_MULTIRATE
+    every = bias_every(model, nsub)
+    if multirate:
+        rbd.crba(ch, wk, q, wk.zero, M)
+    for sub in range(nsub):
+        if multirate and sub % every == 0:
+            rbd.nonlinear_effects(ch, wk, q, qd, nle)
+        if elastic:
+            _elastic_implicit_terms(h, friction, model.friction_on_link, fr, kt, model.K, model.D_g, c,
+                                    q, qd, theta, thetad, i, tl, arm, tau, r_m, P_m)
         else:
-            _rigid_implicit_terms(model, state, h)
-        if model.scheme == SCHEME_FROZEN:
-            _solve_frozen(model, state)
+            _rigid_implicit_terms(h, friction, fr, kt, model.J_a, qd, i, tl, arm, tau)
+        if multirate:
+            _solve_multirate(M, arm, tau, nle, L, acc)
         else:
-            rbd.aba(ch, wk, state.q, state.qd, state.tau, state.arm, state.acc)
-        _advance(model, state, h)
-        current_loop(model, state, c[0])
-    if not model.elastic:
+            rbd.aba(ch, wk, q, qd, tau, arm, acc)
+        _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad)
         for j in range(n):
-            state.theta[j] = state.q[j]
-            state.thetad[j] = state.qd[j]
+            i[j] = current_loop(i[j], i_c[j], decay[j])
+    if not elastic:
+        for j in range(n):
+            theta[j] = q[j]
+            thetad[j] = qd[j]
 
 
 # ------------------------------------------------------------------------- recording, checks
-@njit(cache=False)
+@njit
 def record(model, state, y, i_cmd, tau_load_row, out):
     """Write this tick's :data:`SIGNALS` into ``out`` ``(len(SIGNALS), n)``: the state at ``t_k``,
     motor side ``eta theta``/``eta theta'``, the sample ``y``, the command ``i_cmd`` and the load
@@ -386,7 +405,7 @@ def record(model, state, y, i_cmd, tau_load_row, out):
         out[7, j] = tau_load_row[j]
 
 
-@njit(cache=False)
+@njit
 def check(model, state, q_ref_row, speed_limit, max_error):
     """``(code, joint)``: the first joint whose state is non-finite (``NONFINITE``), faster than
     ``speed_limit`` (``TOO_FAST``), or the joint furthest beyond ``max_error`` [rad] from its

@@ -50,7 +50,7 @@ from .kernels import OMEGA_H_MAX, SIGNALS
 
 LoadFunction = Callable[[float], np.ndarray]
 
-_INTEGRATORS = {"aba": kernels.SCHEME_ABA, "frozen": kernels.SCHEME_FROZEN}
+_INTEGRATORS = {"aba": kernels.SCHEME_ABA, "multirate": kernels.SCHEME_MULTIRATE}
 
 
 @dataclass(frozen=True)
@@ -105,9 +105,10 @@ class PlantConfig:
     start_holding : at reset the drive already holds the arm against gravity (current and gear
         deflection in static equilibrium), as a servo does before a move starts. ``False`` starts
         from zero current.
-    integrator : ``"aba"`` one articulated-body solve per substep; ``"frozen"`` the link mass
-        matrix and bias computed once per tick and each substep a Cholesky solve with them
-        (docs/plant.md compares the two).
+    integrator : ``"aba"`` one articulated-body solve per substep; ``"multirate"`` the link mass
+        matrix once per tick and its bias twice (elastic; once rigid), each substep a Cholesky
+        solve with them, and automatic substeps at half the ``omega h`` (docs/plant.md compares
+        the two on accuracy and cost).
     """
 
     elastic: bool | None = None

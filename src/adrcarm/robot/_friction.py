@@ -2,8 +2,9 @@
 
 :class:`adrcarm.robot.Friction` (``torque`` / ``derivative``), the robot's joint-plus-motor
 ``friction`` / ``friction_derivative`` and the plant's kernels (:mod:`adrcarm.plant.kernels`) all
-call :func:`stribeck`. The functions are compiled without numba's disk cache: a cached caller can
-keep serving an old copy of an edited callee, so every process compiles from the source it runs.
+call :func:`stribeck`. It is compiled with :func:`adrcarm._jit.njit`, whose disk cache is keyed on
+a hash of every adrcarm source: numba's own ``cache=True`` kept an old copy of this law inside a
+cached caller after an edit; here an edit anywhere invalidates every cached caller.
 """
 
 from __future__ import annotations
@@ -11,10 +12,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 
-@njit(cache=False)
+@njit
 def stribeck(v, Fc, ds, inv_vs, inv_eps, Fv):
     """The friction ``F`` of Eq. 4 (and ``tau_mf`` of Eq. 1), a smooth Coulomb-Stribeck-viscous law,
     and its derivative in ``v``::
@@ -32,7 +33,7 @@ def stribeck(v, Fc, ds, inv_vs, inv_eps, Fv):
     return F, D
 
 
-@njit(cache=False)
+@njit
 def stribeck_columns(v, Fc, ds, inv_vs, inv_eps, Fv, out_F, out_D):
     """:func:`stribeck` over a ``(m, n)`` array of speeds, column ``j`` with the ``j``-th parameters."""
     for r in range(v.shape[0]):
@@ -40,7 +41,7 @@ def stribeck_columns(v, Fc, ds, inv_vs, inv_eps, Fv, out_F, out_D):
             out_F[r, j], out_D[r, j] = stribeck(v[r, j], Fc[j], ds[j], inv_vs[j], inv_eps[j], Fv[j])
 
 
-@njit(cache=False)
+@njit
 def friction_pair(v, fr, out_F, out_D):
     """Stacked friction: ``fr`` is (5, 2n) = Fc, ds, inv_vs, inv_eps, Fv for [joint, motor]; the
     joint law is evaluated at ``v[:n]`` and the motor law at ``v[n:]``."""

@@ -21,7 +21,8 @@ The joint armature is an argument (``(n,)`` array), not part of the chain: the p
 implicit terms there.
 
 Allocation-free: every hot function writes into the :class:`Work` record (Pinocchio's ``Data``)
-made once by :func:`make_work`.
+made once by :func:`make_work`. Compiled with :func:`adrcarm._jit.njit` (a disk cache that an
+edit of any adrcarm source invalidates).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 __all__ = ["Chain", "Work", "chain_from_model", "make_work", "rnea", "crba", "aba",
            "nonlinear_effects", "REVOLUTE", "PRISMATIC"]
@@ -153,7 +154,7 @@ def make_work(chain: Chain) -> Work:
 
 
 # ---------------------------------------------------------------------------------- spatial algebra
-@njit(cache=False)
+@njit
 def _placements(ch, wk, q):
     """``X[k]``: the force transform ``[[R, 0], [p^ R, R]]`` of ``liMi = placement * X_J(q_k)``."""
     for k in range(q.size):
@@ -199,7 +200,7 @@ def _placements(ch, wk, q):
             X[5, s] = px * r1 - py * r0
 
 
-@njit(cache=False)
+@njit
 def _motion_from_parent(X, m_parent, out):
     """``out = X^T m_parent``: a parent-frame motion vector in the child frame (``liMi.actInv``)."""
     for r in range(6):
@@ -209,7 +210,7 @@ def _motion_from_parent(X, m_parent, out):
         out[r] = s
 
 
-@njit(cache=False)
+@njit
 def _add_force_to_parent(X, f_child, f_parent):
     """``f_parent += X f_child`` (``liMi.act`` on a force)."""
     for r in range(6):
@@ -219,7 +220,7 @@ def _add_force_to_parent(X, f_child, f_parent):
         f_parent[r] += s
 
 
-@njit(cache=False)
+@njit
 def _add_inertia_to_parent(X, I_child, tmp, I_parent):
     """``I_parent += X I_child X^T`` (a 6x6 inertia carried to the parent frame)."""
     for r in range(6):
@@ -236,7 +237,7 @@ def _add_inertia_to_parent(X, I_child, tmp, I_parent):
             I_parent[r, s] += acc
 
 
-@njit(cache=False)
+@njit
 def _cross_motion_add(v, m, scale, out):
     """``out += scale * (v x m)``, the spatial motion cross product."""
     vl0, vl1, vl2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
@@ -249,7 +250,7 @@ def _cross_motion_add(v, m, scale, out):
     out[5] += scale * (w0 * mw1 - w1 * mw0)
 
 
-@njit(cache=False)
+@njit
 def _bias_force(I, v, out):
     """``out = v x* (I v)``, the gyroscopic force of a body moving at ``v``."""
     h0 = I[0, 0] * v[0] + I[0, 1] * v[1] + I[0, 2] * v[2] + I[0, 3] * v[3] + I[0, 4] * v[4] + I[0, 5] * v[5]
@@ -268,7 +269,7 @@ def _bias_force(I, v, out):
     out[5] = w0 * h4 - w1 * h3 + vl0 * h1 - vl1 * h0
 
 
-@njit(cache=False)
+@njit
 def _add_inertia_times(I, m, out):
     """``out += I m``."""
     for r in range(6):
@@ -279,7 +280,7 @@ def _add_inertia_times(I, m, out):
 
 
 # ---------------------------------------------------------------------------------- algorithms
-@njit(cache=False)
+@njit
 def rnea(ch, wk, q, qd, qdd, tau_out):
     """Recursive Newton-Euler inverse dynamics ``tau = M(q) qdd + C(q, qd) qd + g(q)``.
 
@@ -316,13 +317,13 @@ def rnea(ch, wk, q, qd, qdd, tau_out):
             _add_force_to_parent(wk.X[k], f, wk.f[p])
 
 
-@njit(cache=False)
+@njit
 def nonlinear_effects(ch, wk, q, qd, out):
     """``C(q, qd) qd + g(q)``: :func:`rnea` at zero acceleration."""
     rnea(ch, wk, q, qd, wk.zero, out)
 
 
-@njit(cache=False)
+@njit
 def crba(ch, wk, q, armature, M_out):
     """Composite-rigid-body algorithm: the joint-space inertia ``M(q) + diag(armature)``, full.
 
@@ -373,7 +374,7 @@ def crba(ch, wk, q, armature, M_out):
             _add_inertia_to_parent(wk.X[k], IC, wk.t66, wk.IA[p])
 
 
-@njit(cache=False)
+@njit
 def aba(ch, wk, q, qd, tau, armature, qdd_out):
     """Articulated-body forward dynamics ``qdd = (M(q) + diag(armature))^-1 (tau - C qd - g)``.
 

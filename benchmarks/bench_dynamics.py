@@ -1,0 +1,248 @@
+"""Cost of the compiled dynamics (adrcarm.robot.rbd) and of the plant tick, against Pinocchio.
+
+Run:  PYTHONPATH=src NUMBA_NUM_THREADS=1 python benchmarks/bench_dynamics.py [--reps 15]
+
+Prints, measured in one run, interleaved (each repetition times every case once, in turn) and as
+medians over the repetitions:
+
+1. one RNEA / CRBA / ABA of the JR605: Pinocchio called from Python (``pin.aba(model, data, ...)``),
+   the compiled function called from Python (numba dispatch included), and the compiled function
+   called from inside a compiled loop (what the compiled engine pays); ratios to Pinocchio's call.
+2. one plant tick (200 us) of the paper's elastic plant and of the rigid plant, per integration
+   scheme: ``kernels.step`` from inside a compiled loop, and ``Plant.step`` from Python; the
+   tick's cost in compiled dynamics calls.
+3. compile time of the first call of each kernel (no disk cache: every process pays it once).
+
+``--convergence`` instead prints the convergence table of docs/plant.md: each integration scheme
+at several substep counts against a fine-step reference (the ABA scheme at 1 us steps) on a
+PD-held trajectory of the JR605 (1 s, all joints moving, friction and current loop on).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+import adrcarm
+from adrcarm.plant import Plant, PlantConfig, kernels
+from adrcarm.robot import rbd
+
+
+def _timed(fn, *args):
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
+
+
+# compiled loops: the per-call cost seen from inside compiled code
+@njit(cache=False)
+def _loop_rnea(ch, wk, q, v, a, out, n):
+    for _ in range(n):
+        rbd.rnea(ch, wk, q, v, a, out)
+
+
+@njit(cache=False)
+def _loop_crba(ch, wk, q, arm, M, n):
+    for _ in range(n):
+        rbd.crba(ch, wk, q, arm, M)
+
+
+@njit(cache=False)
+def _loop_aba(ch, wk, q, v, tau, arm, out, n):
+    for _ in range(n):
+        rbd.aba(ch, wk, q, v, tau, arm, out)
+
+
+@njit(cache=False)
+def _loop_tick(model, state, i_cmd, zero, dt, n):
+    for _ in range(n):
+        kernels.step(model, state, i_cmd, zero, zero, dt)
+
+
+def main(reps: int) -> None:
+    robot = adrcarm.load_robot("jr605")
+    m = pin.Model(robot.model)
+    arm = np.asarray(robot.drives.armature, float).copy()
+    m.armature = arm
+    d = m.createData()
+    ch = rbd.chain_from_model(robot.model)
+    wk = rbd.make_work(ch)
+    rng = np.random.default_rng(0)
+    q, v, a = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
+    out, M = np.empty(6), np.empty((6, 6))
+
+    # ---- compile times (first calls)
+    compile_s = {}
+    compile_s["rbd.rnea"] = _timed(rbd.rnea, ch, wk, q, v, a, out)
+    compile_s["rbd.crba"] = _timed(rbd.crba, ch, wk, q, arm, M)
+    compile_s["rbd.aba"] = _timed(rbd.aba, ch, wk, q, v, a, arm, out)
+    for f, args in ((_loop_rnea, (ch, wk, q, v, a, out, 1)), (_loop_crba, (ch, wk, q, arm, M, 1)),
+                    (_loop_aba, (ch, wk, q, v, a, arm, out, 1))):
+        f(*args)
+
+    n_py, n_c = 2000, 20000
+    py = {
+        "rnea": (lambda: [pin.rnea(m, d, q, v, a) for _ in range(n_py)],
+                 lambda: [rbd.rnea(ch, wk, q, v, a, out) for _ in range(n_py)],
+                 lambda: _loop_rnea(ch, wk, q, v, a, out, n_c)),
+        "crba": (lambda: [pin.crba(m, d, q) for _ in range(n_py)],
+                 lambda: [rbd.crba(ch, wk, q, arm, M) for _ in range(n_py)],
+                 lambda: _loop_crba(ch, wk, q, arm, M, n_c)),
+        "aba": (lambda: [pin.aba(m, d, q, v, a) for _ in range(n_py)],
+                lambda: [rbd.aba(ch, wk, q, v, a, arm, out) for _ in range(n_py)],
+                lambda: _loop_aba(ch, wk, q, v, a, arm, out, n_c)),
+    }
+
+    # ---- plants
+    plants = {}
+    for label, elastic in (("elastic (paper gears)", True), ("rigid", False)):
+        for scheme in ("aba", "multirate"):
+            p = Plant(robot, PlantConfig(elastic=elastic, integrator=scheme))
+            p.reset(robot.q_home)
+            t0 = time.perf_counter()
+            p.step(p.i, 0.0, 2e-4)
+            if not plants:
+                compile_s["kernels.step (from Python)"] = time.perf_counter() - t0
+            plants[(label, scheme)] = p
+    zero = np.zeros(6)
+    first = next(iter(plants.values()))
+    compile_s["kernels.step (in a compiled loop)"] = _timed(
+        _loop_tick, first.model, first.state, first.i.copy(), zero, 2e-4, 1)
+    n_tick_c, n_tick_py = 5000, 500
+    ticks = {}
+    for key, p in plants.items():
+        i_hold = p.i.copy()
+        ticks[key] = (
+            lambda p=p, i_hold=i_hold: _loop_tick(p.model, p.state, i_hold, zero, 2e-4, n_tick_c),
+            lambda p=p, i_hold=i_hold: [p.step(i_hold, 0.0, 2e-4) for _ in range(n_tick_py)])
+        ticks[key][0]()
+
+    # ---- interleaved repetitions
+    res = {k: [[], [], []] for k in py}
+    res_t = {k: [[], []] for k in ticks}
+    for _ in range(reps):
+        for k, (f_pin, f_py, f_c) in py.items():
+            res[k][0].append(_timed(f_pin) / n_py)
+            res[k][1].append(_timed(f_py) / n_py)
+            res[k][2].append(_timed(f_c) / n_c)
+        for k, (f_c, f_py) in ticks.items():
+            for p in plants.values():
+                p.reset(robot.q_home)
+            res_t[k][0].append(_timed(f_c) / n_tick_c)
+            res_t[k][1].append(_timed(f_py) / n_tick_py)
+
+    us = lambda xs: 1e6 * float(np.median(xs))
+    print(f"JR605, {reps} interleaved repetitions, medians [us per call]\n")
+    print(f"{'algorithm':10s} {'pin (Python)':>13s} {'rbd (Python)':>13s} {'rbd (compiled loop)':>20s}"
+          f" {'rbd loop / pin':>15s}")
+    call_us = {}
+    for k, (a_pin, a_py, a_c) in res.items():
+        call_us[k] = us(a_c)
+        print(f"{k:10s} {us(a_pin):13.2f} {us(a_py):13.2f} {us(a_c):20.2f} {us(a_c) / us(a_pin):15.2f}")
+
+    print(f"\nplant tick (200 us), medians [us per tick]\n")
+    print(f"{'plant':24s} {'scheme':10s} {'substeps':>8s} {'compiled loop':>14s} {'Plant.step':>11s}"
+          f" {'dynamics calls':>24s} {'tick / calls':>13s} {'real time':>10s}")
+    base = {}
+    for (label, scheme), (a_c, a_py) in res_t.items():
+        p = plants[(label, scheme)]
+        nsub = p.substeps
+        if scheme == "aba":
+            calls = f"{nsub} ABA"
+            dyn = nsub * call_us["aba"]
+        else:
+            nb = -(-nsub // kernels.bias_every(p.model, nsub))
+            calls = f"CRBA + {nb} RNEA"
+            dyn = call_us["crba"] + nb * call_us["rnea"]
+        base.setdefault(label, us(a_c))
+        print(f"{label:24s} {scheme:10s} {nsub:8d} {us(a_c):14.2f} {us(a_py):11.2f} {calls:>17s} {dyn:5.1f} us"
+              f" {us(a_c) / dyn:13.2f} {200.0 / us(a_c):9.1f}x")
+    for label in base:
+        r = us(res_t[(label, 'multirate')][0]) / us(res_t[(label, 'aba')][0])
+        print(f"  {label}: multirate / aba tick cost = {r:.2f}")
+
+    print("\ncompile time of the first call [s] (no disk cache)")
+    for k, s in compile_s.items():
+        print(f"  {k:36s} {s:6.2f}")
+
+
+@njit(cache=False)
+def _pd_run(model, state, q_ref, i_hold, kp, kd, dt, out_q, out_qm):
+    """Hold the motors on ``q_ref`` with a PD on the true motor angle, record link and motor angles."""
+    n = model.n
+    i_cmd = np.empty(n)
+    zero = np.zeros(n)
+    for k in range(q_ref.shape[0]):
+        for j in range(n):
+            out_q[k, j] = state.q[j]
+            out_qm[k, j] = model.eta[j] * state.theta[j]
+            i_cmd[j] = i_hold[j] + kp[j] * (q_ref[k, j] - state.theta[j]) - kd[j] * state.thetad[j]
+        kernels.step(model, state, i_cmd, zero, zero, dt)
+
+
+def convergence(reps: int) -> None:
+    from adrcarm.plant import SensorConfig
+
+    robot = adrcarm.load_robot("jr605")
+    dt, T = 2e-4, 1.0
+    N = int(round(T / dt))
+    t = np.arange(N)[:, None] * dt
+    q0 = np.asarray(robot.q_home, float)
+    amp = np.array([0.3, 0.2, 0.2, 0.3, 0.3, 0.4])
+    q_ref = q0 + amp * np.sin(2 * np.pi * t) * (1 - np.exp(-t / 0.05))
+    M0 = np.diag(robot.mass_matrix(q0))
+    kt = np.asarray(robot.drives.eta * robot.drives.k_m)
+    wn = 2 * np.pi * 20.0
+    kp, kd = M0 * wn**2 / kt, 2 * 0.7 * M0 * wn / kt
+
+    def plant(elastic, scheme, sub):
+        p = Plant(robot, PlantConfig(elastic=elastic, integrator=scheme, substeps=sub,
+                                     sensors=SensorConfig(quantize=False)))
+        p.reset(q0)
+        return p
+
+    def run(p):
+        oq, om = np.empty((N, 6)), np.empty((N, 6))
+        i_hold = p.i.copy()
+        t0 = time.perf_counter()
+        _pd_run(p.model, p.state, q_ref, i_hold, kp, kd, dt, oq, om)
+        return oq, om, time.perf_counter() - t0
+
+    print("max error against the ABA scheme at 1 us steps, PD-held 1 s trajectory of the JR605;")
+    print(f"tick cost: compiled loop, median of {reps} interleaved repetitions\n")
+    for elastic in (True, False):
+        ref_q, ref_m, _ = run(plant(elastic, "aba", 200))
+        cases = [("aba", s) for s in (2, 5, 10, 20)] + [("multirate", s) for s in (2, 5, 10, 20)]
+        cases += [("aba", None), ("multirate", None)]
+        errs, cost = {}, {c: [] for c in cases}
+        for c in cases:
+            q, qm, _ = run(plant(elastic, *c))
+            errs[c] = (np.abs(q - ref_q).max(), np.abs(qm - ref_m).max())
+        for _ in range(reps):
+            for c in cases:
+                cost[c].append(run(plant(elastic, *c))[2] / N)
+        print(("elastic" if elastic else "rigid") + " plant")
+        print("| scheme | substeps | step [us] | max link error [rad] | max motor error [motor rad] | tick [us] |")
+        print("|---|---|---|---|---|---|")
+        for c in cases:
+            sub = plant(elastic, *c)
+            sub.step(sub.i, 0.0, dt)
+            label = f"{sub.substeps}" + (" (auto)" if c[1] is None else "")
+            print(f"| {c[0]} | {label} | {dt / sub.substeps * 1e6:.0f} | {errs[c][0]:.2e} | {errs[c][1]:.2e} |"
+                  f" {1e6 * np.median(cost[c]):.1f} |")
+        print()
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--reps", type=int, default=15)
+    ap.add_argument("--convergence", action="store_true", help="print the convergence table of docs/plant.md")
+    args = ap.parse_args()
+    convergence(max(3, args.reps // 3)) if args.convergence else main(args.reps)
