@@ -202,18 +202,29 @@ def _placements(ch, wk, q):
 
 @njit
 def _motion_from_parent(X, m_parent, out):
-    """``out = X^T m_parent``: a parent-frame motion vector in the child frame (``liMi.actInv``)."""
-    for r in range(6):
+    """``out = X^T m_parent``: a parent-frame motion vector in the child frame (``liMi.actInv``).
+    ``X[:3, 3:]`` is zero, so the angular part needs only ``X[3:, 3:]``."""
+    for r in range(3):
         s = 0.0
         for k in range(6):
+            s += X[k, r] * m_parent[k]
+        out[r] = s
+    for r in range(3, 6):
+        s = 0.0
+        for k in range(3, 6):
             s += X[k, r] * m_parent[k]
         out[r] = s
 
 
 @njit
 def _add_force_to_parent(X, f_child, f_parent):
-    """``f_parent += X f_child`` (``liMi.act`` on a force)."""
-    for r in range(6):
+    """``f_parent += X f_child`` (``liMi.act`` on a force; ``X[:3, 3:]`` is zero)."""
+    for r in range(3):
+        s = 0.0
+        for k in range(3):
+            s += X[r, k] * f_child[k]
+        f_parent[r] += s
+    for r in range(3, 6):
         s = 0.0
         for k in range(6):
             s += X[r, k] * f_child[k]
@@ -222,19 +233,24 @@ def _add_force_to_parent(X, f_child, f_parent):
 
 @njit
 def _add_inertia_to_parent(X, I_child, tmp, I_parent):
-    """``I_parent += X I_child X^T`` (a 6x6 inertia carried to the parent frame)."""
+    """``I_parent += X I_child X^T`` (a symmetric 6x6 inertia carried to the parent frame;
+    ``X[:3, 3:]`` is zero, and only the upper triangle is computed)."""
     for r in range(6):
+        k1 = 6 if r >= 3 else 3
         for s in range(6):
             acc = 0.0
-            for k in range(6):
+            for k in range(k1):
                 acc += X[r, k] * I_child[k, s]
             tmp[r, s] = acc
     for r in range(6):
-        for s in range(6):
+        for s in range(r, 6):
+            k1 = 3 if s < 3 else 6
             acc = 0.0
-            for k in range(6):
+            for k in range(k1):
                 acc += tmp[r, k] * X[s, k]
             I_parent[r, s] += acc
+            if s != r:
+                I_parent[s, r] += acc
 
 
 @njit
