@@ -1,61 +1,133 @@
-"""Cost of a simulator tick against the cost of the Pinocchio calls it needs (ratios, one run).
+"""Closed-loop simulation cost: both engines, every controller, both plant presets (one run).
 
-Simulates 5 s of the JR605 holding a pose under a joint PD loop at 200 us, then times the same
-number of bare ``pin.aba`` calls, and prints the real-time factor and the ratio
-tick / (substeps x aba). Run: ``python benchmarks/bench_sim.py [--seconds 5]``.
+For each controller of the paper's experiments on the ``paper`` and ``rigid`` plant presets and
+for both engines, prints: the real-time factor (simulated s per wall s, one core), us per tick,
+the tick's cost against the compiled dynamics it needs (``kernels.step``, the plant's whole
+integration of a tick, replayed alone in a compiled loop on the run's own commands), and the
+compile (first call) time in this process; then the batch throughput (simulated s per wall s per
+core) of one compiled call at batch sizes 1, 8 and 64. Timings are interleaved over ``--repeat``
+rounds; medians are printed.
+
+Run: ``python benchmarks/bench_sim.py [--seconds 1] [--python-seconds 0.2] [--batch-seconds 0.25]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import numpy as np
-import pinocchio as pin
+from numba import njit
 
-import adrcarm
-from adrcarm.plant import Plant, PlantConfig
-from adrcarm.sim import JointPD, simulate
-from adrcarm.traj import JointReference
+from adrcarm.experiments.scenario import (CONTROLLERS, PLANTS, Scenario, circle_reference,
+                                          make_controller, nominal_robot, plant_config, true_robot)
+from adrcarm.plant import Plant
+from adrcarm.sim import SimOptions, simulate, simulate_batch
+from adrcarm.sim.simulator import plant_kernels
+
+DT = 2e-4
+
+
+def build(controller, plant, seed=0):
+    s = Scenario(controller=controller, plant=plant, seed=seed)
+    _, ref = circle_reference("jr605", 2.0, 1, 0.5)
+    key = ("jr605", plant == "rigid", None, 2.0, 1, 0.5)
+    return (Plant(true_robot(s), plant_config(plant, seed)),
+            make_controller(controller, nominal_robot(s), ref, ff_key=key), ref)
+
+
+@njit
+def _replay_steps(step, model, state, i_cmd, load, noise, dt):
+    for k in range(i_cmd.shape[0]):
+        step(model, state, i_cmd[k], load[k], noise[k], dt)
+
+
+def dynamics_cost(plant_kind, res, N):
+    """Wall time per tick of the plant's compiled step alone, on the run's own commands."""
+    p, _, ref = build("adrc", plant_kind)
+    p.reset(ref.q[0])
+    K = plant_kernels(p)
+    i_cmd = np.ascontiguousarray(res["i_cmd"][:N])
+    load = np.zeros_like(i_cmd)
+    _, noise = p.draw_noise(len(i_cmd))
+    noise = np.ascontiguousarray(noise)
+    _replay_steps(K.step, p.model, p.state, i_cmd[:2], load[:2], noise[:2], DT)  # compile
+    p.reset(ref.q[0])
+    t = time.perf_counter()
+    _replay_steps(K.step, p.model, p.state, i_cmd, load, noise, DT)
+    return (time.perf_counter() - t) / len(i_cmd)
+
+
+def one_run(controller, plant, engine, seconds):
+    p, c, ref = build(controller, plant)
+    t = time.perf_counter()
+    res = simulate(p, c, ref, duration=seconds, options=SimOptions(), engine=engine)
+    return time.perf_counter() - t, res
+
+
+def batch_run(controller, plant, size, seconds):
+    runs = [build(controller, plant, seed=s) for s in range(size)]
+    t = time.perf_counter()
+    out = simulate_batch([r[0] for r in runs], [r[1] for r in runs], [r[2] for r in runs],
+                         duration=seconds)
+    wall = time.perf_counter() - t
+    assert all(not isinstance(r, Exception) for r in out)
+    return size * seconds / wall
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seconds", type=float, default=5.0, help="simulated time [s]")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=1.0, help="simulated s per compiled run")
+    ap.add_argument("--python-seconds", type=float, default=0.2, help="simulated s per Python-engine run")
+    ap.add_argument("--batch-seconds", type=float, default=0.25, help="simulated s per run of a batch")
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds (medians)")
+    ap.add_argument("--controllers", default=",".join(CONTROLLERS))
+    ap.add_argument("--batch-sizes", default="1,8,64")
     args = ap.parse_args(argv)
-    robot = adrcarm.load_robot("jr605")
-    dt = 2e-4
-    ref = JointReference.hold(robot.q_home, args.seconds, dt)
-    rows = []
-    for elastic in (False, True):  # warm-up: compiled kernels, caches
-        simulate(Plant(robot, PlantConfig(elastic=elastic)), JointPD(ref, robot.drives.eta, 2.0, 0.02),
-                 JointReference.hold(robot.q_home, 0.01, dt))
-    for elastic in (False, True):
-        plant = Plant(robot, PlantConfig(elastic=elastic))
-        g = robot.gravity(robot.q_home)
-        eta, km = robot.drives.eta, robot.drives.k_m
-        ctrl = JointPD(ref, eta, kp=2.0, kd=0.02, period=dt, i_bias=g / (eta * km))
-        t0 = time.perf_counter()
-        res = simulate(plant, ctrl, ref)
-        wall = time.perf_counter() - t0
-        ticks = res.meta["ticks"]
-        nsub = plant.substeps
-        # the Pinocchio calls the tick makes: one ABA per substep
-        m = pin.Model(robot.model)
-        d = m.createData()
-        q, v, tau = robot.q_home.copy(), np.zeros(robot.n), np.zeros(robot.n)
-        t1 = time.perf_counter()
-        for _ in range(ticks * nsub):
-            m.armature = plant.J_a
-            pin.aba(m, d, q, v, tau)
-        t_pin = time.perf_counter() - t1
-        rows.append((("elastic" if elastic else "rigid"), nsub, args.seconds / wall, wall / ticks * 1e6,
-                     wall / t_pin, np.abs(res["q_motor"][-1] / robot.drives.eta - robot.q_home).max()))
-    print(f"JR605 holding q_home under a joint PD at 200 us, {args.seconds:g} s simulated")
-    print(f"{'plant':8s} {'substeps':>8s} {'real-time factor':>17s} {'us per tick':>12s} {'tick / pinocchio':>17s} "
-          f"{'motor drift [rad]':>18s}")
-    for name, nsub, rtf, us, ratio, drift in rows:
-        print(f"{name:8s} {nsub:8d} {rtf:17.2f} {us:12.1f} {ratio:17.2f} {drift:18.2e}")
+    ctrls = args.controllers.split(",")
+    sizes = [int(s) for s in args.batch_sizes.split(",")]
+    secs = {"compiled": args.seconds, "python": args.python_seconds}
+    first, times, results = {}, {}, {}
+    # first calls (compile; the order matters: the first one also compiles the plant kernels)
+    for plant in PLANTS:
+        for ctrl in ctrls:
+            for engine in ("compiled", "python"):
+                wall, res = one_run(ctrl, plant, engine, 0.01)
+                first[ctrl, plant, engine] = wall
+    for _ in range(args.repeat):          # interleaved rounds
+        for plant in PLANTS:
+            for ctrl in ctrls:
+                for engine in ("compiled", "python"):
+                    wall, res = one_run(ctrl, plant, engine, secs[engine])
+                    times.setdefault((ctrl, plant, engine), []).append(wall)
+                    results[ctrl, plant, engine] = res
+    dyn = {plant: dynamics_cost(plant, results[ctrls[0], plant, "compiled"],
+                                int(args.seconds / DT)) for plant in PLANTS}
+    print(f"compiled dynamics (kernels.step alone, one tick): "
+          + ", ".join(f"{p} {dyn[p] * 1e6:.2f} us" for p in PLANTS))
+    print(f"{'controller':10s} {'plant':6s} {'engine':9s} {'RTF':>8s} {'us/tick':>9s} "
+          f"{'tick/dyn':>9s} {'first call s':>13s}")
+    for plant in PLANTS:
+        for ctrl in ctrls:
+            for engine in ("compiled", "python"):
+                wall = statistics.median(times[ctrl, plant, engine])
+                ticks = secs[engine] / DT + 1
+                us = wall / ticks * 1e6
+                print(f"{ctrl:10s} {plant:6s} {engine:9s} {secs[engine] / wall:8.1f} {us:9.2f} "
+                      f"{us / (dyn[plant] * 1e6):9.2f} {first[ctrl, plant, engine]:13.2f}")
+    print(f"batch throughput, one compiled call ({args.batch_seconds:g} s per run), "
+          f"simulated s per wall s per core:")
+    tput = {}
+    for ctrl in ctrls:
+        batch_run(ctrl, "paper", 1, 0.01)   # compile the batch loop of this structure
+    for _ in range(args.repeat):
+        for ctrl in ctrls:
+            for b in sizes:
+                tput.setdefault((ctrl, b), []).append(batch_run(ctrl, "paper", b, args.batch_seconds))
+    print(f"{'controller':10s} " + " ".join(f"{'B=' + str(b):>9s}" for b in sizes))
+    for ctrl in ctrls:
+        print(f"{ctrl:10s} " + " ".join(f"{statistics.median(tput[ctrl, b]):9.1f}" for b in sizes))
 
 
 if __name__ == "__main__":

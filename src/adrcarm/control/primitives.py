@@ -62,22 +62,29 @@ def fhan(x1, x2, r, h0):
 
     ``x1`` position error (TD state minus the signal, ``x1 - v``), ``x2`` velocity, ``r`` speed
     factor (the largest acceleration, > 0), ``h0`` filter factor (> 0). Returns the acceleration
-    ``fh`` of Eq. 18, ``|fh| <= r``. Written exactly as Eq. 17::
+    ``fh`` of Eq. 18, ``|fh| <= r``. Eq. 17::
 
         d = r h0^2,  a0 = h0 x2,  y = x1 + a0,  a1 = sqrt(d (d + 8 |y|))
         a2 = a0 + sign(y) (a1 - d) / 2
         a = (a0 + y) fsg(y, d) + a2 (1 - fsg(y, d))
         fhan = -r (a / d) fsg(a, d) - r sign(a) (1 - fsg(a, d))
+
+    ``fsg`` is 1 inside ``|x| < d``, 0 outside and 1/2 on the border, where both branches agree
+    (``a`` and ``fhan`` are continuous there); so each line is evaluated as its branch:
+    ``a = a0 + y`` for ``|y| <= d`` else ``a2``; ``fhan = -r a / d`` for ``|a| <= d`` else
+    ``-r sign(a)``.
     """
     d = r * h0 * h0
     a0 = h0 * x2
     y = x1 + a0
-    a1 = math.sqrt(d * (d + 8.0 * abs(y)))
-    a2 = a0 + _sign(y) * (a1 - d) / 2.0
-    fy = fsg(y, d)
-    a = (a0 + y) * fy + a2 * (1.0 - fy)
-    fa = fsg(a, d)
-    return -r * (a / d) * fa - r * _sign(a) * (1.0 - fa)
+    if abs(y) <= d:
+        a = a0 + y
+    else:
+        a1 = math.sqrt(d * (d + 8.0 * abs(y)))
+        a = a0 + math.copysign(0.5 * (a1 - d), y)
+    if abs(a) <= d:
+        return -r * a / d
+    return -r * math.copysign(1.0, a)
 
 
 @njit
