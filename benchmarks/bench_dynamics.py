@@ -11,7 +11,8 @@ medians over the repetitions:
 2. one plant tick (200 us) of the paper's elastic plant and of the rigid plant, per integration
    scheme: ``kernels.step`` from inside a compiled loop, and ``Plant.step`` from Python; the
    tick's cost in compiled dynamics calls.
-3. compile time of the first call of each kernel (no disk cache: every process pays it once).
+3. the first call of each kernel in this process: its compile time, or (a second run of this
+   script with unchanged sources) the load from adrcarm's package-hash disk cache.
 
 ``--convergence`` instead prints the convergence table of docs/plant.md: each integration scheme
 at several substep counts against a fine-step reference (the ABA scheme at 1 us steps) on a
@@ -168,7 +169,7 @@ def main(reps: int) -> None:
         r = us(res_t[(label, 'multirate')][0]) / us(res_t[(label, 'aba')][0])
         print(f"  {label}: multirate / aba tick cost = {r:.2f}")
 
-    print("\ncompile time of the first call [s] (no disk cache)")
+    print("\nfirst call in this process [s] (compile, or load from the package-hash disk cache)")
     for k, s in compile_s.items():
         print(f"  {k:36s} {s:6.2f}")
 
