@@ -1,7 +1,8 @@
 """Closed-loop simulation cost: both engines, every controller, both plant presets (one run).
 
 For each controller of the paper's experiments on the ``paper`` and ``rigid`` plant presets and
-for both engines, prints: the real-time factor (simulated s per wall s, one core), us per tick,
+for both engines, prints: the real-time factor (simulated s per wall s, one core; and per CPU s
+of this process, which a busy shared machine does not inflate), us per tick,
 the tick's cost against the compiled dynamics it needs (``kernels.step``, the plant's whole
 integration of a tick, replayed alone in a compiled loop on the run's own commands), and the
 compile (first call) time in this process; then the batch throughput (simulated s per wall s per
@@ -44,7 +45,7 @@ def _replay_steps(step, model, state, i_cmd, load, noise, dt):
 
 
 def dynamics_cost(plant_kind, res, N):
-    """Wall time per tick of the plant's compiled step alone, on the run's own commands."""
+    """CPU time per tick of the plant's compiled step alone, on the run's own commands."""
     p, _, ref = build("adrc", plant_kind)
     p.reset(ref.q[0])
     K = plant_kernels(p)
@@ -54,26 +55,28 @@ def dynamics_cost(plant_kind, res, N):
     noise = np.ascontiguousarray(noise)
     _replay_steps(K.step, p.model, p.state, i_cmd[:2], load[:2], noise[:2], DT)  # compile
     p.reset(ref.q[0])
-    t = time.perf_counter()
+    t = time.process_time()
     _replay_steps(K.step, p.model, p.state, i_cmd, load, noise, DT)
-    return (time.perf_counter() - t) / len(i_cmd)
+    return (time.process_time() - t) / len(i_cmd)
 
 
 def one_run(controller, plant, engine, seconds):
+    """``(wall, cpu, result)`` of one run (cpu: this process's CPU time, which a busy shared
+    machine does not inflate)."""
     p, c, ref = build(controller, plant)
-    t = time.perf_counter()
+    t, tc = time.perf_counter(), time.process_time()
     res = simulate(p, c, ref, duration=seconds, options=SimOptions(), engine=engine)
-    return time.perf_counter() - t, res
+    return time.perf_counter() - t, time.process_time() - tc, res
 
 
 def batch_run(controller, plant, size, seconds):
     runs = [build(controller, plant, seed=s) for s in range(size)]
-    t = time.perf_counter()
+    t, tc = time.perf_counter(), time.process_time()
     out = simulate_batch([r[0] for r in runs], [r[1] for r in runs], [r[2] for r in runs],
                          duration=seconds)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - tc
     assert all(not isinstance(r, Exception) for r in out)
-    return size * seconds / wall
+    return size * seconds / wall, size * seconds / cpu
 
 
 def main(argv=None):
@@ -88,34 +91,38 @@ def main(argv=None):
     ctrls = args.controllers.split(",")
     sizes = [int(s) for s in args.batch_sizes.split(",")]
     secs = {"compiled": args.seconds, "python": args.python_seconds}
-    first, times, results = {}, {}, {}
+    first, times, cpus, results = {}, {}, {}, {}
     # first calls (compile; the order matters: the first one also compiles the plant kernels)
     for plant in PLANTS:
         for ctrl in ctrls:
             for engine in ("compiled", "python"):
-                wall, res = one_run(ctrl, plant, engine, 0.01)
+                wall, _, res = one_run(ctrl, plant, engine, 0.01)
                 first[ctrl, plant, engine] = wall
     for _ in range(args.repeat):          # interleaved rounds
         for plant in PLANTS:
             for ctrl in ctrls:
                 for engine in ("compiled", "python"):
-                    wall, res = one_run(ctrl, plant, engine, secs[engine])
+                    wall, cpu, res = one_run(ctrl, plant, engine, secs[engine])
                     times.setdefault((ctrl, plant, engine), []).append(wall)
+                    cpus.setdefault((ctrl, plant, engine), []).append(cpu)
                     results[ctrl, plant, engine] = res
     dyn = {plant: dynamics_cost(plant, results[ctrls[0], plant, "compiled"],
                                 int(args.seconds / DT)) for plant in PLANTS}
-    print(f"compiled dynamics (kernels.step alone, one tick): "
+    print(f"compiled dynamics (kernels.step alone, CPU per tick; tick/dyn below is CPU/CPU): "
           + ", ".join(f"{p} {dyn[p] * 1e6:.2f} us" for p in PLANTS))
-    print(f"{'controller':10s} {'plant':6s} {'engine':9s} {'RTF':>8s} {'us/tick':>9s} "
+    print(f"{'controller':10s} {'plant':6s} {'engine':9s} {'RTF':>8s} {'RTF cpu':>8s} {'us/tick':>9s} "
           f"{'tick/dyn':>9s} {'first call s':>13s}")
     for plant in PLANTS:
         for ctrl in ctrls:
             for engine in ("compiled", "python"):
                 wall = statistics.median(times[ctrl, plant, engine])
+                cpu = statistics.median(cpus[ctrl, plant, engine])
                 ticks = secs[engine] / DT + 1
                 us = wall / ticks * 1e6
-                print(f"{ctrl:10s} {plant:6s} {engine:9s} {secs[engine] / wall:8.1f} {us:9.2f} "
-                      f"{us / (dyn[plant] * 1e6):9.2f} {first[ctrl, plant, engine]:13.2f}")
+                us_cpu = cpu / ticks * 1e6
+                print(f"{ctrl:10s} {plant:6s} {engine:9s} {secs[engine] / wall:8.1f} "
+                      f"{secs[engine] / cpu:8.1f} {us:9.2f} "
+                      f"{us_cpu / (dyn[plant] * 1e6):9.2f} {first[ctrl, plant, engine]:13.2f}")
     print(f"batch throughput, one compiled call ({args.batch_seconds:g} s per run), "
           f"simulated s per wall s per core:")
     tput = {}
@@ -125,9 +132,14 @@ def main(argv=None):
         for ctrl in ctrls:
             for b in sizes:
                 tput.setdefault((ctrl, b), []).append(batch_run(ctrl, "paper", b, args.batch_seconds))
-    print(f"{'controller':10s} " + " ".join(f"{'B=' + str(b):>9s}" for b in sizes))
+    print(f"{'controller':10s} " + " ".join(f"{'B=' + str(b):>9s} {'(cpu)':>7s}" for b in sizes))
     for ctrl in ctrls:
-        print(f"{ctrl:10s} " + " ".join(f"{statistics.median(tput[ctrl, b]):9.1f}" for b in sizes))
+        cells = []
+        for b in sizes:
+            w = statistics.median(x[0] for x in tput[ctrl, b])
+            c = statistics.median(x[1] for x in tput[ctrl, b])
+            cells.append(f"{w:9.1f} {c:7.1f}")
+        print(f"{ctrl:10s} " + " ".join(cells))
 
 
 if __name__ == "__main__":
