@@ -19,7 +19,8 @@ Kernels of the protocol (``docs/architecture.md``)::
 The equations, each written once (joint side; ``theta`` is the motor angle divided by eta)::
 
     motor_torque        tau_m = eta K_m i                        (Eq. 5, carried through the gear, Eq. 3)
-    stribeck_friction   F(v) = [Fc + (Fs - Fc) exp(-(v/vs)^2)] tanh(v/v_eps) + Fv v   (F of Eq. 4, tau_mf of Eq. 1)
+    stribeck            F(v) = [Fc + (Fs - Fc) exp(-(v/vs)^2)] tanh(v/v_eps) + Fv v   (F of Eq. 4, tau_mf of
+                        Eq. 1; in robot/_friction.py, applied by joint_friction / motor_friction)
     gear_spring         tau_s = K (theta - q) + D (theta' - q')  (the joint torque tau of Eq. 3-4 through
                                                                   a compliant gear; an assumption)
     current_loop        i <- i_c + (i - i_c) exp(-omega_c h)     (exact step of a first-order loop;
@@ -37,6 +38,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
 from .._jit import njit
 
 from ..robot import rbd

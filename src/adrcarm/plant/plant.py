@@ -30,14 +30,15 @@ Integration: fixed steps of a linearly implicit (semi-implicit) Euler scheme. Fr
 gear spring-damper enter implicitly through their derivatives, so Stribeck friction with a narrow
 smoothing band and stiff harmonic-drive gears stay stable at any step; positions are
 then advanced with the new velocities (symplectic Euler), which keeps the energy of a frictionless,
-unforced arm bounded.
+unforced arm bounded. The link row is solved by one ABA per substep (``integrator="aba"``, the
+default) or with the mass matrix once per tick and the bias twice (``"multirate"``); docs/plant.md
+compares their accuracy and cost.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Callable
-
 
 import numpy as np
 import pinocchio as pin
