@@ -158,3 +158,19 @@ def test_readme_set_up_names_every_dependency():
     for dep in tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"]:
         name = dep.split(">")[0].split("=")[0].split("<")[0].strip()
         assert names.get(name, name).lower() in setup.lower(), name
+
+
+def test_a_plausibility_warning_is_one_line_each(tmp_path, capsys):
+    from pathlib import Path
+
+    import adrcarm
+
+    src = (Path(adrcarm.__file__).parent / "data" / "jr605.toml").read_text()
+    bad = src.replace("eta = [81.0, 100.0", "eta = [2000.0, 100.0", 1)
+    assert bad != src
+    f = tmp_path / "geared.toml"
+    f.write_text(bad)
+    assert main(["robot", str(f)]) == 0
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines and all(line.startswith("adrcarm: warning: ") for line in lines), lines
+    assert any("drives.eta[0] = 2000.0" in line for line in lines)

@@ -107,3 +107,16 @@ def test_delays_in_the_velocity_loop_are_named(robot, adrc):
     assert found and "velocity loop with ESO2 through the current loop (6283 rad/s) and 4 " \
         "tick(s) of delay" in found[0][1]
     assert not loop_findings(adrc, robot, dict(pc, delay_ticks=0, command_delay_ticks=0), 0)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_the_simulators_divergence_message_names_the_cause(robot, adrc, engine):
+    # the same run as test_unstable_eso2_is_named: simulate() itself appends likely_cause
+    cfg = dataclasses.replace(adrc, beta03=np.full(6, 2.0e4))
+    ref = JointReference.hold(robot.q_home, 0.4, TICK)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        with pytest.raises(SimulationDiverged) as info:
+            simulate(Plant(robot, PlantConfig()), CascadeADRC(cfg, robot, ref), ref, engine=engine)
+    msg = str(info.value)
+    assert "likely cause: ESO2 is beyond its Euler limit" in msg and "h2 beta03 = 4" in msg, msg

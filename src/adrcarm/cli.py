@@ -21,15 +21,17 @@ errors get the same one-line treatment as the built-in commands'.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import math
 import os
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
 from ._process import Interrupted, signals_interrupt
-from .errors import AdrcarmError, ConfigError
+from .errors import AdrcarmError, ConfigError, PlausibilityWarning
 
 #: Subcommands that live in their own module ``adrcarm.cli_<name>``; register one by its name here.
 MODULES: tuple[str, ...] = ("config", "analysis")
@@ -261,9 +263,17 @@ def _error_line(exc: BaseException) -> str:
     return str(exc)
 
 
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning of adrcarm's own (e.g. PlausibilityWarning) as one line on stderr."""
+    if issubclass(category, PlausibilityWarning):
+        print(f"adrcarm: warning: {one_line(str(message))}", file=sys.stderr if file is None else file)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
 def main(argv=None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    with signals_interrupt():
+    with signals_interrupt(), _one_line_warnings():
         try:
             parser = build_parser()
             try:
@@ -284,6 +294,20 @@ def main(argv=None) -> int:
             where = f"{_show(exc.filename)}: " if exc.filename else ""
             print(f"adrcarm: error: {where}{one_line(exc.strerror or exc)}", file=sys.stderr)
             return 2
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    global _show_warning
+    _show_warning = warnings.showwarning
+    warnings.showwarning = _warning_line
+    try:
+        yield
+    finally:
+        warnings.showwarning = _show_warning
+
+
+_show_warning = warnings.showwarning
 
 
 def _describe(robot) -> str:

@@ -136,9 +136,6 @@ def test_worker_reports_a_segfault_and_continues(tmp_path):
     assert results[2]["outcome"] == "refused"
 
 
-@pytest.mark.xfail(reason="needs check_config_kind(config, kind) at the top of CascadeADRC, "
-                          "CascadePI and SecondOrderADRC __init__ (control/adrc.py, control/pi.py)",
-                   strict=False)
 def test_controller_constructors_refuse_the_wrong_config(tmp_path):
     cases = hooked_cases()
     results = run_cases(cases, tmp_path)

@@ -42,7 +42,7 @@ import numpy as np
 from .._jit import njit
 from ._ops import limit, limit_filter, low_pass_gain
 from .base import ControllerBase, position_inputs, record_types, reset_feedback, sample_feedback
-from .config import ADRC2Config, ADRCConfig, vff_mode
+from .config import ADRC2Config, ADRCConfig, check_config_kind, vff_mode
 from .eso import (bandwidth_gains, discrete_eso_correct, discrete_eso_gains, discrete_eso_predict,
                   eso_error, euler_eso_predict)
 from .primitives import fal
@@ -241,6 +241,7 @@ class CascadeADRC(ControllerBase):
     """
 
     def __init__(self, config: ADRCConfig, robot, reference, tick: float | None = None, u_ff=None):
+        check_config_kind(config, "adrc")
         tick = config.tick if tick is None else tick
         common = self._common(config, robot, reference, tick, u_ff, config.h2)
         n = self.n
@@ -352,6 +353,7 @@ class SecondOrderADRC(ControllerBase):
     """
 
     def __init__(self, config: ADRC2Config, robot, reference, tick: float | None = None, u_ff=None):
+        check_config_kind(config, "adrc2")
         tick = config.tick if tick is None else tick
         common = self._common(config, robot, reference, tick, u_ff, config.h, with_velocity=False)
         c = config

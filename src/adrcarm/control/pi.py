@@ -38,7 +38,7 @@ import numpy as np
 from .._jit import njit
 from ._ops import limit, limit_filter, low_pass_gain
 from .base import ControllerBase, position_inputs, record_types, reset_feedback, sample_feedback
-from .config import PIConfig, vff_mode
+from .config import PIConfig, check_config_kind, vff_mode
 from .primitives import fal
 
 __all__ = ["CascadePI"]
@@ -173,6 +173,7 @@ class CascadePI(ControllerBase):
     """
 
     def __init__(self, config: PIConfig, robot, reference, tick: float | None = None, u_ff=None):
+        check_config_kind(config, "pi")
         tick = config.tick if tick is None else tick
         common = self._common(config, robot, reference, tick, u_ff, config.h2)
         c = config

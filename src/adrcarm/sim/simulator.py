@@ -35,6 +35,7 @@ import numpy as np
 from numba import typed
 
 from ..errors import ConfigError, SimulationDiverged
+from ..traj.trajectory import check_duration
 from . import engine as _engine
 from ._check import LOST, NONFINITE, OK, TOO_FAST
 from .controller import Controller
@@ -94,6 +95,7 @@ class _Run:
         if duration is not None and not (np.isfinite(duration) and duration >= 0):
             raise ConfigError("simulator", "duration", duration, "a time >= 0 s")
         self.T = duration if duration is not None else float(reference.t[-1])
+        check_duration(self.T, dt)                       # before anything is allocated per tick
         N = self.N = int(round(self.T / dt)) + 1
         self.plant, self.controller, self.reference = plant, controller, reference
         self.task_list = controller.tasks()
@@ -120,8 +122,27 @@ class _Run:
         controller.reset(self.y.copy())
         self.out_sig = np.zeros((self.n_rec, len(self.signals), n))
 
-    def diverged(self, status, joint, tick):
-        """The :class:`SimulationDiverged` of a check's status, with the state that caused it."""
+    def diverged(self, status, joint, tick, r=0, probes=None):
+        """The :class:`SimulationDiverged` of a check's status, with the state that caused it and
+        the likely cause (:func:`adrcarm.diagnosis.likely_cause`) from the ``r`` ticks recorded."""
+        exc = self._diverged(status, joint, tick)
+        signals = {name: self.out_sig[:r, a, :] for a, name in enumerate(self.signals)}
+        for name, arr in (probes or {}).items():
+            signals[f"ctrl.{name}"] = arr[:r]
+        try:
+            from ..diagnosis import likely_cause
+
+            ctrl = self.controller
+            cause = likely_cause(getattr(ctrl, "config", None), getattr(self.plant, "robot", None),
+                                 self.plant.resolved_config(), joint, signals,
+                                 nominal=getattr(ctrl, "robot", None), dt=self.dt * self.rec)
+        except Exception as err:  # the diagnosis must never hide the divergence itself
+            cause = f"(no diagnosis: {type(err).__name__}: {err})"
+        if cause:
+            exc = SimulationDiverged(exc.joint, exc.time, f"{exc.reason}; {cause}")
+        return exc
+
+    def _diverged(self, status, joint, tick):
         t = tick * self.dt
         sig = np.zeros((len(self.signals), self.n))
         kl = min(tick, self.N - 1)
@@ -222,7 +243,7 @@ def _python_loop(run: _Run, progress, config) -> SimResult:
         status, joint = K.check(model, state, run.q_ref[kr], run.speed_limit,
                                 run.opt.max_position_error)
         if status != OK:
-            raise run.diverged(status, joint, k + 1)
+            raise run.diverged(status, joint, k + 1, r, probe_store)
         if progress is not None and k % every == 0:
             progress(k / N)
     if progress is not None:
@@ -257,11 +278,11 @@ def _compiled_loop(run: _Run, progress, config) -> SimResult:
         float(run.opt.max_position_error), float(run.dt), run.N, run.rec, run.out_sig, out_probe,
         run.y, run.i_cmd)
     wall = _time.perf_counter() - t_wall
+    probes = {name: out_probe[:, a, :] for a, name in enumerate(cc.probe_names)}
     if status != OK:
-        raise run.diverged(status, joint, tick)
+        raise run.diverged(status, joint, tick, r, probes)
     if progress is not None:
         progress(1.0)
-    probes = {name: out_probe[:, a, :] for a, name in enumerate(cc.probe_names)}
     return run.result(run.out_sig, probes, r, wall, "compiled", config)
 
 
@@ -307,10 +328,10 @@ def simulate_batch(plants, controllers, references, *, duration: float | None = 
     configs = configs or [None] * len(runs)
     for b, (run, cc) in enumerate(zip(runs, ccs)):
         status, joint, tick, r = (int(v) for v in result[b])
-        if status != OK:
-            out.append(run.diverged(status, joint, tick))
-            continue
         probes = {name: out_probes[b][:, a, :] for a, name in enumerate(cc.probe_names)}
+        if status != OK:
+            out.append(run.diverged(status, joint, tick, r, probes))
+            continue
         res = run.result(run.out_sig, probes, r, wall, "compiled-batch", configs[b])
         out.append(res)
     return out
