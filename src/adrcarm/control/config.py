@@ -27,6 +27,7 @@ slope ``beta delta^(alpha-1)`` is largest):
 from __future__ import annotations
 
 import dataclasses
+import difflib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -266,7 +267,8 @@ def _convert(file, kind, key, value, spec, n, tick):
     return arr
 
 
-def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_TICK, n: int = 6):
+def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_TICK, n: int = 6, *,
+                           table: dict | None = None):
     """Load and validate a controller configuration.
 
     Parameters
@@ -280,6 +282,9 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     n : int
         Number of joints (length of every per-joint list). With ``n < 6`` the per-joint defaults
         of joints 1..n are used.
+    table : dict, optional
+        Overrides of the ``[kind]`` table given directly (a scenario file's controller table);
+        ``path`` then only names the file in messages, and keys are reported as ``<path>.<key>``.
 
     Returns
     -------
@@ -304,7 +309,16 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         raise ConfigError(dpath, kind, sorted(missing), "every key in the defaults file")
     file = dpath
     user = {}
-    if path is not None:
+    if table is not None:
+        file = path if path is not None else "<table>"
+        user = table
+        known = specs
+        for key in table:
+            if key not in known:
+                close = difflib.get_close_matches(key, list(known), n=1)
+                hint = f"did you mean {close[0]}? " if close else ""
+                raise ConfigError(file, f"{kind}.{key}", table[key], f"a known key; {hint}known: {', '.join(known)}")
+    elif path is not None:
         file = Path(path)
         data = read_toml(file)
         for top in data:

@@ -270,6 +270,7 @@ class Robot:
         J_m_scale=1.0,
         payload_mass: float | None = None,
         payload_com: Sequence[float] | None = None,
+        gear_stiffness_scale=1.0,
     ) -> "Robot":
         """A copy with changed dynamic parameters (e.g. the controller's nominal model).
 
@@ -287,6 +288,8 @@ class Robot:
             New payload mass [kg] (default: unchanged).
         payload_com : (3,) array, optional
             New payload COM [m] in the flange frame (default: unchanged).
+        gear_stiffness_scale : float or (n,) array
+            Factor on the gear stiffnesses (a rigid gear, ``inf``, stays rigid).
 
         Returns
         -------
@@ -298,8 +301,9 @@ class Robot:
         isc = np.broadcast_to(np.asarray(inertia_scale, dtype=float), (n,))
         fs = np.broadcast_to(np.asarray(friction_scale, dtype=float), (n,))
         js = np.broadcast_to(np.asarray(J_m_scale, dtype=float), (n,))
-        if np.any(ms < 0) or np.any(isc < 0) or np.any(fs < 0) or np.any(js < 0):
-            raise ValueError("with_changes: scales must be >= 0")
+        ks = np.broadcast_to(np.asarray(gear_stiffness_scale, dtype=float), (n,))
+        if np.any(ms < 0) or np.any(isc < 0) or np.any(fs < 0) or np.any(js < 0) or np.any(ks <= 0):
+            raise ValueError("with_changes: scales must be >= 0 (gear_stiffness_scale > 0)")
         link_model = pin.Model(self._link_model)
         for k in range(n):
             jid = k + 1
@@ -319,6 +323,8 @@ class Robot:
             payload = replace(payload, com=frozen_array(np.asarray(payload_com, dtype=float)
                                                         .reshape(3)))
         drives = self.drives.replace(J_m=self.drives.J_m * js)
+        if np.any(ks != 1.0):
+            drives = drives.replace(gear_stiffness=self.drives.gear_stiffness * ks)
         return Robot(
             name=self.name, source=self.source, link_model=link_model, payload=payload,
             flange_joint=self._flange_joint, flange_placement=self._flange_placement,

@@ -1,0 +1,22 @@
+"""Scenario files: one TOML names everything a run needs (docs/scenarios.md).
+
+``load_scenario_dict(name_or_path) -> (dict, source)`` reads a shipped scenario or a file;
+``resolve(d, source) -> Scenario`` validates it and fills in every default;
+``set_dotted(d, "plant.payload.mass", 5.0)`` edits a copy by dotted key;
+``Scenario.runs() -> [RunSpec]`` one per controller, ``RunSpec.key()`` the sha256 of the resolved run;
+``execute_run(spec) -> RunOutcome`` simulates one run in this process, with typed ``Metrics``.
+"""
+
+from .model import (TICK, ControllerSpec, LoadSpec, NominalSpec, PlantSpec, RobotRef, RunSpec, Scenario,
+                    resolve)
+from .robots import builtin as builtin_robot
+from .robots import robot as cached_robot
+from .run import FeedforwardKey, Metrics, RunOutcome, execute_run
+from .schema import (CONTROLLER_KINDS, PATH_KINDS, PLANT_PRESETS, get_dotted, load_scenario_dict,
+                     set_dotted, shipped_scenarios)
+from .toml import dumps_scenario, load_scenario
+
+__all__ = ["CONTROLLER_KINDS", "ControllerSpec", "FeedforwardKey", "LoadSpec", "Metrics", "NominalSpec",
+           "PATH_KINDS", "PLANT_PRESETS", "PlantSpec", "RobotRef", "RunOutcome", "RunSpec", "Scenario", "TICK",
+           "builtin_robot", "cached_robot", "dumps_scenario", "execute_run", "get_dotted", "load_scenario",
+           "load_scenario_dict", "resolve", "set_dotted", "shipped_scenarios"]

@@ -1,0 +1,346 @@
+"""Build and simulate one :class:`~adrcarm.scenario.model.RunSpec`, and measure it.
+
+:func:`execute_run` builds the reference (through the robot's IK), the true arm and its plant
+(docs/plant.md), the controller on its nominal model, simulates, and returns a
+:class:`RunOutcome` with typed :class:`Metrics`. A diverged simulation does not raise: it is an
+outcome with ``status = "diverged"`` and the simulator's diagnosis. Everything a process builds
+more than once (robots, references, nominal models, feedforward tables) is cached per process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from .. import metrics as M
+from ..errors import SimulationDiverged
+from .model import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
+
+_NAN = float("nan")
+
+
+# ---------------------------------------------------------------------- typed results
+@dataclass(frozen=True)
+class Metrics:
+    """What one run is judged by (as the paper measures: encoders through forward kinematics).
+
+    Errors in mm are of the tool point; ``link_*`` use the true link angles (gear deflection
+    included), ``contour_*`` the distance to the path itself; joint errors are per joint [rad].
+    ``repeatability`` (Eq. 40, ISO 9283) only for a path that stops at its start several times.
+    """
+
+    joint_max_error_rad: tuple[float, ...]
+    joint_rms_error_rad: tuple[float, ...]
+    cartesian_max_error_mm: float
+    cartesian_rms_error_mm: float
+    contour_max_error_mm: float
+    contour_rms_error_mm: float
+    link_cartesian_max_error_mm: float
+    link_cartesian_rms_error_mm: float
+    startup_max_error_mm: float
+    settling_time_10um_s: float | None
+    peak_current_A: tuple[float, ...]
+    real_time_factor: float | None = None
+    stop_points_mm: tuple[tuple[float, float, float], ...] | None = None
+    repeatability: M.Repeatability | None = None
+
+    @classmethod
+    def failed(cls, n: int) -> "Metrics":
+        """The metrics of a run that did not finish: every number NaN."""
+        nan = tuple([_NAN] * n)
+        return cls(nan, nan, *([_NAN] * 7), None, nan)
+
+    def to_row(self) -> dict[str, float]:
+        """Flat columns (``joint_max_error_rad_1`` ... per joint; repeatability as ``rep_*``)."""
+        row: dict[str, float] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("stop_points_mm", "repeatability"):
+                continue
+            if isinstance(v, tuple):
+                for j, x in enumerate(v):
+                    row[f"{f.name}_{j + 1}"] = float(x)
+            else:
+                row[f.name] = _NAN if v is None else float(v)
+        if self.repeatability is not None:
+            row["rep_t_mean_mm"] = float(self.repeatability.t_mean)
+            row["rep_delta_eq40_mm"] = float(self.repeatability.delta)
+            row["rep_rp_iso9283_mm"] = float(self.repeatability.rp_iso)
+        return row
+
+    def to_json(self) -> dict:
+        """The JSON form of ``summary.json``'s runs (lists, None for not-a-number)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name == "repeatability":
+                if v is not None:
+                    out[f.name] = {g.name: _listed(getattr(v, g.name)) for g in dataclasses.fields(v)}
+                continue
+            if f.name == "stop_points_mm" and v is None:
+                continue
+            out[f.name] = _listed(v)
+        return out
+
+
+def _listed(v):
+    if isinstance(v, (tuple, list, np.ndarray)):
+        return [_listed(x) for x in v]
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+@dataclass
+class RunOutcome:
+    """One finished run: its key, controller, status, metrics, wall time, and the series if kept."""
+
+    key: str
+    controller: str
+    status: str                      # "ok" | "diverged"
+    diagnosis: str | None
+    metrics: Metrics
+    wall_time_s: float
+    spec: RunSpec | None = None
+    result: object | None = None     # SimResult when keep_series=True
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+# ---------------------------------------------------------------------- building blocks
+def _path_json(spec) -> str:
+    return json.dumps(spec.path_dict(), sort_keys=True)
+
+
+@lru_cache(maxsize=16)
+def reference(robot_ref: RobotRef, path_json: str):
+    """``(cartesian trajectory or None, joint reference, path for the contour error or None)``."""
+    from .. import traj as T
+
+    robot = robot_ref.load()
+    p = json.loads(path_json)
+    kind = p["kind"]
+    if kind == "joint":
+        ref = T.joint_waypoints(p["waypoints"], p["durations"], dt=TICK, kind=p["profile"],
+                                ramp_fraction=p["ramp_fraction"], hold_before=p["hold_before"],
+                                hold_after=p["hold_after"], robot=robot)
+        return None, ref, None
+    prof = {"ramp_time": p["ramp_time"], "shape": p["shape"]}
+    if kind == "circle":
+        A, B, C = (np.array(x) for x in p["points"])
+        cart = T.circle_trajectory(A, B, C, p["w"], cycles=p["cycles"], dwell=p["dwell"], dt=TICK,
+                                   hold_before=p["hold_before"], hold_after=p["hold_after"], **prof)
+        path = T.Circle.through(A, B, C)
+    elif kind in ("line", "arc"):
+        path = T.Line(p["start"], p["end"]) if kind == "line" else T.Arc.through(p["start"], p["via"], p["end"])
+        cart = T.path_trajectory(path, p["speed"], dt=TICK, hold_before=p["hold_before"],
+                                 hold_after=p["hold_after"], **prof)
+    else:  # sequence: rest-to-rest moves, one per segment, dwelling at each corner
+        pieces, start, paths = [], np.array(p["start"]), []
+        for i, seg in enumerate(p["segments"]):
+            piece = T.Line(start, seg["end"]) if seg["kind"] == "line" else T.Arc.through(start, seg["via"], seg["end"])
+            last = i == len(p["segments"]) - 1
+            pieces.append(T.path_trajectory(piece, p["speed"], dt=TICK,
+                                            hold_before=p["hold_before"] if i == 0 else 0.0,
+                                            hold_after=p["hold_after"] if last else p["dwell"], **prof))
+            paths.append(piece)
+            start = np.array(seg["end"])
+        cart = T.concatenate(pieces)
+        path = T.PathSequence(paths)
+    seed = np.array(p["ik_seed"]) if "ik_seed" in p else None
+    ref = T.joint_reference(robot, cart, seed)
+    return cart, ref, path
+
+
+def true_robot(spec: RunSpec):
+    """The plant's arm: the robot file's, with the plant's payload, friction and gear changes."""
+    return _true_robot(spec.robot, spec.plant)
+
+
+@lru_cache(maxsize=32)
+def _true_robot(robot_ref: RobotRef, plant: PlantSpec):
+    robot = robot_ref.load()
+    changes = {}
+    if plant.payload_mass != float(robot.payload.mass):
+        changes["payload_mass"] = plant.payload_mass
+    if tuple(plant.payload_com) != tuple(float(x) for x in robot.payload.com):
+        changes["payload_com"] = plant.payload_com
+    if plant.friction_scale != 1.0:
+        changes["friction_scale"] = plant.friction_scale
+    if plant.gear_stiffness_scale != 1.0:
+        changes["gear_stiffness_scale"] = plant.gear_stiffness_scale
+    return robot.with_changes(**changes) if changes else robot
+
+
+@lru_cache(maxsize=32)
+def nominal_robot(robot_ref: RobotRef, nominal: NominalSpec):
+    """The controller's model: the robot file's arm with the scenario's identification error."""
+    robot = robot_ref.load()
+    changes = {k: v for k, v in (("mass_scale", nominal.mass_scale), ("inertia_scale", nominal.inertia_scale),
+                                 ("friction_scale", nominal.friction_scale), ("J_m_scale", nominal.J_m_scale))}
+    pay = nominal.payload_mass if nominal.payload_mass != float(robot.payload.mass) else None
+    if all(v == 1.0 for v in changes.values()) and pay is None:
+        return robot  # an exact model
+    return robot.with_changes(**changes, payload_mass=pay)
+
+
+@dataclass(frozen=True)
+class FeedforwardKey:
+    """What a feedforward table depends on: the nominal model, the path and the mode."""
+
+    robot: RobotRef
+    nominal: NominalSpec
+    path_json: str
+    mode: str
+
+
+@lru_cache(maxsize=32)
+def feedforward_table(key: FeedforwardKey) -> np.ndarray:
+    """The u_ff table (Eq. 10-11) of a nominal model along a reference, shared by the runs of a
+    process that use the same model and path (the paper's precomputed "background program")."""
+    from ..control import feedforward_current
+
+    _, ref, _ = reference(key.robot, key.path_json)
+    table = feedforward_current(nominal_robot(key.robot, key.nominal), ref, key.mode)
+    table.flags.writeable = False
+    return table
+
+
+def plant_config(plant: PlantSpec, n: int, seed: int):
+    """The :class:`~adrcarm.plant.PlantConfig` of a resolved plant table."""
+    from ..plant import PlantConfig, SensorConfig
+
+    counts = None if plant.encoder_bits is None else tuple([float(2 ** plant.encoder_bits)] * n)
+    return PlantConfig(elastic=plant.elastic, current_loop=plant.current_loop, friction=plant.friction,
+                       sensors=SensorConfig(quantize=plant.quantize, encoder_counts=counts,
+                                            noise_std_motor=plant.encoder_noise,
+                                            delay_ticks=plant.sensor_delay_ticks, seed=seed),
+                       command_delay_ticks=plant.command_delay_ticks, current_noise_std=plant.current_noise)
+
+
+def load_function(plant: PlantSpec, n: int):
+    """The plant's load torque ``tau_load(t)`` (None when there is none)."""
+    from ..plant import loads
+
+    fns = []
+    for ld in plant.loads:
+        if ld.kind == "pulse":
+            fns.append(loads.pulse(ld.t0, ld.width, np.array(ld.torque, dtype=float), n=n))
+        elif ld.kind == "step":
+            fns.append(loads.step(ld.t0, np.array(ld.torque, dtype=float), n=n))
+        else:
+            fns.append(loads.sine(np.array(ld.amplitude, dtype=float), ld.frequency, n=n, t0=ld.t0))
+    if not fns:
+        return None
+    return fns[0] if len(fns) == 1 else loads.combine(*fns)
+
+
+def make_controller(spec: RunSpec, nominal, ref):
+    """The run's controller on the nominal model, gains from the defaults and its table."""
+    from ..control import CascadeADRC, CascadePI, SecondOrderADRC, load_controller_config
+
+    c = spec.controller
+    cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI,
+           "pi+ff": CascadePI}[c.kind]
+    cfg = load_controller_config(spec.source, c.table, tick=spec.tick, n=nominal.n, table=c.gains_dict())
+    if c.kind == "pi+ff":
+        cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
+    elif c.kind == "adrc-leso":
+        cfg = dataclasses.replace(cfg, eso="linear_exact")
+    u_ff = None
+    if cfg.feedforward != "off":
+        u_ff = feedforward_table(FeedforwardKey(spec.robot, spec.nominal, _path_json(spec), cfg.feedforward))
+    return cls(cfg, nominal, ref, u_ff=u_ff)
+
+
+def _config_dict(ctrl) -> dict:
+    cfg = getattr(ctrl, "config", None)
+    if cfg is None or not dataclasses.is_dataclass(cfg):
+        return {}
+    out = {f.name: (getattr(cfg, f.name).tolist() if isinstance(getattr(cfg, f.name), np.ndarray)
+                    else getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
+    out["kind"] = type(ctrl).__name__
+    return out
+
+
+# ---------------------------------------------------------------------- one run
+def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key: str | None = None) -> RunOutcome:
+    """Simulate ``spec`` in this process and measure it. A diverged run is an outcome, not an error."""
+    from ..plant import Plant
+    from ..sim import SimOptions, simulate
+
+    t_wall = time.perf_counter()
+    key = key or spec.key()
+    cart, ref, path = reference(spec.robot, _path_json(spec))
+    robot = true_robot(spec)
+    plant = Plant(robot, plant_config(spec.plant, robot.n, spec.seed), tau_load=load_function(spec.plant, robot.n))
+    nominal = nominal_robot(spec.robot, spec.nominal)
+    ctrl = make_controller(spec, nominal, ref)
+    kw = {"engine": spec.engine} if spec.engine is not None else {}
+    try:
+        res = simulate(plant, ctrl, ref, duration=spec.duration,
+                       options=SimOptions(dt=spec.tick, record_every=spec.record_every), progress=progress,
+                       config={"scenario": spec.to_dict(), "run_key": key, "controller": _config_dict(ctrl)},
+                       **kw)
+    except SimulationDiverged as exc:
+        return RunOutcome(key=key, controller=spec.controller.name, status="diverged", diagnosis=str(exc),
+                          metrics=Metrics.failed(robot.n), wall_time_s=time.perf_counter() - t_wall, spec=spec)
+    res.meta["experiment"] = spec.label
+    metrics = measure(spec, res, cart, ref, path)
+    return RunOutcome(key=key, controller=spec.controller.name, status="ok", diagnosis=None, metrics=metrics,
+                      wall_time_s=time.perf_counter() - t_wall, spec=spec, result=res if keep_series else None)
+
+
+def measure(spec: RunSpec, res, cart, ref, path) -> Metrics:
+    """Joint, Cartesian (encoders through FK, as the paper), contour and true-link errors.
+
+    Adds the measured and reference tool points to ``res.signals`` (``x_meas``, ``x_ref``)."""
+    robot = spec.load_robot()
+    eta = robot.drives.eta
+    idx = np.minimum(np.arange(len(res.time)) * spec.record_every, len(ref) - 1)
+    q_meas = res["y_motor"] / eta
+    je = M.joint_error(q_meas, ref.q[idx])
+    x_ref = ref.x[idx]
+    x_meas = M.tool_points(robot, q_meas)     # as the paper: encoders through FK
+    x_link = M.tool_points(robot, res["q"])   # the true tool point (gear deflection included)
+    ce = M.cartesian_error_points(x_meas, x_ref)
+    le = M.cartesian_error_points(x_link, x_ref)
+    if path is not None:
+        co = M.contour_error(x_meas, path)
+        co_max, co_rms = co.max_mm, co.rms_mm
+    else:  # joint waypoints: the distance to the reference's own polyline
+        d = M.polyline_distance(x_meas, ref.x) * 1e3
+        co_max, co_rms = float(d.max()), float(np.sqrt(np.mean(d ** 2)))
+    startup, settle = _NAN, None
+    if cart is not None:
+        tr = M.startup_transient(res.time, ce.error * 1e3, cart.first_ramp_end, band=0.01,
+                                 t_start=cart.move_times[0, 0])
+        startup = tr.max_during_ramp
+        settle = tr.settling_time if math.isfinite(tr.settling_time) else None
+    stops, rep = None, None
+    if cart is not None and spec.path_dict().get("cycles", 1) > 1:
+        k = np.minimum(cart.stop_indices // spec.record_every, len(res.time) - 1)
+        pts_mm = x_meas[k] * 1e3
+        rep = M.repeatability(pts_mm, np.array(spec.path_dict()["points"][0]) * 1e3)  # mm, as Table 3
+        stops = tuple(tuple(float(x) for x in p) for p in pts_mm)
+    res.signals["x_meas"] = x_meas
+    res.signals["x_ref"] = x_ref
+    return Metrics(
+        joint_max_error_rad=tuple(float(x) for x in je.max_abs), joint_rms_error_rad=tuple(float(x) for x in je.rms),
+        cartesian_max_error_mm=float(ce.max_mm), cartesian_rms_error_mm=float(ce.rms_mm),
+        contour_max_error_mm=float(co_max), contour_rms_error_mm=float(co_rms),
+        link_cartesian_max_error_mm=float(le.max_mm), link_cartesian_rms_error_mm=float(le.rms_mm),
+        startup_max_error_mm=float(startup), settling_time_10um_s=settle,
+        peak_current_A=tuple(float(x) for x in np.abs(res["i"]).max(axis=0)),
+        real_time_factor=res.meta.get("real_time_factor"), stop_points_mm=stops, repeatability=rep)

@@ -1,0 +1,381 @@
+"""The scenario file: its schema, validation, dotted keys and the resolved TOML (docs/scenarios.md).
+
+A scenario file is TOML. :func:`load_scenario_dict` reads it (or a shipped one by name) into a plain
+dict, the source of truth a study edits with :func:`set_dotted`; :func:`resolve` checks every key,
+type and value against :data:`SCHEMA` and fills in every default, giving a
+:class:`~adrcarm.scenario.model.Scenario`. Every mistake is one
+:class:`~adrcarm.errors.ConfigError` naming the file, the dotted key, the value and what would be
+right (with the closest known key for a misspelt one).
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+from ..tomlfile import read_toml
+
+#: kinds of controller a scenario can run, and the gain table ([adrc], [pi], [adrc2] of
+#: control/config.py) each one reads. "pi+ff" is the paper's PI given the ADRC's velocity and
+#: current feedforward; "adrc-leso" the cascade ADRC with linear, exactly discretised observers.
+CONTROLLER_KINDS = {"adrc": "adrc", "pi": "pi", "pi+ff": "pi", "adrc-leso": "adrc", "adrc2": "adrc2"}
+PLANT_PRESETS = ("paper", "rigid")
+PATH_KINDS = ("circle", "line", "arc", "sequence", "joint")
+LOAD_KINDS = ("pulse", "step", "sine")
+
+
+# ---------------------------------------------------------------------- leaf specifications
+@dataclass(frozen=True)
+class Leaf:
+    """One value of the schema: its type, range and meaning (the docs table is built from these)."""
+
+    kind: str            # "str", "bool", "int", "float", "vec3", "floats", "points", "matrix", "choice"
+    doc: str
+    lo: float | None = None
+    lo_incl: bool = True
+    hi: float | None = None
+    options: tuple = ()
+    length: int | None = None   # for "points": how many 3-vectors
+
+
+def _S(doc):
+    return Leaf("str", doc)
+
+
+def _B(doc):
+    return Leaf("bool", doc)
+
+
+def _I(doc, lo=None, hi=None):
+    return Leaf("int", doc, lo=lo, hi=hi)
+
+
+def _F(doc, lo=None, incl=True, hi=None):
+    return Leaf("float", doc, lo=lo, lo_incl=incl, hi=hi)
+
+
+def _C(doc, *options):
+    return Leaf("choice", doc, options=tuple(options))
+
+
+def _V3(doc):
+    return Leaf("vec3", doc)
+
+
+def _J(doc, lo=None, incl=True):
+    return Leaf("floats", doc, lo=lo, lo_incl=incl)
+
+
+_PROFILE = {
+    "ramp_time": _F("duration of each speed ramp [s] (the paper's 0.25 s)", 0.0, False),
+    "shape": _C("speed-ramp shape", "quintic", "cubic"),
+    "hold_before": _F("rest before the first move [s]", 0.0),
+    "hold_after": _F("rest after the last move [s]", 0.0),
+    "ik_seed": _J("joint angles [rad] the first IK solution is nearest to (default: the robot's q_home)"),
+}
+
+#: the keys of ``[path]`` for each ``kind`` (plus ``kind`` itself)
+PATH_SCHEMA = {
+    "circle": {"points": Leaf("points", "A, B, C on the circle in the order of travel [m]; A is the "
+                              "start and stop point", length=3),
+               "w": _F("angular speed about the centre at cruise [rad/s]", 0.0, False, 12.0),
+               "cycles": _I("revolutions, each rest to rest", 1),
+               "dwell": _F("rest at A between revolutions [s]", 0.0), **_PROFILE},
+    "line": {"start": _V3("start point [m]"), "end": _V3("end point [m]"),
+             "speed": _F("cruise speed of the tool point [m/s]", 0.0, False), **_PROFILE},
+    "arc": {"start": _V3("start point [m]"), "via": _V3("a point on the arc [m]"),
+            "end": _V3("end point [m]"), "speed": _F("cruise speed [m/s]", 0.0, False), **_PROFILE},
+    "sequence": {"start": _V3("start point [m]"),
+                 "speed": _F("cruise speed of every segment [m/s]", 0.0, False),
+                 "dwell": _F("rest at each corner [s]", 0.0),
+                 "segments": Leaf("segments", "rest-to-rest moves: [{kind = \"line\", end = [..]}, "
+                                  "{kind = \"arc\", via = [..], end = [..]}, ...]"), **_PROFILE},
+    "joint": {"waypoints": Leaf("matrix", "joint configurations [rad], one list per stop (>= 2)"),
+              "durations": _J("duration of each move [s] (one number for all)", 0.0, False),
+              "profile": _C("joint move shape", "quintic", "trapezoid"),
+              "ramp_fraction": _F("ramp share of a trapezoid move", 0.0, False, 0.5),
+              "hold_before": _F("rest at the first waypoint [s]", 0.0),
+              "hold_after": _F("rest at the last waypoint [s]", 0.0)},
+}
+
+SCHEMA: dict[str, Any] = {
+    "name": _S("a short name of the scenario"),
+    "description": _S("what the scenario shows"),
+    "duration": _F("simulated time [s] (default: the end of the path; past it the last point is held)",
+                   0.0, False),
+    "seed": _I("seed of the sensor and current noise", 0),
+    "record_every": _I("record one tick in this many (metrics use the recorded ticks)", 1),
+    "robot": {"name": _S("a built-in robot (adrcarm robot lists them)"),
+              "file": _S("a robot TOML or a URDF file (relative to the scenario file)"),
+              "drives": _S("the drives TOML of a URDF (default: <stem>.drives.toml beside it)")},
+    "path": {"kind": _C("path kind", *PATH_KINDS)},   # the other keys: PATH_SCHEMA[kind]
+    "plant": {
+        "preset": _C("the plant preset of docs/plant.md", *PLANT_PRESETS),
+        "elastic": _B("elastic gears (needs finite gear stiffness in the robot file)"),
+        "current_loop": _B("first-order current loop at the drives' bandwidth (false: ideal)"),
+        "friction": _B("joint and motor friction on"),
+        "friction_scale": _F("the plant's friction times this", 0.0),
+        "gear_stiffness_scale": _F("the plant's gear stiffness times this", 0.0, False),
+        "quantize": _B("round encoder angles to whole counts"),
+        "encoder_bits": _I("encoder resolution 2^bits counts per motor revolution (default: the robot's)",
+                           1, 32),
+        "encoder_noise": _F("white noise on the encoder angle [motor rad] (standard deviation)", 0.0),
+        "sensor_delay_ticks": _I("the encoder sample is this many ticks old", 0),
+        "command_delay_ticks": _I("a current command acts this many ticks after its sample", 0),
+        "current_noise": _F("white noise on the current reference [A] (standard deviation)", 0.0),
+        "payload": {"mass": _F("the plant's payload [kg] (default: the robot file's)", 0.0),
+                    "com": _V3("the plant's payload COM in the flange frame [m]")},
+        "loads": Leaf("loads", "load torques: [[plant.loads]] kind = \"pulse\" | \"step\" | \"sine\""),
+    },
+    "nominal": {
+        "mass_scale": _F("the controller's link masses times this", 0.0),
+        "inertia_scale": _F("the controller's link inertias times this", 0.0),
+        "friction_scale": _F("the controller's friction times this", 0.0),
+        "J_m_scale": _F("the controller's rotor inertias times this", 0.0),
+        "payload_mass": _F("the controller's payload [kg] (default: the robot file's)", 0.0),
+    },
+    "controllers": Leaf("controllers", "[controllers.NAME] tables: kind and gains"),
+}
+
+LOAD_SCHEMA = {
+    "pulse": {"t0": _F("start [s]", 0.0), "width": _F("duration [s]", 0.0, False),
+              "torque": _J("joint-side torque [N m], one number or one per joint")},
+    "step": {"t0": _F("start [s]", 0.0), "torque": _J("joint-side torque [N m]")},
+    "sine": {"t0": _F("start [s]", 0.0), "amplitude": _J("amplitude [N m]"),
+             "frequency": _F("frequency [Hz]", 0.0, False)},
+}
+
+SEGMENT_SCHEMA = {"line": {"end": _V3("end point [m]")},
+                  "arc": {"via": _V3("a point on the arc [m]"), "end": _V3("end point [m]")}}
+
+#: the presets (docs/plant.md). "paper": what a real arm of this class has and the paper does not
+#: give; "rigid": the ideal contrast (friction stays: it is part of Eq. 4). The controller's model
+#: on "paper" misses what an identification of an arm of this class typically misses (assumption).
+PRESETS = {
+    "paper": {"plant": {"elastic": True, "current_loop": True, "friction": True, "quantize": True,
+                        "encoder_noise": 0.0, "sensor_delay_ticks": 0, "command_delay_ticks": 1,
+                        "current_noise": 0.01, "friction_scale": 1.0, "gear_stiffness_scale": 1.0},
+              "nominal": {"mass_scale": 0.9, "inertia_scale": 0.9, "friction_scale": 0.8, "J_m_scale": 1.0}},
+    "rigid": {"plant": {"elastic": False, "current_loop": False, "friction": True, "quantize": False,
+                        "encoder_noise": 0.0, "sensor_delay_ticks": 0, "command_delay_ticks": 0,
+                        "current_noise": 0.0, "friction_scale": 1.0, "gear_stiffness_scale": 1.0},
+              "nominal": {"mass_scale": 1.0, "inertia_scale": 1.0, "friction_scale": 1.0, "J_m_scale": 1.0}},
+}
+
+
+# ---------------------------------------------------------------------- reading
+def scenarios_dir() -> Path:
+    return Path(str(resources.files("adrcarm") / "data" / "scenarios"))
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """Names and files of the scenarios shipped in the package."""
+    d = scenarios_dir()
+    return {f.stem: f for f in sorted(d.glob("*.toml"))} if d.is_dir() else {}
+
+
+def load_scenario_dict(name_or_path) -> tuple[dict, str]:
+    """A scenario file as a plain dict and the name to report it by (no validation beyond TOML).
+
+    ``name_or_path``: a shipped name (``"fig12"``, ``"ur5-circle"``, ...) or a path to a ``.toml``.
+    """
+    s = str(name_or_path)
+    shipped = shipped_scenarios()
+    if s in shipped:
+        return read_toml(shipped[s]), str(shipped[s])
+    p = Path(s)
+    if p.suffix.lower() == ".toml" or p.exists():
+        if not p.is_file():
+            raise ConfigError(p, "<file>", s, "file not found; give a scenario .toml or one of the "
+                              f"shipped names: {', '.join(shipped)}")
+        return read_toml(p), str(p)
+    close = difflib.get_close_matches(s, list(shipped), n=1, cutoff=0.5)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    raise ConfigError("<shipped scenarios>", "name", s,
+                      f"not a shipped scenario; {hint}shipped: {', '.join(shipped)}; or give a .toml path")
+
+
+# ---------------------------------------------------------------------- checking
+def _where(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def unknown_key(source, prefix: str, key: str, value, known) -> ConfigError:
+    """The error for a key that is not in the schema, with the closest known one."""
+    known = list(known)
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    hint = f"did you mean '{_where(prefix, close[0])}'? " if close else ""
+    return ConfigError(source, _where(prefix, key), value,
+                       f"unknown key; {hint}known here: {', '.join(known)}")
+
+
+def check_keys(source, table, prefix: str, known) -> None:
+    if not isinstance(table, dict):
+        raise ConfigError(source, prefix, table, "a table")
+    for key in table:
+        if key not in known:
+            raise unknown_key(source, prefix, key, table[key], known)
+
+
+def _num(source, key, v, what="a number"):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(source, key, v, what)
+    if not math.isfinite(v):
+        raise ConfigError(source, key, v, f"{what} (finite)")
+    return float(v)
+
+
+def _range_text(leaf: Leaf) -> str:
+    parts = []
+    if leaf.lo is not None:
+        parts.append(f"{'>=' if leaf.lo_incl else '>'} {leaf.lo:g}")
+    if leaf.hi is not None:
+        parts.append(f"<= {leaf.hi:g}")
+    return " and ".join(parts)
+
+
+def _in_range(leaf: Leaf, v: float) -> bool:
+    if leaf.lo is not None and (v < leaf.lo or (v == leaf.lo and not leaf.lo_incl)):
+        return False
+    return leaf.hi is None or v <= leaf.hi
+
+
+def check_leaf(source, key: str, leaf: Leaf, v, n: int | None = None):
+    """``v`` checked against ``leaf``; returns the canonical value (floats, lists)."""
+    rng = _range_text(leaf)
+    if leaf.kind == "str":
+        if not isinstance(v, str):
+            raise ConfigError(source, key, v, "a string")
+        return v
+    if leaf.kind == "bool":
+        if not isinstance(v, bool):
+            raise ConfigError(source, key, v, "true or false")
+        return v
+    if leaf.kind == "choice":
+        if v not in leaf.options:
+            close = difflib.get_close_matches(str(v), [str(o) for o in leaf.options], n=1, cutoff=0.5)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise ConfigError(source, key, v, f"{hint}one of {', '.join(map(repr, leaf.options))}")
+        return v
+    if leaf.kind == "int":
+        if isinstance(v, bool) or not isinstance(v, int):
+            if isinstance(v, float) and v.is_integer():
+                v = int(v)
+            else:
+                raise ConfigError(source, key, v, f"a whole number{' ' + rng if rng else ''}")
+        if not _in_range(leaf, v):
+            raise ConfigError(source, key, v, f"a whole number {rng}")
+        return int(v)
+    if leaf.kind == "float":
+        x = _num(source, key, v, f"a number{' ' + rng if rng else ''}")
+        if not _in_range(leaf, x):
+            raise ConfigError(source, key, v, f"a number {rng}")
+        return x
+    if leaf.kind == "vec3":
+        if not (isinstance(v, list) and len(v) == 3):
+            raise ConfigError(source, key, v, "a point [x, y, z] in m")
+        return [_num(source, key, x, "a point [x, y, z] of numbers in m") for x in v]
+    if leaf.kind == "points":
+        if not (isinstance(v, list) and len(v) == leaf.length and all(isinstance(p, list) and len(p) == 3 for p in v)):
+            raise ConfigError(source, key, v, f"{leaf.length} points [[x, y, z], ...] in m")
+        return [[_num(source, key, x, "points of numbers in m") for x in p] for p in v]
+    if leaf.kind == "floats":
+        what = f"a number or a list of {n} numbers (one per joint)" if n else "a number or a list of numbers"
+        if rng:
+            what += f", each {rng}"
+        vals = v if isinstance(v, list) else [v]
+        if isinstance(v, list) and n is not None and len(v) != n:
+            raise ConfigError(source, key, v, what)
+        out = [_num(source, key, x, what) for x in vals]
+        if not all(_in_range(leaf, x) for x in out):
+            raise ConfigError(source, key, v, what)
+        return out if isinstance(v, list) else out[0]
+    if leaf.kind == "matrix":
+        if not (isinstance(v, list) and len(v) >= 2 and all(isinstance(r, list) for r in v)):
+            raise ConfigError(source, key, v, f"a list of >= 2 joint configurations, each a list of {n} rad")
+        for r in v:
+            if n is not None and len(r) != n:
+                raise ConfigError(source, key, v, f"joint configurations of {n} angles [rad] each")
+        return [[_num(source, key, x, "angles in rad") for x in r] for r in v]
+    raise AssertionError(leaf.kind)
+
+
+def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:
+    """The schema leaf a dotted key of scenario ``d`` names (None for a gain key of a controller,
+    checked by the controller's own loader); ConfigError if the key does not exist.
+
+    A load torque is named by its index: ``plant.loads.0.t0``."""
+    parts = key.split(".")
+    node: Any = SCHEMA
+    for i, part in enumerate(parts):
+        prefix = ".".join(parts[:i])
+        if prefix == "plant.loads":
+            loads = d.get("plant", {}).get("loads", []) if isinstance(d.get("plant"), dict) else []
+            if not (part.isdigit() and int(part) < len(loads)) or len(parts) != i + 2:
+                raise ConfigError(source, key, value, f"plant.loads.I.KEY with I < {len(loads)} (the "
+                                  f"scenario has {len(loads)} [[plant.loads]])")
+            spec = LOAD_SCHEMA.get(loads[int(part)].get("kind"), {})
+            if parts[-1] not in spec:
+                raise unknown_key(source, f"plant.loads.{part}", parts[-1], value, spec)
+            return spec[parts[-1]]
+        if prefix == "path":
+            kind = d.get("path", {}).get("kind", "circle") if isinstance(d.get("path"), dict) else "circle"
+            node = {"kind": SCHEMA["path"]["kind"], **PATH_SCHEMA.get(kind, {})}
+        if prefix == "controllers":
+            ctrls = d.get("controllers", {})
+            if part not in ctrls:
+                raise unknown_key(source, prefix, part, value, ctrls)
+            rest = parts[i + 1:]
+            if len(rest) != 1:
+                raise ConfigError(source, key, value, "controllers.NAME.KEY (a gain or kind)")
+            kind = ctrls[part].get("kind", part)
+            if rest[0] == "kind":
+                return SCHEMA["controllers"]
+            from ..control.config import _KINDS, _specs
+
+            if kind not in CONTROLLER_KINDS:
+                raise ConfigError(source, f"controllers.{part}.kind", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
+            specs = _specs(_KINDS[CONTROLLER_KINDS[kind]])
+            if rest[0] not in specs:
+                raise unknown_key(source, f"controllers.{part}", rest[0], value, ["kind", "config", *specs])
+            return None
+        if not isinstance(node, dict) or part not in node:
+            raise unknown_key(source, prefix, part, value, node if isinstance(node, dict) else [])
+        node = node[part]
+    if isinstance(node, dict):
+        raise ConfigError(source, key, value, f"a value, not the table {key} (keys: {', '.join(node)})")
+    return node
+
+
+def set_dotted(d: dict, key: str, value) -> dict:
+    """A deep copy of scenario ``d`` with the dotted ``key`` set to ``value`` (tables made as needed).
+
+    ConfigError if ``key`` does not name a value of the schema (e.g. ``plant.payload.mass``,
+    ``nominal.mass_scale``, ``controllers.adrc.beta1``).
+    """
+    leaf_at(d, key, value=value)
+    out = copy.deepcopy(d)
+    node = out
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
+    node[parts[-1]] = value
+    return out
+
+
+def get_dotted(d: dict, key: str, default=None):
+    node = d
+    for part in key.split("."):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif not isinstance(node, dict) or part not in node:
+            return default
+        else:
+            node = node[part]
+    return node
