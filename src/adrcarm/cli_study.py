@@ -1,0 +1,81 @@
+"""``adrcarm study FILE.toml --out DIR``: run a study (docs/studies.md).
+
+By default a Dask ``LocalCluster`` of one single-threaded process per core runs the study and is
+closed at the end; ``--workers N`` sets the processes, ``--workers 0`` runs in this process,
+``--scheduler ADDRESS`` uses an existing cluster. Rerunning into the same ``--out`` skips the runs
+already stored; Ctrl-C keeps every complete part.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number >= 0") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text}: a whole number >= 0")
+    return v
+
+
+def _samples(text: str) -> int:
+    v = _count(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"--samples = {text}: a whole number >= 1")
+    return v
+
+
+def add_parser(subparsers) -> None:
+    from .study import shipped_studies
+
+    s = subparsers.add_parser(
+        "study", help="run a study: a scenario, factors that vary, many runs on Dask",
+        description="Run every sample of a study file (factors of a scenario, a sampler, controllers "
+        "compared on the same samples and noise seeds) on a Dask cluster; write runs/ (Parquet, one row "
+        "per run), summary.json, study.md and the figures into --out. Rerunning skips stored runs. "
+        f"Shipped studies: {', '.join(shipped_studies()) or 'none'}.")
+    s.add_argument("study", help="a study .toml or a shipped study name (e.g. robustness-mc)")
+    s.add_argument("--out", type=Path, help="output folder (default: out/<study name>); rerun into it to resume")
+    s.add_argument("--workers", type=_count, help="worker processes of the LocalCluster (default: one per core; "
+                   "0: run in this process)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786 "
+                   "(its workers need adrcarm installed)")
+    s.add_argument("--samples", type=_samples, help="replace the file's sample count (e.g. a quick version)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    from .errors import ConfigError
+    from .study import load_study, run as run_study
+
+    if args.scheduler and args.workers is not None:
+        raise ConfigError(None, "--workers", args.workers, "left out with --scheduler (the cluster has its own workers)")
+    study = load_study(args.study, samples=args.samples)
+    out = args.out or Path("out") / study.name
+    try:
+        s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"adrcarm: interrupted; the runs finished so far are stored in {out / 'runs'}; "
+              f"rerun the same command to go on", file=sys.stderr)
+        return 130
+    lab = {c: c for c in study.controllers}
+    for c, d in s["controllers"].items():
+        if d["ok"]:
+            print(f"{lab[c]:10s} {d['ok']:5d} runs  {study.metric}: p50 {d['p50']:.4g}  p95 {d['p95']:.4g}  "
+                  f"max {d['max']:.4g}  within {study.tolerance:g}: {100 * d['within_tolerance']:.1f} %"
+                  + (f"  diverged {d['diverged']}" if d["diverged"] else ""))
+        else:
+            print(f"{lab[c]:10s} no run finished ({d['diverged']} diverged)")
+    ex = s["execution"]
+    print(f"{ex['runs_this_time']} runs now, {ex['skipped_stored']} already stored; wrote study.md, summary.json, "
+          f"{len(s['files'])} figure files and runs/ into {out} in {ex['total_s']:.1f} s")
+    if s["failed"]:
+        print(f"adrcarm: {len(s['failed'])} runs failed (not stored; rerun to retry): {s['failed'][0]['diagnosis']}",
+              file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,290 @@
+"""Running a study: batches of runs on a Dask cluster (or in this process), rows into the store.
+
+The work goes out as small picklable :class:`~adrcarm.scenario.RunSpec` lists; a worker rebuilds
+robots, references, nominal models and feedforward tables from them (cached per worker process,
+so each is built -- and each compiled kernel compiled -- once per worker) and sends back one plain
+row per run. Only this process writes the store, a part at a time, so a row exists once per run
+key: a batch lost with a killed worker is run again by Dask on another worker and arrives once;
+an interrupted study keeps every part already written and the next one skips those runs.
+
+``workers=0`` runs the same batches in this process (debugging, benchmarks); ``scheduler`` sends
+them to an existing cluster (``tcp://host:8786``: dask-jobqueue, Kubernetes, ``dask scheduler``),
+whose workers must have adrcarm installed; otherwise a ``LocalCluster`` of one single-threaded
+process per core is started and closed at the end.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pyarrow as pa
+
+from ..errors import ConfigError
+from .spec import PlannedRun, Study
+from .store import RunStore
+
+#: columns of every row besides the factors and the metrics
+BASE_COLUMNS = [("key", pa.string()), ("sample", pa.int64()), ("grid", pa.int64()),
+                ("controller", pa.string()), ("seed", pa.int64())]
+TAIL_COLUMNS = [("status", pa.string()), ("diagnosis", pa.string()), ("wall_time_s", pa.float64()),
+                ("worker", pa.string())]
+#: Metrics.to_row() columns that time the run rather than measure it (they differ between two
+#: identical runs); kept out of the metric columns
+TIMING = ("real_time_factor",)
+
+
+def metric_columns(spec) -> list[str]:
+    """The metric columns of a run of ``spec`` (Metrics.to_row() names, timing left out)."""
+    from ..scenario import Metrics
+
+    n = spec.load_robot().n
+    cols = [c for c in Metrics.failed(n).to_row() if c not in TIMING]
+    if spec.path_dict().get("cycles", 1) > 1:
+        cols += ["rep_t_mean_mm", "rep_delta_eq40_mm", "rep_rp_iso9283_mm"]
+    return cols
+
+
+def _factor_type(f) -> pa.DataType:
+    if f.kind in ("choice", "grid"):
+        v = f.params[0]
+        if isinstance(v, bool):
+            return pa.bool_()
+        if isinstance(v, str):
+            return pa.string()
+        if all(isinstance(x, int) for x in f.params):
+            return pa.int64()
+    return pa.float64()
+
+
+def row_schema(study: Study) -> pa.Schema:
+    """The Parquet schema of a study's rows: run identity, factors, metrics, outcome."""
+    metrics = list(study.metrics) if study.metrics else metric_columns(study.runs[0].spec)
+    fields = list(BASE_COLUMNS) + [(f.key, _factor_type(f)) for f in study.factors]
+    fields += [(m, pa.float64()) for m in metrics] + list(TAIL_COLUMNS)
+    return pa.schema(fields)
+
+
+# ---------------------------------------------------------------------- on the worker
+def run_batch(specs: list, keys: list[str], keep_series: bool = False) -> list[dict]:
+    """Run ``specs`` one after the other in this process; one row (dict) per run.
+
+    A diverged run is a row with status ``diverged`` and the simulator's diagnosis. Any other
+    error of one run becomes status ``failed`` with the error as diagnosis (not stored: the next
+    study retries it), so one bad run never loses the batch. With ``keep_series`` the row also
+    carries the :class:`~adrcarm.sim.SimResult` under ``"result"``.
+    """
+    from ..scenario import execute_run
+
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    rows = []
+    for spec, key in zip(specs, keys):
+        t0 = time.perf_counter()
+        try:
+            out = execute_run(spec, keep_series=keep_series, key=key)
+            row = {k: v for k, v in out.metrics.to_row().items() if k not in TIMING}
+            row.update(status=out.status, diagnosis=out.diagnosis, wall_time_s=out.wall_time_s)
+            if keep_series:
+                row["result"] = out.result
+        except Exception as exc:  # noqa: BLE001 -- reported per run, the study goes on
+            row = {"status": "failed", "diagnosis": f"{type(exc).__name__}: {exc}",
+                   "wall_time_s": time.perf_counter() - t0}
+        row.update(key=key, worker=worker)
+        rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------------- executors
+class SerialExecutor:
+    """Batches one after the other in this process."""
+
+    workers = 0
+    description = "in this process"
+
+    def map_unordered(self, batches):
+        for b in batches:
+            yield b, run_batch(*b), None
+
+    def close(self):
+        pass
+
+
+class DaskExecutor:
+    """Batches as futures on a Dask cluster: a new LocalCluster, or an existing one by address."""
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        from dask.distributed import Client, LocalCluster
+
+        self.cluster = None
+        if scheduler:
+            try:
+                self.client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ConfigError(None, "--scheduler", scheduler, f"the address of a running Dask scheduler "
+                                  f"(e.g. tcp://host:8786); connecting failed: {exc}") from None
+            self.description = f"the Dask cluster at {scheduler}"
+        else:
+            n = workers or os.cpu_count() or 1
+            # one single-threaded process per core; numba and BLAS stay on that thread
+            env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                   "MKL_NUM_THREADS": "1"}
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, env=env)
+            self.client = Client(self.cluster)
+            self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
+        self.workers = len(self.client.scheduler_info(n_workers=-1)["workers"]) if not self.cluster else workers or os.cpu_count()
+
+    def map_unordered(self, batches):
+        from dask.distributed import as_completed
+
+        futs = {}
+        for i, b in enumerate(batches):
+            f = self.client.submit(run_batch, *b, pure=False, key=f"adrcarm-batch-{i}-{os.urandom(4).hex()}")
+            futs[f] = b
+        try:
+            for fut in as_completed(list(futs)):
+                b = futs.pop(fut)
+                try:
+                    yield b, fut.result(), None
+                except Exception as exc:  # noqa: BLE001 -- e.g. KilledWorker after Dask's retries
+                    yield b, None, f"{type(exc).__name__}: {exc}"
+                fut.release()
+        finally:
+            for f in futs:
+                f.cancel()
+
+    def close(self):
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def make_executor(workers: int | None, scheduler: str | None):
+    if scheduler:
+        return DaskExecutor(scheduler=scheduler)
+    if workers == 0:
+        return SerialExecutor()
+    return DaskExecutor(workers=workers)
+
+
+# ---------------------------------------------------------------------- the driver
+@dataclass
+class StudyRun:
+    """What :func:`run_study` did: counts, times, failures, the worst runs' series files."""
+
+    out: Path
+    planned: int
+    skipped: int
+    done: int = 0
+    diverged: int = 0
+    failed: list = field(default_factory=list)      # (key, diagnosis)
+    wall_time_s: float = 0.0
+    executor: str = ""
+    series: dict = field(default_factory=dict)      # run key -> npz path
+    interrupted: bool = False
+
+
+def _batches(runs: list[PlannedRun], size: int) -> list[tuple[list, list]]:
+    """Runs of one sample stay together (they share the nominal model and its feedforward table)."""
+    by_sample = defaultdict(list)
+    for r in runs:
+        by_sample[r.sample].append(r)
+    out, cur = [], []
+    for group in by_sample.values():
+        cur += group
+        if len(cur) >= size:
+            out.append(cur)
+            cur = []
+    if cur:
+        out.append(cur)
+    return [([r.spec for r in b], [r.key for r in b]) for b in out]
+
+
+def batch_size(n_runs: int, workers: int) -> int:
+    """Runs per batch: about eight batches per worker (balance), at most 16 runs (retry cost)."""
+    return max(1, min(16, math.ceil(n_runs / max(1, 8 * max(1, workers)))))
+
+
+def run_study(study: Study, out, *, workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True, flush_rows: int = 64, flush_seconds: float = 10.0,
+              executor=None) -> StudyRun:
+    """Run every run of ``study`` not yet stored in ``out/runs``; rows are written as they arrive.
+
+    Parts are flushed every ``flush_rows`` rows or ``flush_seconds`` s, and on Ctrl-C (the rows of
+    batches already back are complete and kept). Returns a :class:`StudyRun`; the worst runs of
+    each controller are rerun with their time series by :func:`keep_worst_series`.
+    """
+    out = Path(out)
+    t_start = time.perf_counter()
+    schema = row_schema(study)
+    store = RunStore(out, schema)
+    try:
+        stored = store.stored_keys()
+        todo, seen = [], set(stored)
+        for r in study.runs:
+            if r.key not in seen:
+                seen.add(r.key)
+                todo.append(r)
+        res = StudyRun(out=out, planned=len({r.key for r in study.runs}), skipped=len(stored & {r.key for r in study.runs}))
+        if not todo:
+            res.wall_time_s = time.perf_counter() - t_start
+            return res
+        ex = executor or make_executor(workers, scheduler)
+        res.executor = ex.description
+        planned = {r.key: r for r in todo}
+        factor_keys = [f.key for f in study.factors]
+        buf: list[dict] = []
+        last_flush = time.monotonic()
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(todo), desc=f"study {study.name}", unit="run", dynamic_ncols=True)
+
+        def flush():
+            nonlocal last_flush
+            store.write(buf)
+            buf.clear()
+            last_flush = time.monotonic()
+
+        try:
+            bs = batch_size(len(todo), ex.workers)
+            for (specs, keys), rows, error in ex.map_unordered(_batches(todo, bs)):
+                if rows is None:  # the whole batch was lost (e.g. its workers kept dying)
+                    res.failed += [(k, error) for k in keys]
+                    rows = []
+                for row in rows:
+                    p = planned[row["key"]]
+                    if row["status"] == "failed":
+                        res.failed.append((p.key, row["diagnosis"]))
+                        continue
+                    row.update(sample=p.sample, grid=p.grid, controller=p.controller, seed=p.seed)
+                    row.update({k: p.factors.get(k) for k in factor_keys})
+                    buf.append(row)
+                    res.done += 1
+                    res.diverged += row["status"] == "diverged"
+                if len(buf) >= flush_rows or time.monotonic() - last_flush > flush_seconds:
+                    flush()
+                if bar:
+                    bar.update(len(keys))
+                    bar.set_postfix_str(f"diverged {res.diverged}, failed {len(res.failed)}")
+        except KeyboardInterrupt:
+            res.interrupted = True
+            raise
+        finally:
+            flush()
+            if bar:
+                bar.close()
+            if executor is None:
+                ex.close()
+        res.wall_time_s = time.perf_counter() - t_start
+        return res
+    finally:
+        store.close()
