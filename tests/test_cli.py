@@ -23,7 +23,6 @@ def test_help_says_what_each_command_does():
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["run", "fig13", "--out", "x"], "fig13"),
     (["run", "fig9", "--controller", "pid", "--out", "x"], "pid"),
     (["run", "fig9", "--w", "fast", "--out", "x"], "--w"),
     (["run", "fig9", "--w", "-1", "--out", "x"], "--w"),
@@ -36,6 +35,12 @@ def test_bad_command_lines_stop_with_one_message(args, needle, tmp_path, capsys)
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_unknown_experiment_names_the_closest_one(capsys):
+    assert main(["run", "fig13", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert "fig13" in err and "fig12" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
 def test_bad_config_key_names_file_key_and_fix(tmp_path, capsys):

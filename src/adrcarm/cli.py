@@ -15,7 +15,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from . import cli_scenario
+from . import cli_study
 from .errors import AdrcarmError
+from .experiments.paper import EXPERIMENTS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,8 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     u = sub.add_parser("run", help="run one experiment", description="Run one experiment and write its figure, "
                        "summary.json, config.json and the raw time series (NPZ and CSV) into --out.")
-    u.add_argument("experiment", choices=EXPERIMENTS, metavar="EXPERIMENT",
-                   help=f"one of {', '.join(EXPERIMENTS)}")
+    u.add_argument("experiment", metavar="EXPERIMENT|SCENARIO",
+                   help=f"an experiment ({', '.join(EXPERIMENTS)}), a shipped scenario or a scenario .toml")
     u.add_argument("--controller", choices=CONTROLLERS, help="controller (default: the experiment's own)")
     u.add_argument("--w", type=_positive_float, help="angular speed about the circle centre [rad/s] (default 2)")
     u.add_argument("--plant", choices=PLANTS, help="plant preset (default paper)")
@@ -88,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "and print its kinematics and drive data; a wrong file stops with a clear message.")
     rb.add_argument("robot", nargs="?", default="jr605", help="jr605 (default), a .toml or a .urdf")
     rb.add_argument("--drives", type=Path, help="drive TOML of a URDF")
+    cli_scenario.add_parser(sub)
+    cli_study.add_parser(sub)
     return p
 
 
@@ -103,6 +108,10 @@ def main(argv=None) -> int:
                           progress=not args.no_progress)
             print(f"wrote {len(s['files'])} figure files, summary.md, summary.json, config.json and the "
                   f"runs/ of every simulation into {args.out} in {s['wall_time_s']:.1f} s")
+        elif args.command == "study":
+            return cli_study.run(args)
+        elif args.command == "show" or (args.command == "run" and args.experiment not in EXPERIMENTS):
+            return cli_scenario.run(args)
         elif args.command == "run":
             from .experiments import run_one
 
@@ -112,6 +121,7 @@ def main(argv=None) -> int:
             for m in s["runs"]:
                 print(f"{m['plant']:6s} {m['controller']:6s} w = {m['w']:g} rad/s: max Cartesian error "
                       f"{m['cartesian_max_error_mm']:.4f} mm, RMS {m['cartesian_rms_error_mm']:.4f} mm")
+            print(f"scenario file: {', '.join(s['scenario_files'])}")
             print(f"wrote {', '.join(s['files'])} and the run data into {args.out}")
         elif args.command == "plot":
             from .replot import replot

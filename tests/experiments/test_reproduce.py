@@ -71,7 +71,10 @@ def test_summary_md_puts_the_paper_beside_ours(quick_out):
 def test_saved_runs_load_and_replot(quick_out, tmp_path):
     f = quick_out / "runs" / "paper_adrc_w8.npz"
     res = SimResult.load(f)
-    assert res.config["scenario"]["controller"] == "adrc"
+    assert res.config["experiment"]["controller"] == "adrc"
+    # the resolved scenario of the run, as `adrcarm show` would print it
+    assert [c["kind"] for c in res.config["scenario"]["controllers"].values()] == ["adrc"]
+    assert res.config["scenario"]["path"]["w"] == 8.0 and res.config["run_key"] == "paper_adrc_w8"
     assert res.meta["metrics"]["cartesian_max_error_mm"] > 0
     assert main(["plot", str(f), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "paper_adrc_w8_path.png").is_file()

@@ -1,8 +1,9 @@
 """The paper's experiments (Sec. 4): which runs each needs, and the figures and numbers from them.
 
-Every experiment is a list of :class:`~adrcarm.experiments.scenario.Scenario` (so runs shared by
-several figures are simulated once) and a renderer that turns the finished runs into figures and
-a small dictionary of numbers for ``summary.json`` / ``summary.md``.
+Every experiment starts from its shipped scenario file (``src/adrcarm/data/scenarios/<name>.toml``,
+``adrcarm show <name>``) and is a list of :class:`~adrcarm.experiments.scenario.Scenario` made from
+it (so runs shared by several figures are simulated once), with a renderer that turns the finished
+runs into figures and a small dictionary of numbers for ``summary.json`` / ``summary.md``.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import numpy as np
 
 from .. import metrics as M
 from ..errors import ConfigError
-from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario, circle_reference
+from ..scenario import load_scenario_dict
+from ..scenario.run import trajectory
+from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario
 
 #: The paper's numbers, as printed (Sec. 4 text and Table 3).
 PAPER = {
@@ -24,8 +27,17 @@ PAPER = {
     "table3_three_delta_mm": 0.0237,
 }
 
-SPEEDS = (2.0, 4.0, 6.0, 8.0)
+SPEEDS = (2.0, 4.0, 6.0, 8.0)   # Fig. 12's sweep of path.w
 EXPERIMENTS = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "circle")
+
+
+def shipped_file(name: str) -> str:
+    """The shipped scenario file an experiment starts from."""
+    return load_scenario_dict(name)[1]
+
+
+def _path_value(base: str, key: str):
+    return load_scenario_dict(base)[0]["path"][key]
 
 
 @dataclass(frozen=True)
@@ -42,19 +54,22 @@ class Plan:
 
     @property
     def w_main(self) -> float:
-        return 8.0 if self.quick else 2.0
+        """The speed of every experiment but Fig. 12 (the shipped files' path.w; quick: 8)."""
+        return 8.0 if self.quick else float(_path_value("circle", "w"))
 
     @property
     def cycles(self) -> int:
-        return 3 if self.quick else 20
+        """Table 3's revolutions (table3.toml; quick: 3)."""
+        return 3 if self.quick else int(_path_value("table3", "cycles"))
 
     @property
     def dwell(self) -> float:
-        return 0.1 if self.quick else 0.3
+        return 0.1 if self.quick else float(_path_value("table3", "dwell"))
 
-    def base(self, **kw) -> Scenario:
+    def base(self, base: str = "circle", **kw) -> Scenario:
+        """A run of the shipped scenario ``base`` with the plan's changes and ``kw``."""
         kw.setdefault("w", self.w_main)
-        return Scenario(controller_config=self.controller_config, robot=self.robot, **kw)
+        return Scenario.from_base(base, controller_config=self.controller_config, robot=self.robot, **kw)
 
 
 def robustness_cases(plan: Plan, w: float | None = None) -> list[tuple[str, dict]]:
@@ -63,7 +78,7 @@ def robustness_cases(plan: Plan, w: float | None = None) -> list[tuple[str, dict
     Each case changes the *plant* (or the controller's model) and leaves the gains alone. The
     torque pulse starts half-way through the revolution at the speed ``w`` actually run.
     """
-    cart, _ = circle_reference(plan.robot, plan.w_main if w is None else float(w), 1, 0.5)
+    cart, _, _ = trajectory(plan.base("robustness", w=plan.w_main if w is None else float(w)).spec())
     t0, t1 = cart.move_times[0]
     t_mid = 0.5 * (t0 + t1)
     cases = [
@@ -94,28 +109,29 @@ def scenarios(name: str, plan: Plan, controller: str | None = None, w: float | N
         raise ConfigError(None, "--w", w, "an angular speed in (0, 12] rad/s")
     wm = plan.w_main if w is None else float(w)
     pl = plant or "paper"
-    if name == "circle":
-        return [plan.base(controller=controller or "adrc", plant=pl, w=wm)]
-    if name == "fig9":
-        ctrls = [controller] if controller else ["pi", "adrc"]
-        return [plan.base(controller=c, plant=pl, w=wm) for c in ctrls]
-    if name in ("fig10", "fig11"):
-        default = "adrc" if name == "fig10" else "pi"
-        return [plan.base(controller=controller or default, plant=pl, w=wm)]
+    ctrls = _file_controllers(name)
+    if name in ("circle", "fig9", "fig10", "fig11"):
+        return [plan.base(name, controller=c, plant=pl, w=wm) for c in ([controller] if controller else ctrls)]
     if name == "fig12":
         ws = [wm] if w is not None else list(plan.speeds)
-        return [plan.base(controller=controller or "adrc", plant=pl, w=x) for x in ws]
+        return [plan.base(name, controller=controller or ctrls[0], plant=pl, w=x) for x in ws]
     if name == "table3":
-        return [plan.base(controller=controller or "adrc", plant=pl, w=wm, cycles=plan.cycles,
-                          dwell=plan.dwell, record_every=5, seed=3)]
+        return [plan.base(name, controller=controller or ctrls[0], plant=pl, w=wm, cycles=plan.cycles,
+                          dwell=plan.dwell)]
     # robustness
-    ctrls = [controller] if controller else list(ROBUST_CONTROLLERS)
+    ctrls = [controller] if controller else ctrls
     out = []
     for label, change in robustness_cases(plan, wm):
         for c in ctrls:
-            out.append(plan.base(controller=c, plant=pl, w=wm, label="" if label == "nominal" else _slug(label),
-                                 **change))
+            out.append(plan.base(name, controller=c, plant=pl, w=wm,
+                                 label="" if label == "nominal" else _slug(label), **change))
     return out
+
+
+def _file_controllers(name: str) -> list[str]:
+    """The controller kinds of a shipped experiment file, in its order."""
+    ctrls = load_scenario_dict(name)[0].get("controllers", {"adrc": {}})
+    return [t.get("kind", n) for n, t in ctrls.items()]
 
 
 def reproduce_scenarios(plan: Plan) -> list[Scenario]:
@@ -125,7 +141,7 @@ def reproduce_scenarios(plan: Plan) -> list[Scenario]:
         out += scenarios(name, plan)
     for w in plan.speeds:  # Fig. 12 for ADRC, and the same speeds for the others
         for c in COMPARED:
-            out.append(plan.base(controller=c, w=w))
+            out.append(plan.base("fig12", controller=c, w=w))
     for c in COMPARED:  # the ideal rigid plant for contrast
         out.append(plan.base(controller=c, plant="rigid"))
     return unique(out)
@@ -157,7 +173,7 @@ def render_fig9(runs: list[Run], joint: int = 1):
              "q": r.result["y_motor"][:, joint] / eta[joint]} for r in runs]
     title = f"Fig. 9: joint {joint + 1} tracking, w = {runs[0].scenario.w:g} rad/s ({runs[0].scenario.plant} plant)"
     fig = plots.joint_tracking_figure(runs[0].result.time, data, joint + 1, title)
-    nums = {_label(r): r.metrics["joint_max_error_rad"][joint] for r in runs}
+    nums = {_label(r): r.metrics.joint_max_error_rad[joint] for r in runs}
     out = {"joint": joint + 1, "max_error_rad": nums,
            "peak_speed_rad_s": float(np.abs(runs[0].result["qd_ref"][:, joint]).max())}
     for r in runs:
@@ -173,7 +189,7 @@ def render_path(run: Run, name: str):
     what = f"Fig. {name[3:]}" if name.startswith("fig") else "Circle"
     title = f"{what}: end-point path with {_label(run)}, w = {s.w:g} rad/s ({s.plant} plant)"
     fig = plots.cartesian_path_figure(_mm(run.result["x_ref"]), [{"label": _label(run), "xyz_mm": _mm(run.result["x_meas"])}], title)
-    return {name: fig}, {"controller": s.controller, "cartesian_max_error_mm": run.metrics["cartesian_max_error_mm"],
+    return {name: fig}, {"controller": s.controller, "cartesian_max_error_mm": run.metrics.cartesian_max_error_mm,
                          "magnification": getattr(fig, "adrcarm_magnification", 1.0)}
 
 
@@ -185,23 +201,23 @@ def render_fig12(runs: list[Run]):
              "ref_xyz_mm": _mm(r.result["x_ref"])} for r in runs]
     title = f"Fig. 12: end-point path with {_label(runs[0])} at several speeds ({runs[0].scenario.plant} plant)"
     fig = plots.speeds_figure(_mm(runs[0].result["x_ref"]), data, title)
-    return {"fig12": fig}, {f"{r.scenario.w:g}": r.metrics["cartesian_max_error_mm"] for r in runs}
+    return {"fig12": fig}, {f"{r.scenario.w:g}": r.metrics.cartesian_max_error_mm for r in runs}
 
 
 def render_table3(run: Run):
     from .. import plots
 
-    rep = run.metrics["repeatability"]
-    pts = np.array(run.metrics["stop_points_mm"])
-    target = np.array([376.5, 0.0, 331.0])
+    rep = run.metrics.repeatability
+    pts = np.array(run.metrics.stop_points_mm)
+    target = np.array(run.spec.path_dict()["points"][0]) * 1e3   # A, the commanded stop [mm]
     title = f"Table 3: repeatability at A, {run.scenario.cycles} cycles, {_label(run)}, w = {run.scenario.w:g} rad/s"
-    fig = plots.repeatability_figure(pts, target, np.array(rep["t_i"]), rep["delta"], title)
+    fig = plots.repeatability_figure(pts, target, np.asarray(rep.t_i), rep.delta, title)
     paper = M.TABLE3
     paper_rep = M.repeatability(paper.points_mm, paper.commanded_mm)
     return {"table3": fig}, {
         "controller": run.scenario.controller, "cycles": run.scenario.cycles,
-        "t_mm": rep["t_i"], "t_mean_mm": rep["t_mean"], "delta_eq40_mm": rep["delta"],
-        "rp_iso9283_mm": rep["rp_iso"], "points_mm": pts.tolist(),
+        "t_mm": np.asarray(rep.t_i).tolist(), "t_mean_mm": float(rep.t_mean), "delta_eq40_mm": float(rep.delta),
+        "rp_iso9283_mm": float(rep.rp_iso), "points_mm": pts.tolist(),
         "paper": {"delta_printed_mm": paper.delta_mm, "delta_eq40_of_table_mm": paper_rep.delta,
                   "t_mean_of_table_mm": paper_rep.t_mean, "rp_iso9283_of_table_mm": paper_rep.rp_iso},
     }
@@ -214,14 +230,14 @@ def render_robustness(runs: list[Run], plan: Plan):
     cases = [label for label, _ in robustness_cases(plan, w)]
     by = {(r.scenario.label or "nominal", r.scenario.controller): r for r in runs}
     ctrls = [c for c in ROBUST_CONTROLLERS if any(k[1] == c for k in by)]
-    values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_max_error_mm"]
+    values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics.cartesian_max_error_mm
                   if (_slug(cs) if cs != "nominal" else "nominal", c) in by else float("nan") for cs in cases]
               for c in ctrls}
     labels = {c: _label_kind(c) for c in ctrls}
     fig = plots.robustness_figure(cases, {labels[c]: v for c, v in values.items()},
                                   f"Robustness at w = {w:g} rad/s ({plant} plant)")
     rows = [{"case": cs, "controller": c, "cartesian_max_error_mm": values[c][i],
-             "cartesian_rms_error_mm": by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics["cartesian_rms_error_mm"]}
+             "cartesian_rms_error_mm": by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics.cartesian_rms_error_mm}
             for i, cs in enumerate(cases) for c in ctrls]
     return {"robustness": fig}, rows
 
@@ -230,14 +246,12 @@ def render_errors(runs: list[Run], title: str, name: str):
     from .. import plots
 
     data = [{"label": f"{_label(r)} ({r.scenario.plant})", "error_mm": _mm(np.linalg.norm(r.result["x_meas"] - r.result["x_ref"], axis=1)),
-             "t": r.result.time, "joint_max_error_rad": np.array(r.metrics["joint_max_error_rad"])} for r in runs]
+             "t": r.result.time, "joint_max_error_rad": np.array(r.metrics.joint_max_error_rad)} for r in runs]
     return {name: plots.cartesian_error_figure(runs[0].result.time, data, title)}
 
 
 def _eta(run: Run):
-    from .scenario import _robot
-
-    return _robot(run.scenario.robot).drives.eta
+    return run.spec.load_robot().drives.eta
 
 
 def _label_kind(kind: str) -> str:

@@ -24,7 +24,7 @@ def summary_json(runs: dict[str, Run], sections: dict, plan: P.Plan) -> dict:
     return {
         "paper": P.PAPER,
         "quick": plan.quick,
-        "runs": [{k: _clean(r.metrics[k]) for k in _RUN_KEYS} for r in circle],
+        "runs": [{k: _clean(r.summary()[k]) for k in _RUN_KEYS} for r in circle],
         "repeatability": {"controller": t3["controller"], "cycles": t3["cycles"], "t_mm": t3["t_mm"],
                           "t_mean_mm": t3["t_mean_mm"], "delta_eq40_mm": t3["delta_eq40_mm"],
                           "rp_iso9283_mm": t3["rp_iso9283_mm"], "paper": t3["paper"]},

@@ -14,6 +14,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
 
 from ..errors import AdrcarmError, ConfigError
 from ..sim import SimResult
@@ -122,7 +123,7 @@ def _save_runs(runs: dict[str, Run], folder: Path, csv: bool = False) -> None:
         dt = float(res.time[1] - res.time[0]) if len(res.time) > 1 else SAVE_PERIOD
         every = max(1, int(round(SAVE_PERIOD / dt)))
         saved = SimResult(time=res.time[::every], signals={k: v[::every] for k, v in res.signals.items()},
-                          config=res.config, meta={**res.meta, "metrics": run.metrics,
+                          config=res.config, meta={**res.meta, "metrics": run.summary(),
                                                    "saved_every_s": every * dt})
         saved.save(folder / "runs" / f"{key}.npz")
         if csv:
@@ -130,9 +131,9 @@ def _save_runs(runs: dict[str, Run], folder: Path, csv: bool = False) -> None:
 
 
 def _resolved_config(runs: dict[str, Run], plan: P.Plan) -> dict:
-    from .scenario import _robot
+    from ..scenario import builtin_robot
 
-    robot = _robot(plan.robot)
+    robot = builtin_robot(plan.robot)
     return {
         "plan": {"quick": plan.quick, "speeds": list(plan.speeds), "w_main": plan.w_main,
                  "cycles": plan.cycles, "dwell": plan.dwell, "controller_config": plan.controller_config},
@@ -226,12 +227,66 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
         else:  # "circle": the error along the path and the path itself
             figs = P.render_errors(lst, f"Cartesian error, {lst[0].scenario.key()}", "cartesian_error")
             figs.update(P.render_path(lst[0], "path")[0])
-            nums = lst[0].metrics
+            nums = lst[0].summary()
         files = _save_figs(figs, st.tmp)
         summary = {"experiment": experiment, "numbers": nums, "files": files,
-                   "runs": [r.metrics for r in lst]}
+                   "scenario_files": sorted({P.shipped_file(s.base) for s in scens}),
+                   "runs": [r.summary() for r in lst]}
         _write_json(st.tmp, summary, runs, plan)
         _save_runs(runs, st.tmp, csv=csv)
+        st.commit()
+    return summary
+
+
+def run_file(scenario, out, progress: bool = True, csv: bool = True) -> dict:
+    """``adrcarm run FILE.toml``: every controller of a resolved scenario, the Cartesian error and
+    path figures, summary.json (one row per run, with its run key and status), config.json (the
+    resolved scenario) and the raw series. A diverged run is a row with its diagnosis."""
+    from .. import plots
+    from ..scenario import execute_run
+
+    specs = scenario.runs()
+    with _Staging(out) as st:
+        outcomes = []
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(specs), desc="adrcarm", unit="run", dynamic_ncols=True)
+        for spec in specs:
+            outcomes.append(execute_run(spec, keep_series=True))
+            if bar:
+                bar.update()
+        if bar:
+            bar.close()
+        done = [o for o in outcomes if o.ok]
+        files = []
+        if done:
+            t = done[0].result.time
+            err = [{"label": o.controller, "t": o.result.time,
+                    "error_mm": np.linalg.norm(o.result["x_meas"] - o.result["x_ref"], axis=1) * 1e3,
+                    "joint_max_error_rad": np.array(o.metrics.joint_max_error_rad)} for o in done]
+            figs = {"cartesian_error": plots.cartesian_error_figure(t, err, f"{scenario.name}: Cartesian error"),
+                    "path": plots.cartesian_path_figure(done[0].result["x_ref"] * 1e3,
+                                                        [{"label": o.controller, "xyz_mm": o.result["x_meas"] * 1e3}
+                                                         for o in done], f"{scenario.name}: end-point path")}
+            files = _save_figs(figs, st.tmp)
+        rows = [{"run_key": o.key, "controller": o.controller, "kind": o.spec.controller.kind, "status": o.status,
+                 "diagnosis": o.diagnosis, "wall_time_s": o.wall_time_s, **o.metrics.to_json()} for o in outcomes]
+        summary = {"scenario": scenario.name, "source": scenario.source, "runs": rows, "files": files}
+        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+        (st.tmp / "config.json").write_text(json.dumps(
+            {"scenario": scenario.to_dict(), "runs": {o.key: o.result.config for o in done}}, indent=2,
+            default=json_default))
+        (st.tmp / "runs").mkdir()
+        for o in done:
+            res = o.result
+            every = max(1, int(round(SAVE_PERIOD / (res.time[1] - res.time[0])))) if len(res.time) > 1 else 1
+            saved = SimResult(time=res.time[::every], signals={k: v[::every] for k, v in res.signals.items()},
+                              config=res.config, meta={**res.meta, "metrics": o.metrics.to_json(), "run_key": o.key})
+            saved.save(st.tmp / "runs" / f"{o.spec.label}.npz")
+            if csv:
+                saved.to_csv(st.tmp / "runs" / f"{o.spec.label}.csv")
         st.commit()
     return summary
 
@@ -253,4 +308,4 @@ def _write_json(folder: Path, summary: dict, runs: dict[str, Run], plan: P.Plan)
     (folder / "config.json").write_text(json.dumps(_resolved_config(runs, plan), indent=2, default=json_default))
 
 
-__all__ = ["AdrcarmError", "execute", "reproduce", "run_one"]
+__all__ = ["AdrcarmError", "execute", "reproduce", "run_file", "run_one"]

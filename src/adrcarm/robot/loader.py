@@ -30,7 +30,7 @@ _ROBOT_KEYS = {"name", "convention", "units", "joints", "links", "payload", "bas
                "q_home", "drives", "friction"}
 _ROBOT_REQUIRED = {"name", "convention", "joints", "links", "drives"}
 _DRIVES_FILE_KEYS = {"name", "units", "tool_frame", "tool", "payload", "q_home", "q_min", "q_max",
-                     "qd_max", "drives", "friction"}
+                     "qd_max", "drives", "friction", "urdf", "locked_joints"}
 _DRIVES_FILE_REQUIRED = {"drives"}
 _UNITS_KEYS = {"length", "angle"}
 _JOINT_KEYS = {"a", "alpha", "d", "theta_offset", "q_min", "q_max", "qd_max"}
@@ -332,13 +332,14 @@ def _load_urdf(path: Path, drives_path) -> Robot:
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
         raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
                           "the URDF does not parse; fix the XML") from None
+    ctx = _Ctx(drives_path)
+    doc = read_toml(drives_path)
+    _check_table(ctx, doc, "", _DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED)
+    model = _lock_joints(ctx, model, doc.get("locked_joints", []))
     for j in model.joints[1:]:
         if j.nq != 1 or j.nv != 1:
             raise ConfigError(path, "joint", j.shortname(),
                               "only 1-DoF revolute/prismatic joints are supported")
-    ctx = _Ctx(drives_path)
-    doc = read_toml(drives_path)
-    _check_table(ctx, doc, "", _DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED)
     n = model.nv
     L, A = _units(ctx, doc)
     name = doc.get("name", model.name or path.stem)
@@ -351,7 +352,9 @@ def _load_urdf(path: Path, drives_path) -> Robot:
                         f"frames: {', '.join(names)}")
     parent_frame = model.frames[model.getFrameId(tool_frame)]
     jid = parent_frame.parentJoint
-    flange_placement = parent_frame.placement
+    # a copy: the frame's placement is a view into model.frames, which addFrame below reallocates
+    # (the view then reads freed memory: garbage or NaN in the payload's inertia)
+    flange_placement = pin.SE3(parent_frame.placement)
     T_tool = _transform(ctx, doc, "tool", L, A)
     model.addFrame(pin.Frame(TOOL_FRAME, jid, flange_placement * pin.SE3(T_tool),
                              pin.FrameType.OP_FRAME))
@@ -375,9 +378,41 @@ def _load_urdf(path: Path, drives_path) -> Robot:
                  q_min=q_min, q_max=q_max, qd_max=qd_max)
 
 
+def _lock_joints(ctx, model, names):
+    """The model with the joints ``names`` locked at 0 (a gripper's fingers: the arm alone)."""
+    if not names:
+        return model
+    if not (isinstance(names, list) and all(isinstance(x, str) for x in names)):
+        raise ctx.error("locked_joints", names, "a list of joint names of the URDF")
+    ids = []
+    for name in names:
+        if not model.existJointName(name):
+            known = [str(x) for x in model.names[1:]]
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise ctx.error("locked_joints", name, f"not a joint of the URDF; {hint}joints: {', '.join(known)}")
+        ids.append(model.getJointId(name))
+    return pin.buildReducedModel(model, ids, pin.neutral(model))
+
+
+def example_robot_data_file(rel: str) -> Path:
+    """A file of the example-robot-data package (``robots/<rel>``), wherever pip put it."""
+    import importlib.metadata as md
+
+    try:
+        for f in md.files("example-robot-data") or []:
+            if str(f).replace("\\", "/").endswith("example-robot-data/robots/" + rel):
+                return Path(str(f.locate())).resolve()
+    except md.PackageNotFoundError:
+        pass
+    raise ConfigError("example-robot-data", "urdf", rel, "a URDF of the example-robot-data package "
+                      "(pip install example-robot-data)")
+
+
 # ---------------------------------------------------------------------------- entry point
 def builtin_robots() -> dict:
-    """Names and paths of the built-in robot files (``jr605`` and ``data/robots/*.toml``)."""
+    """Names and paths of the built-in robot files: ``jr605``, ``data/robots/*.toml``, and the
+    URDF robots whose ``data/robots/<name>.drives.toml`` names a URDF (``urdf = "..."``)."""
     data = resources.files("adrcarm") / "data"
     out = {}
     jr = data / "jr605.toml"
@@ -386,9 +421,21 @@ def builtin_robots() -> dict:
     robots = data / "robots"
     if robots.is_dir():
         for f in robots.iterdir():
-            if f.name.endswith(".toml") and not f.name.endswith(".drives.toml"):
-                out[f.name[:-5]] = Path(str(f))
+            if f.name.endswith(".toml"):
+                out[f.name[:-len(".drives.toml")] if f.name.endswith(".drives.toml") else f.name[:-5]] = Path(str(f))
     return out
+
+
+def _builtin_urdf(drives: Path) -> Robot:
+    """A built-in URDF robot: its drives file names the URDF, in example-robot-data or beside it."""
+    doc = read_toml(drives)
+    rel = doc.get("urdf")
+    if not isinstance(rel, str):
+        raise ConfigError(drives, "urdf", rel, "the URDF of this drives file, e.g. "
+                          "'example-robot-data:ur_description/urdf/ur5_robot.urdf'")
+    pkg, _, sub = rel.partition(":")
+    urdf = example_robot_data_file(sub) if pkg == "example-robot-data" and sub else drives.parent / rel
+    return _load_urdf(urdf, drives)
 
 
 def load_robot(name_or_path, *, drives=None) -> Robot:
@@ -420,6 +467,8 @@ def load_robot(name_or_path, *, drives=None) -> Robot:
         return _load_robot_toml(p)
     known = builtin_robots()
     if s in known:
+        if known[s].name.endswith(".drives.toml"):
+            return _builtin_urdf(known[s])
         return _load_robot_toml(known[s])
     close = difflib.get_close_matches(s, sorted(known), n=1, cutoff=0.4)
     hint = f"did you mean '{close[0]}'? " if close else ""

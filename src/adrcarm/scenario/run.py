@@ -19,7 +19,7 @@ from functools import lru_cache
 import numpy as np
 
 from .. import metrics as M
-from ..errors import SimulationDiverged
+from ..errors import ConfigError, KinematicsError, SimulationDiverged, TrajectoryError
 from .model import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
 
 _NAN = float("nan")
@@ -163,6 +163,11 @@ def reference(robot_ref: RobotRef, path_json: str):
     return cart, ref, path
 
 
+def trajectory(spec: RunSpec):
+    """``(cartesian trajectory or None, joint reference, path or None)`` of a run (cached)."""
+    return reference(spec.robot, _path_json(spec))
+
+
 def true_robot(spec: RunSpec):
     """The plant's arm: the robot file's, with the plant's payload, friction and gear changes."""
     return _true_robot(spec.robot, spec.plant)
@@ -282,7 +287,11 @@ def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key:
 
     t_wall = time.perf_counter()
     key = key or spec.key()
-    cart, ref, path = reference(spec.robot, _path_json(spec))
+    try:
+        cart, ref, path = reference(spec.robot, _path_json(spec))
+    except (TrajectoryError, KinematicsError) as exc:
+        raise ConfigError(spec.source, "path", spec.path_dict().get("points", spec.path_dict().get("kind")),
+                          f"a path {spec.robot.label()} can follow: {exc}") from None
     robot = true_robot(spec)
     plant = Plant(robot, plant_config(spec.plant, robot.n, spec.seed), tau_load=load_function(spec.plant, robot.n))
     nominal = nominal_robot(spec.robot, spec.nominal)
@@ -295,7 +304,8 @@ def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key:
                        **kw)
     except SimulationDiverged as exc:
         return RunOutcome(key=key, controller=spec.controller.name, status="diverged", diagnosis=str(exc),
-                          metrics=Metrics.failed(robot.n), wall_time_s=time.perf_counter() - t_wall, spec=spec)
+                          metrics=Metrics.failed(robot.n), wall_time_s=time.perf_counter() - t_wall, spec=spec,
+                          extra={"diverged": {"joint": exc.joint, "time": exc.time, "reason": exc.reason}})
     res.meta["experiment"] = spec.label
     metrics = measure(spec, res, cart, ref, path)
     return RunOutcome(key=key, controller=spec.controller.name, status="ok", diagnosis=None, metrics=metrics,

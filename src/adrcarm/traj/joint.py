@@ -177,7 +177,7 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
             if np.max(np.abs(err)) < 1e-14:
                 return qk
             try:
-                qk = qk + np.linalg.solve(robot.jacobian(qk), err)
+                qk = qk + _task_solve(robot.jacobian(qk), err)
             except np.linalg.LinAlgError:
                 return None
         return None
@@ -199,8 +199,8 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
             raise TrajectoryError(f"{_where(traj.t[k], traj.x[k])}: too close to a singularity "
                                   f"(condition number {c:.3g} > cond_max = {cond_max:g}, "
                                   f"q = {np.round(qk, 4).tolist()} rad)")
-        qdk = np.linalg.solve(J, xdd[k])
-        qddk = np.linalg.solve(J, add[k] - robot.jacobian_dot_qd(qk, qdk))
+        qdk = _task_solve(J, xdd[k])
+        qddk = _task_solve(J, add[k] - robot.jacobian_dot_qd(qk, qdk))
         return qk, qdk, qddk
 
     def check_jump(k, kprev, qk, qdk, qddk, qprev, qdprev, qddprev):
@@ -255,6 +255,14 @@ def joint_reference(robot, traj: CartesianTrajectory, seed=None, *,
     _check_limits(robot, traj, q, qd, limit_margin, speed_margin)
     return JointReference(t=traj.t.copy(), q=q, qd=qd, qdd=qdd, x=traj.x.copy(), R=R,
                           info=stats)
+
+
+def _task_solve(J, b):
+    """Joint rates of the tool rates ``b`` (6,): ``J^-1 b`` for a 6-joint arm; for a redundant arm
+    (n > 6) the minimum-norm ``J^+ b`` (the pseudo-inverse), which leaves the self-motion at rest."""
+    if J.shape[0] == J.shape[1]:
+        return np.linalg.solve(J, b)
+    return np.linalg.lstsq(J, b, rcond=None)[0]
 
 
 def _check_segments(traj) -> None:

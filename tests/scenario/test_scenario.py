@@ -1,0 +1,167 @@
+"""Scenario files: every shipped one resolves and survives show -> file -> run with the same run
+keys; bad files stop with one line naming file, key, value and fix; the paper's numbers through
+the scenario layer are the numbers of the implementation before it."""
+
+import json
+import tomllib
+
+import pytest
+
+from adrcarm.cli import main
+from adrcarm.errors import ConfigError
+from adrcarm.scenario import (dumps_scenario, execute_run, get_dotted, load_scenario, load_scenario_dict,
+                              resolve, set_dotted, shipped_scenarios)
+
+SHIPPED = sorted(shipped_scenarios())
+
+
+def test_the_paper_and_two_other_robots_are_shipped():
+    assert {"circle", "fig9", "fig10", "fig11", "fig12", "table3", "robustness", "ur5-circle",
+            "panda-circle"} <= set(SHIPPED)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_show_then_run_the_saved_file_gives_the_same_run_keys(name, tmp_path, capsys):
+    s = load_scenario(name)
+    assert s.runs(), name
+    assert main(["show", name]) == 0
+    text = capsys.readouterr().out
+    assert text == dumps_scenario(s)
+    f = tmp_path / "copy.toml"
+    f.write_text(text)
+    again = resolve(tomllib.loads(text), str(f))
+    assert [r.key() for r in again.runs()] == [r.key() for r in s.runs()]
+    assert again.to_dict() == s.to_dict()
+
+
+def test_a_default_written_out_keeps_the_key_and_a_change_does_not(tmp_path):
+    d, src = load_scenario_dict("circle")
+    key = resolve(d, src).runs()[0].key()
+    same = set_dotted(d, "plant.payload.mass", 3.6)           # the JR605 file's own payload
+    assert resolve(same, src).runs()[0].key() == key
+    other = set_dotted(d, "plant.payload.mass", 5.0)
+    assert resolve(other, src).runs()[0].key() != key
+    assert get_dotted(other, "plant.payload.mass") == 5.0 and "payload" not in d.get("plant", {})
+    gains = set_dotted(d, "controllers.adrc.beta1", 300.0)
+    assert resolve(gains, src).runs()[0].key() != key
+    # the name and the recording rate do not change what is simulated
+    assert resolve(set_dotted(d, "record_every", 5), src).runs()[0].key() == key
+
+
+@pytest.mark.parametrize("key, hint", [
+    ("plant.payload.mas", "plant.payload.mass"),
+    ("nominal.mass_scal", "nominal.mass_scale"),
+    ("controllers.adrc.beta9", "controllers.adrc.beta"),
+    ("controllers.adrcc.beta1", "adrc"),
+    ("plant.loads.0.t0", "plant.loads"),
+])
+def test_set_dotted_refuses_keys_that_do_not_exist(key, hint):
+    d, src = load_scenario_dict("circle")
+    with pytest.raises(ConfigError) as exc:
+        set_dotted(d, key, 1.0)
+    assert exc.value.key.startswith(key.rsplit(".", 1)[0]) and hint in str(exc.value)
+
+
+def test_every_paper_file_differs_only_in_what_an_experiment_names():
+    """experiments.Scenario.key() leaves out the base file: safe only while the paper's files
+    agree in robot, plant, nominal model and the path's shape (PAPER_BASES)."""
+    from adrcarm.experiments.scenario import PAPER_BASES
+
+    def shape(name):
+        s = load_scenario(name).to_dict()
+        for k in ("w", "cycles", "dwell", "hold_after"):
+            s["path"].pop(k)
+        return {k: s[k] for k in ("robot", "path", "plant", "nominal")}
+    ref = shape("circle")
+    for name in PAPER_BASES:
+        assert shape(name) == ref, name
+        for c in load_scenario(name).controllers:
+            assert c.gains == (), (name, c.name)   # the gains are the defaults (or --config)
+
+
+BAD = {
+    "unknown key": ('[plant]\nfricton_scale = 2.0\n', ["plant.fricton_scale", "did you mean 'plant.friction_scale'"]),
+    "unknown top key": ('durration = 2.0\n', ["durration", "did you mean 'duration'"]),
+    "unknown gain": ('[controllers.adrc]\nbeta_1 = 300.0\n', ["controllers.adrc.beta_1", "did you mean"]),
+    "wrong type": ('[path]\nw = "fast"\n', ["path.w", "'fast'", "a number"]),
+    "impossible value": ('[plant.payload]\nmass = -1.0\n', ["plant.payload.mass", "-1.0", ">= 0"]),
+    "too many joints": ('[controllers.pi]\nbeta1 = [400.0, 400.0]\n', ["controllers.pi.beta1", "6 numbers"]),
+    "unstable gain": ('[controllers.adrc]\nbeta1 = 5000.0\n', ["controllers.adrc.beta1", "lower the gain"]),
+    "unknown robot": ('[robot]\nname = "ur6"\n', ["robot.name", "'ur6'", "did you mean 'ur5'"]),
+    "missing robot file": ('[robot]\nfile = "nowhere.urdf"\n', ["robot.file", "nowhere.urdf", "existing file"]),
+    "bad path kind": ('[path]\nkind = "circel"\n', ["path.kind", "did you mean 'circle'"]),
+    "missing path key": ('[path]\nkind = "line"\nstart = [0.4, 0.0, 0.3]\nspeed = 0.1\n', ["path.end", "required"]),
+    "unreachable path": ('[path]\npoints = [[2.0, 0.0, 0.3], [2.1, 0.1, 0.3], [2.2, 0.0, 0.3]]\n',
+                         ["path", "jr605 can follow", "workspace"]),
+    "unknown controller": ('[controllers.pid]\n', ["controllers.pid.kind", "'pid'"]),
+    "elastic rigid robot": ('[robot]\nfile = "ROBOTDATA"\ndrives = "DRIVES"\n', ["plant.elastic", "gear stiffness"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scenario_files_stop_with_one_line(case, tmp_path, capsys):
+    text, needles = BAD[case]
+    if "ROBOTDATA" in text:  # a URDF whose drives give rigid gears on the paper (elastic) preset
+        from pathlib import Path
+
+        import adrcarm.robot.loader as L
+
+        urdf = L.example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
+        drives = Path(__file__).parents[1] / "robot" / "data" / "ur5.drives.toml"
+        text = text.replace("ROBOTDATA", str(urdf)).replace("DRIVES", str(drives))
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert str(f) in err, err
+    for needle in needles:
+        assert needle in err, (needle, err)
+    assert not out.exists(), "nothing half-written"
+
+
+def test_experiment_flags_do_not_silently_apply_to_a_scenario_file(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text("")
+    assert main(["run", str(f), "--w", "4", "--out", str(tmp_path / "o")]) == 2
+    assert "--w" in capsys.readouterr().err
+
+
+# numbers of `adrcarm reproduce` before scenario files existed (commit 0d1ced2, summary.json,
+# paper plant, w = 8 rad/s): the scenario layer must reproduce them exactly
+BEFORE_W8 = {"adrc": (0.015747278216570328, 0.005075590436482948),
+             "pi": (0.4177318874301472, 0.28132333976188295)}
+
+
+def test_fig12_through_a_scenario_file_gives_the_numbers_of_before(tmp_path, capsys):
+    assert main(["show", "fig12"]) == 0
+    d = tomllib.loads(capsys.readouterr().out)
+    d = set_dotted(d, "path.w", 8.0)
+    d["controllers"]["pi"] = {"kind": "pi"}
+    f = tmp_path / "fig12-w8.toml"
+    import tomli_w
+
+    f.write_text(tomli_w.dumps(d))
+    assert main(["run", str(f), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    for row in summary["runs"]:
+        assert row["status"] == "ok"
+        mx, rms = BEFORE_W8[row["controller"]]
+        assert row["cartesian_max_error_mm"] == pytest.approx(mx, rel=1e-12)
+        assert row["cartesian_rms_error_mm"] == pytest.approx(rms, rel=1e-12)
+    for name in ("summary.json", "config.json", "cartesian_error.png", "path.png"):
+        assert (tmp_path / "out" / name).is_file()
+    assert len(list((tmp_path / "out" / "runs").glob("*.npz"))) == 2
+
+
+def test_a_diverging_run_is_an_outcome_with_its_diagnosis():
+    d, src = load_scenario_dict("circle")
+    d = set_dotted(d, "path.w", 8.0)
+    d = set_dotted(d, "controllers.adrc.zeta", 0.6)
+    d = set_dotted(d, "plant.payload.mass", 200.0)   # far beyond what the drives can hold
+    out = execute_run(resolve(d, src).runs()[0])
+    assert out.status == "diverged" and "joint" in out.diagnosis
+    assert all(v != v for v in (out.metrics.cartesian_max_error_mm,))   # NaN
+    row = out.metrics.to_row()
+    assert "joint_max_error_rad_6" in row and "cartesian_max_error_mm" in row
