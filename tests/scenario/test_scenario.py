@@ -165,3 +165,13 @@ def test_a_diverging_run_is_an_outcome_with_its_diagnosis():
     assert all(v != v for v in (out.metrics.cartesian_max_error_mm,))   # NaN
     row = out.metrics.to_row()
     assert "joint_max_error_rad_6" in row and "cartesian_max_error_mm" in row
+
+
+def test_one_element_of_a_per_joint_list_by_index():
+    d, src = load_scenario_dict("circle")
+    d = set_dotted(d, "plant.loads", [{"kind": "pulse", "t0": 1.0, "width": 0.2, "torque": [0.0] * 6}])
+    e = set_dotted(d, "plant.loads.0.torque.1", 20.0)
+    assert resolve(e, src).plant.loads[0].torque == (0.0, 20.0, 0.0, 0.0, 0.0, 0.0)
+    assert d["plant"]["loads"][0]["torque"][1] == 0.0          # a copy: the input is untouched
+    with pytest.raises(ConfigError, match="an index below 6"):
+        set_dotted(d, "plant.loads.0.torque.6", 1.0)

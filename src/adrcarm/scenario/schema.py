@@ -310,8 +310,19 @@ def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:
     """The schema leaf a dotted key of scenario ``d`` names (None for a gain key of a controller,
     checked by the controller's own loader); ConfigError if the key does not exist.
 
-    A load torque is named by its index: ``plant.loads.0.t0``."""
+    A load torque is named by its index: ``plant.loads.0.t0``; one element of a list the scenario
+    already has by a final index: ``plant.loads.0.torque.1`` (joint 2), ``controllers.pi.beta1.0``."""
     parts = key.split(".")
+    if len(parts) > 1 and parts[-1].isdigit() and not key.startswith("plant.loads.") or \
+            (key.startswith("plant.loads.") and len(parts) == 5 and parts[-1].isdigit()):
+        head = ".".join(parts[:-1])
+        have = get_dotted(d, head)
+        if not isinstance(have, list) or int(parts[-1]) >= len(have):
+            size = len(have) if isinstance(have, list) else 0
+            raise ConfigError(source, key, value, f"an index below {size}: {head} must be a list in the "
+                              f"scenario (it is {have!r}) to set one element of it")
+        leaf_at(d, head, source, value)
+        return Leaf("float", "one element of a per-joint list")
     node: Any = SCHEMA
     for i, part in enumerate(parts):
         prefix = ".".join(parts[:i])
@@ -365,7 +376,10 @@ def set_dotted(d: dict, key: str, value) -> dict:
     parts = key.split(".")
     for part in parts[:-1]:
         node = node[int(part)] if isinstance(node, list) else node.setdefault(part, {})
-    node[parts[-1]] = value
+    if isinstance(node, list):
+        node[int(parts[-1])] = value
+    else:
+        node[parts[-1]] = value
     return out
 
 
