@@ -7,8 +7,12 @@ import math
 import numpy as np
 
 from .. import metrics as M
+from ..scenario import TICK, RunSpec
 from . import paper as P
-from .scenario import PAPER_MODEL_ERROR, Run
+from .scenario import Run
+
+#: Table 2's printed velocity gain of joints 1-2 (the defaults lower it, see _departures)
+TABLE2_BETA2_J12 = 5000.0
 
 _RUN_KEYS = ("experiment", "plant", "controller", "w", "joint_max_error_rad", "joint_rms_error_rad",
              "cartesian_max_error_mm", "cartesian_rms_error_mm", "contour_max_error_mm",
@@ -67,17 +71,16 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a = L.append
     a("# adrcarm reproduction of Cheng et al., ADRC based on dynamic feedforward")
     a("")
+    paper_run, rigid_run = plan.base("circle").spec(), plan.base("circle", plant="rigid").spec()
     if plan.quick:
-        a("**Quick mode**: shortened runs (w = 8 rad/s, 3 repeatability cycles) to check the pipeline; "
-          "the numbers are not the paper's experiment.")
+        a(f"**Quick mode**: shortened runs (w = {plan.w_main:g} rad/s, {plan.cycles} repeatability cycles) to "
+          "check the pipeline; the numbers are not the paper's experiment.")
         a("")
-    a(f"Robot: HSR-JR605 (Tables 1-2 of the paper, inertial and friction proxy of NOTES.md). "
-      f"Plant `paper`: elastic gears, Stribeck friction, 1 kHz current loop, 17-bit encoders, one tick "
-      f"of delay, current noise; the controller's model has {PAPER_MODEL_ERROR['mass_scale']:.0%} of the "
-      f"true masses and inertias and {PAPER_MODEL_ERROR['friction_scale']:.0%} of the friction "
-      f"(docs/plant.md). Plant `rigid`: the ideal contrast (rigid, exact sensing, exact model). "
-      f"Errors are measured as the paper measures them: encoders through forward kinematics. "
-      f"Wall time {summary.get('wall_time_s', float('nan')):.1f} s.")
+    a(f"{robot_sentence(paper_run)} Scenario files: src/adrcarm/data/scenarios/ (`adrcarm show circle` "
+      f"prints one resolved). Plant `paper`: {plant_sentence(paper_run)}; {model_sentence(paper_run)} "
+      f"(docs/plant.md). Plant `rigid`: the ideal contrast ({plant_sentence(rigid_run)}; "
+      f"{model_sentence(rigid_run)}). Errors are measured as the paper measures them: encoders through "
+      f"forward kinematics. Wall time {summary.get('wall_time_s', float('nan')):.1f} s.")
     a("")
     a("Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, Table 2 gains); "
       "**PI** = the paper's cascade PI baseline (Eq. 36-38) at the same loop bandwidths as the ADRC "
@@ -234,6 +237,9 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     for cs in cases:
         a(f"| {cs} | " + " | ".join(_fmt(val.get((cs, c))) for c in ctrls) + " |")
     a("")
+    a("Each case changes the plant or the controller's model, never the gains: " + "; ".join(
+        f"{label}: {case_sentence(change, paper_run)}" for label, change in P.robustness_cases(plan, w)) + ".")
+    a("")
     a(_robust_sentence(val, cases, "adrc"))
     if any(c == "adrc-leso" for c in ctrls):
         a("")
@@ -242,9 +248,8 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("## What differs from the paper, and why")
     a("")
     a("- Table 2's TD speed factor R = 40, PI gains beta1 = 1000 / beta3 = 10000 and zeta < 1 are read "
-      "as docs/controllers.md explains; both controllers share the same loop bandwidths. Table 2's "
-      "velocity gain beta2 = 5000 on joints 1-2 is lowered to 4000: with beta03 = 5000 it puts the Euler "
-      "ESO2 pole at -1 (a 2.5 kHz oscillation of the current).")
+      "as docs/controllers.md explains; both controllers share the same loop bandwidths. " +
+      _beta2_sentence(paper_run))
     a("- The paper gives no friction, gear stiffness, current loop or encoder data; ours are documented "
       "assumptions (docs/plant.md, src/adrcarm/data/jr605.toml).")
     a("- The paper's circle centre O is printed equal to B; the centre of the circle through A, B, C is "
@@ -332,3 +337,96 @@ def _feedforward_sentence(adrc, piff) -> str:
         return (f"{head}: within 25 % or better, so on the nominal circle the gain over the paper's PI comes "
                 f"from the feedforward, not from the Table 2 observers.")
     return f"{head}: the ADRC is {p / a:.1f} times better, its observers add accuracy beyond the feedforward."
+
+
+# ---------------------------------------------------------------------- sentences from the configuration
+def _ticks(k: int) -> str:
+    words = {1: "one tick", 2: "two ticks", 3: "three ticks"}
+    return f"{words.get(k, f'{k} ticks')} ({k * TICK * 1e6:g} us)"
+
+
+def robot_sentence(spec: RunSpec) -> str:
+    """Which robot, and where its numbers come from."""
+    robot = spec.load_robot()
+    if robot.name == "jr605":
+        return ("Robot: HSR-JR605 (kinematics and drives from Tables 1-2 of the paper; link inertias and "
+                "friction, which the paper does not give, are a documented proxy: docs/robot-files.md and "
+                "src/adrcarm/data/jr605.toml).")
+    return f"Robot: {robot.name} ({robot.n} joints, {robot.source})."
+
+
+def plant_sentence(spec: RunSpec) -> str:
+    """The plant of a resolved run in words (what docs/plant.md's presets say, from the values run)."""
+    p, d = spec.plant, spec.load_robot().drives
+    parts = ["elastic gears" if p.elastic else "rigid gears"]
+    if p.friction:
+        parts.append("Stribeck friction" + (f" x {p.friction_scale:g}" if p.friction_scale != 1.0 else ""))
+    if p.current_loop:
+        f = np.asarray(d.current_bandwidth) / (2 * np.pi)
+        hz = f"{f[0] / 1e3:.3g} kHz" if np.allclose(f, f[0], rtol=1e-3) else f"{f.min() / 1e3:.3g}-{f.max() / 1e3:.3g} kHz"
+        parts.append(f"{hz} current loop")
+    else:
+        parts.append("an ideal current loop")
+    if p.quantize:
+        parts.append(f"{p.encoder_bits}-bit encoders" if p.encoder_bits else "encoders quantised to the drives' counts")
+    else:
+        parts.append("unquantised encoders")
+    if p.encoder_noise:
+        parts.append(f"{p.encoder_noise:g} motor rad of encoder noise")
+    if p.sensor_delay_ticks:
+        parts.append(f"{_ticks(p.sensor_delay_ticks)} of sensor delay")
+    parts.append(f"{_ticks(p.command_delay_ticks)} of command delay" if p.command_delay_ticks else "no delay")
+    if p.current_noise:
+        parts.append(f"{p.current_noise:g} A of current noise")
+    return ", ".join(parts)
+
+
+def model_sentence(spec: RunSpec) -> str:
+    """The controller's nominal model against the plant's arm."""
+    nm, robot = spec.nominal, spec.load_robot()
+    if nm.mass_scale == nm.inertia_scale == nm.friction_scale == nm.J_m_scale == 1.0 and \
+            nm.payload_mass == spec.plant.payload_mass:
+        return "the controller's model is exact"
+    parts = []
+    if nm.mass_scale == nm.inertia_scale:
+        parts.append(f"{nm.mass_scale:.0%} of the true masses and inertias")
+    else:
+        parts.append(f"{nm.mass_scale:.0%} of the true masses, {nm.inertia_scale:.0%} of the inertias")
+    parts.append(f"{nm.friction_scale:.0%} of the friction")
+    if nm.J_m_scale != 1.0:
+        parts.append(f"{nm.J_m_scale:.0%} of the rotor inertias")
+    if nm.payload_mass != spec.plant.payload_mass:
+        parts.append(f"a {nm.payload_mass:g} kg payload (the plant carries {spec.plant.payload_mass:g} kg)")
+    return "the controller's model has " + ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def _beta2_sentence(spec: RunSpec) -> str:
+    from ..control import load_controller_config
+
+    cfg = load_controller_config(None, "adrc", tick=spec.tick, n=spec.load_robot().n)
+    if cfg.beta2[0] == TABLE2_BETA2_J12:
+        return f"Table 2's velocity gain beta2 = {TABLE2_BETA2_J12:g} on joints 1-2 is used as printed."
+    pole = 1 - cfg.h2 * (cfg.beta03[0] + TABLE2_BETA2_J12)
+    return (f"Table 2's velocity gain beta2 = {TABLE2_BETA2_J12:g} on joints 1-2 is lowered to {cfg.beta2[0]:g}: "
+            f"with beta03 = {cfg.beta03[0]:g} at h2 = {cfg.h2 * 1e6:g} us it puts the Euler ESO2 pole at "
+            f"{pole:g} (an oscillation of the current at {1 / (2 * cfg.h2) / 1e3:g} kHz).")
+
+
+def case_sentence(change: dict, spec: RunSpec) -> str:
+    """A robustness case (the fields it changes on the nominal run ``spec``) in words."""
+    if not change:
+        return "the scenario as shipped"
+    out = []
+    for k, v in change.items():
+        if k == "payload_mass":
+            out.append(f"the plant carries {v:g} kg while the model keeps {spec.nominal.payload_mass:g} kg")
+        elif k == "model_mass_scale":
+            out.append(f"the model's masses and inertias x {v:g} of the true ones")
+        elif k == "plant_friction_scale":
+            out.append(f"the plant's friction x {v:g}")
+        elif k == "disturbance":
+            tau = ", ".join(f"{x:g}" for x in v.torque)
+            out.append(f"a load-torque pulse of ({tau}) N m for {v.width:g} s from t = {v.t0:.3g} s (mid-path)")
+        else:
+            out.append(f"{k} = {v}")
+    return ", ".join(out)
