@@ -208,18 +208,18 @@ def _batches(runs: list[PlannedRun], size: int) -> list[tuple[list, list]]:
 
 
 def batch_size(n_runs: int, workers: int) -> int:
-    """Runs per batch: about eight batches per worker (balance), at most 16 runs (retry cost)."""
+    """Runs per batch (and per part): about eight batches per worker (balance), at most 16 runs
+    (what a lost worker or Ctrl-C costs)."""
     return max(1, min(16, math.ceil(n_runs / max(1, 8 * max(1, workers)))))
 
 
 def run_study(study: Study, out, *, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, flush_rows: int = 64, flush_seconds: float = 10.0,
-              executor=None) -> StudyRun:
-    """Run every run of ``study`` not yet stored in ``out/runs``; rows are written as they arrive.
+              progress: bool = True, executor=None) -> StudyRun:
+    """Run every run of ``study`` not yet stored in ``out/runs``; each batch's rows become one part
+    as soon as the batch is back (so Ctrl-C or a killed study loses at most the batches under way).
 
-    Parts are flushed every ``flush_rows`` rows or ``flush_seconds`` s, and on Ctrl-C (the rows of
-    batches already back are complete and kept). Returns a :class:`StudyRun`; the worst runs of
-    each controller are rerun with their time series by :func:`keep_worst_series`.
+    Returns a :class:`StudyRun`; :func:`adrcarm.study.runner.keep_worst_series` then reruns the worst
+    runs of each controller with their time series.
     """
     out = Path(out)
     t_start = time.perf_counter()
@@ -240,19 +240,11 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
         res.executor = ex.description
         planned = {r.key: r for r in todo}
         factor_keys = [f.key for f in study.factors]
-        buf: list[dict] = []
-        last_flush = time.monotonic()
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=len(todo), desc=f"study {study.name}", unit="run", dynamic_ncols=True)
-
-        def flush():
-            nonlocal last_flush
-            store.write(buf)
-            buf.clear()
-            last_flush = time.monotonic()
 
         try:
             bs = batch_size(len(todo), ex.workers)
@@ -260,6 +252,7 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
                 if rows is None:  # the whole batch was lost (e.g. its workers kept dying)
                     res.failed += [(k, error) for k in keys]
                     rows = []
+                part = []
                 for row in rows:
                     p = planned[row["key"]]
                     if row["status"] == "failed":
@@ -267,11 +260,10 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
                         continue
                     row.update(sample=p.sample, grid=p.grid, controller=p.controller, seed=p.seed)
                     row.update({k: p.factors.get(k) for k in factor_keys})
-                    buf.append(row)
+                    part.append(row)
                     res.done += 1
                     res.diverged += row["status"] == "diverged"
-                if len(buf) >= flush_rows or time.monotonic() - last_flush > flush_seconds:
-                    flush()
+                store.write(part)
                 if bar:
                     bar.update(len(keys))
                     bar.set_postfix_str(f"diverged {res.diverged}, failed {len(res.failed)}")
@@ -279,7 +271,6 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
             res.interrupted = True
             raise
         finally:
-            flush()
             if bar:
                 bar.close()
             if executor is None:

@@ -243,6 +243,7 @@ def parse_study(d: dict, file: str, *, samples: int | None = None) -> Study:
     if engine is not None and not isinstance(engine, str):
         raise ConfigError(file, "engine", engine, "the name of a simulation engine")
 
+    _check_values(file, base_dict, scen_source, factors)
     design = build_design(factors, sampler, n, seed)
     if sampler == "grid" and n > 1:  # repeats of a grid differ by their noise seed only
         design = Design(factors, sampler, n, design.values * n, None, design.grid_index * n)
@@ -261,6 +262,26 @@ def _blame(file, where: str, value, fn):
         return fn()
     except ConfigError as exc:
         raise ConfigError(file, where, value, f"{exc.expected} (scenario key {exc.key})") from None
+
+
+def _check_values(file, base: dict, source: str, factors) -> None:
+    """Each factor's bounds (or each of its values) must resolve: a mistake names the bound."""
+    from ..scenario import resolve, set_dotted
+
+    for f in factors:
+        if f.kind in ("uniform", "log-uniform"):
+            tries = [("low", f.params[0]), ("high", f.params[1])]
+        elif f.kind == "normal":
+            tries = [(k, v) for k, v in (("low", f.params[2]), ("high", f.params[3])) if abs(v) != float("inf")]
+            tries = tries or [("mean", f.params[0])]
+        else:
+            tries = [("values" if f.kind == "choice" else "", v) for v in f.params]
+        for name, v in tries:
+            try:
+                resolve(set_dotted(base, f.key, v), source)
+            except ConfigError as exc:
+                where = f"factors.{f.key}" + (f".{name}" if name else "")
+                raise ConfigError(file, where, v, f"{exc.expected} (scenario key {exc.key})") from None
 
 
 def _plan(file, base: dict, source: str, design: Design, ctrls, engine) -> list[PlannedRun]:
