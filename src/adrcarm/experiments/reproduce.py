@@ -260,15 +260,17 @@ def run_file(scenario, out, progress: bool = True, csv: bool = True) -> dict:
         if bar:
             bar.close()
         done = [o for o in outcomes if o.ok]
+        label = {o.key: (P._label_kind(o.spec.controller.kind) if o.controller == o.spec.controller.kind
+                         else f"{o.controller} ({P._label_kind(o.spec.controller.kind)})") for o in done}
         files = []
         if done:
             t = done[0].result.time
-            err = [{"label": o.controller, "t": o.result.time,
+            err = [{"label": label[o.key], "t": o.result.time,
                     "error_mm": np.linalg.norm(o.result["x_meas"] - o.result["x_ref"], axis=1) * 1e3,
                     "joint_max_error_rad": np.array(o.metrics.joint_max_error_rad)} for o in done]
             figs = {"cartesian_error": plots.cartesian_error_figure(t, err, f"{scenario.name}: Cartesian error"),
                     "path": plots.cartesian_path_figure(done[0].result["x_ref"] * 1e3,
-                                                        [{"label": o.controller, "xyz_mm": o.result["x_meas"] * 1e3}
+                                                        [{"label": label[o.key], "xyz_mm": o.result["x_meas"] * 1e3}
                                                          for o in done], f"{scenario.name}: end-point path")}
             files = _save_figs(figs, st.tmp)
         rows = [{"run_key": o.key, "controller": o.controller, "kind": o.spec.controller.kind, "status": o.status,

@@ -12,6 +12,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -214,13 +215,8 @@ class RunSpec(_Common):
 
     def key_dict(self) -> dict:
         """What decides the simulation (not its name, recording rate or where the files are)."""
-        from ..control import load_controller_config
-
-        robot = self.load_robot()
-        cfg = load_controller_config(self.source, self.controller.table, tick=self.tick, n=robot.n,
-                                     table=self.controller.gains_dict())
-        gains = {f.name: _jsonable(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)
-                 if f.name != "source"}
+        gains = json.loads(_full_gains(self.source, self.controller.table, self.controller.gains, self.tick,
+                                       self.load_robot().n))
         return {"robot": self.robot.identity(), "path": self.path_dict(), "plant": self.plant.to_dict(),
                 "nominal": self.nominal.to_dict(), "duration": self.duration, "seed": self.seed,
                 "tick": self.tick, "controller": {"kind": self.controller.kind, "gains": gains}}
@@ -237,6 +233,17 @@ class RunSpec(_Common):
     def label(self) -> str:
         """A short readable name of the run: scenario and controller."""
         return f"{self.name}_{self.controller.name}".replace("+", "")
+
+
+@lru_cache(maxsize=4096)
+def _full_gains(source: str, table: str, gains: tuple, tick: float, n: int) -> str:
+    """Every gain of a controller table after the defaults (JSON), checked by the controller's own
+    loader; cached, since a study resolves thousands of runs with a few gain tables."""
+    from ..control import load_controller_config
+
+    cfg = load_controller_config(source, table, tick=tick, n=n, table={k: _plain(v) for k, v in gains})
+    return json.dumps({f.name: _jsonable(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)
+                       if f.name != "source"}, sort_keys=True)
 
 
 def _jsonable(v):
@@ -428,8 +435,6 @@ def _resolve_loads(src, v, n) -> tuple[LoadSpec, ...]:
 
 
 def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...]:
-    from ..control import load_controller_config
-
     if t is None:
         t = {"adrc": {}}
     if not isinstance(t, dict) or not t:
@@ -460,7 +465,7 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
             gains.update(read_toml(p).get(CONTROLLER_KINDS[kind], {}))
         gains.update(table)
         try:
-            load_controller_config(src, CONTROLLER_KINDS[kind], tick=TICK, n=n, table=gains)
+            _full_gains(src, CONTROLLER_KINDS[kind], tuple((k, _frozen(v)) for k, v in gains.items()), TICK, n)
         except ConfigError as exc:
             sub = exc.key.split(".", 1)[1] if "." in exc.key else exc.key
             if exc.expected.startswith("a known key"):

@@ -313,8 +313,8 @@ def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:
     A load torque is named by its index: ``plant.loads.0.t0``; one element of a list the scenario
     already has by a final index: ``plant.loads.0.torque.1`` (joint 2), ``controllers.pi.beta1.0``."""
     parts = key.split(".")
-    if len(parts) > 1 and parts[-1].isdigit() and not key.startswith("plant.loads.") or \
-            (key.startswith("plant.loads.") and len(parts) == 5 and parts[-1].isdigit()):
+    load_key = key.startswith("plant.loads.")    # plant.loads.I.KEY[.J]: I is the load's index
+    if len(parts) > 1 and parts[-1].isdigit() and (not load_key or len(parts) == 5):
         head = ".".join(parts[:-1])
         have = get_dotted(d, head)
         if not isinstance(have, list) or int(parts[-1]) >= len(have):
