@@ -8,8 +8,8 @@ figures; :func:`robustness_mc` is the shipped Monte Carlo of the paper's robustn
 
 from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse_factor
 from .engine import run_batch, run_study
-from .runner import run
+from .runner import robustness_mc, run
 from .spec import PlannedRun, Study, load_study, parse_study, shipped_studies
 
 __all__ = ["DISTRIBUTIONS", "SAMPLERS", "Design", "Factor", "PlannedRun", "Study", "build_design", "load_study",
-           "parse_factor", "parse_study", "run", "run_batch", "run_study", "shipped_studies"]
+           "parse_factor", "parse_study", "robustness_mc", "run", "run_batch", "run_study", "shipped_studies"]

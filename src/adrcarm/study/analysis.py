@@ -74,7 +74,7 @@ def paired(study, df) -> list[dict]:
         sa, sb = status.loc[both, a], status.loc[both, b]
         ya = np.where(sa == "ok", wide.loc[both, a].astype(float), np.inf)
         yb = np.where(sb == "ok", wide.loc[both, b].astype(float), np.inf)
-        fin = np.isfinite(ya) & np.isfinite(yb)
+        fin = np.isfinite(ya) & np.isfinite(yb) & (ya > 0)
         ratio = yb[fin] / ya[fin]
         rows.append({"first": a, "other": b, "samples": int(both.sum()),
                      "first_better_share": float(np.mean(ya < yb)) if len(ya) else None,

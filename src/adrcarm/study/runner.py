@@ -117,4 +117,18 @@ def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None
     return analyse(study, out, df, worst, result, timings)
 
 
-__all__ = ["run", "run_batch", "keep_worst_series", "worst_runs"]
+__all__ = ["run", "run_batch", "keep_worst_series", "worst_runs", "robustness_mc"]
+
+
+def robustness_mc(out, *, samples: int | None = 64, workers: int | None = None, scheduler: str | None = None,
+                  progress: bool = False) -> dict:
+    """The shipped Monte Carlo of the paper's robustness claim (``data/studies/robustness-mc.toml``).
+
+    ``samples`` (default 64, the quick version ``adrcarm reproduce`` reports; None: the file's
+    1,000) are the first points of the same Sobol' sequence, so a quick run's rows are a subset of
+    the full study's. Writes ``runs/``, ``summary.json``, ``study.md`` and the figures into ``out``
+    and returns the summary: ``summary["controllers"][name]`` has ``p50, p95, p99, max`` of the
+    maximum Cartesian error [mm], ``within_tolerance`` (share of runs within
+    ``summary["tolerance"]`` mm), ``ok``, ``diverged``; ``summary["paired"]`` the paired comparison.
+    """
+    return run("robustness-mc", out, samples=samples, workers=workers, scheduler=scheduler, progress=progress)

@@ -1,0 +1,111 @@
+"""Runs per second of a study in this process and on a LocalCluster of one and two workers, and the
+study engine's overhead per run against the bare simulations (ratios measured in one run).
+
+The study is the shipped ``robustness-mc`` (random payload, model error, friction, gear stiffness,
+encoder noise, torque pulse; four controllers on common samples), cut to ``--duration`` s of the
+circle and ``--samples`` samples. Each measurement draws fresh samples (another Sobol' seed), so
+no run finds its feedforward table cached from an earlier one; the reference path and the
+compiled kernels are warm everywhere. The rounds interleave the four ways of running and the
+medians are reported:
+
+* ``bare``: ``execute_run`` on each RunSpec in a loop, nothing else (the simulation time);
+* ``serial``: ``run_study(workers=0)``: batches, rows, Parquet parts, in this process;
+* ``cluster-1`` / ``cluster-2``: the same on a LocalCluster of one / two single-threaded workers
+  (started once, warmed up, then reused), so the overhead of scheduling and moving rows shows.
+
+Run: ``python benchmarks/bench_study.py [--samples 4] [--duration 0] [--rounds 3]`` (duration 0:
+the whole 3.9 s circle). For the whole circle the last line estimates the wall time of the full ``adrcarm study robustness-mc`` (1,000 samples x
+4 controllers of the 3.9 s circle) on two workers from the measured two-worker rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import tempfile
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from adrcarm.scenario import execute_run  # noqa: E402
+from adrcarm.study import run_study  # noqa: E402
+from adrcarm.study.engine import DaskExecutor  # noqa: E402
+from adrcarm.tomlfile import read_toml  # noqa: E402
+from adrcarm.study.spec import parse_study, shipped_studies  # noqa: E402
+
+
+def make_study(samples: int, duration: float | None, seed: int):
+    path = shipped_studies()["robustness-mc"]
+    d = read_toml(path)
+    d["samples"], d["seed"], d["worst"] = samples, seed, 0
+    if duration is not None:
+        d.setdefault("set", {})["duration"] = duration
+        lo, hi = 0.3 * duration, 0.8 * duration  # the pulse still falls inside the run
+        d["factors"]["plant.loads.0.t0"] = {"dist": "uniform", "low": lo, "high": hi}
+    return parse_study(d, str(path))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--samples", type=int, default=4, help="samples per measurement (x 4 controllers)")
+    ap.add_argument("--duration", type=float, default=0.0, help="simulated seconds of the circle (0: all 3.9 s)")
+    ap.add_argument("--rounds", type=int, default=3)
+    args = ap.parse_args(argv)
+    duration = args.duration or None
+    tmp = tempfile.mkdtemp(prefix="bench_study_")
+    seeds = iter(range(10_000, 20_000))
+    times = {k: [] for k in ("bare", "serial", "cluster-1", "cluster-2")}
+    n_runs = len(make_study(args.samples, duration, 0).runs)
+    try:
+        # warm-up: compiled kernels, the robot, the reference path, in this process and in the workers
+        warm = make_study(1, duration, next(seeds))
+        run_study(warm, os.path.join(tmp, "warm0"), workers=0, progress=False)
+        clusters = {}
+        for n in (1, 2):
+            ex = DaskExecutor(workers=n)
+            run_study(make_study(2 * n, duration, next(seeds)), os.path.join(tmp, f"warm{n}"), progress=False,
+                      executor=ex)
+            clusters[f"cluster-{n}"] = ex
+        for rnd in range(args.rounds):
+            for how in times:
+                study = make_study(args.samples, duration, next(seeds))
+                out = os.path.join(tmp, f"{how}-{rnd}")
+                t0 = time.perf_counter()
+                if how == "bare":
+                    for r in study.runs:
+                        execute_run(r.spec, key=r.key)
+                elif how == "serial":
+                    res = run_study(study, out, workers=0, progress=False)
+                    assert res.done == n_runs and not res.failed
+                else:
+                    res = run_study(study, out, progress=False, executor=clusters[how])
+                    assert res.done == n_runs and not res.failed
+                times[how].append(time.perf_counter() - t0)
+        for ex in clusters.values():
+            ex.close()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    med = {k: statistics.median(v) for k, v in times.items()}
+    sim_s = duration or 3.8916
+    print(f"robustness-mc cut to {sim_s:g} s of the circle: {args.samples} samples x 4 controllers = {n_runs} runs "
+          f"per measurement, {args.rounds} interleaved rounds, medians; {os.cpu_count()} cores")
+    print(f"{'how':10s} {'wall [s]':>9s} {'runs/s':>8s} {'s per run':>10s} {'vs bare':>8s}")
+    for k, t in med.items():
+        print(f"{k:10s} {t:9.2f} {n_runs / t:8.2f} {t / n_runs:10.3f} {t / med['bare']:8.3f}")
+    over_serial = med["serial"] / med["bare"] - 1
+    over_c1 = med["cluster-1"] / med["bare"] - 1
+    print(f"engine overhead per run against the bare simulations: in-process {100 * over_serial:+.1f} %, "
+          f"one Dask worker {100 * over_c1:+.1f} % (target < 10 %)")
+    print(f"two workers against one: speed-up x{med['cluster-1'] / med['cluster-2']:.2f}")
+    if duration is None:
+        per_run_2 = med["cluster-2"] / n_runs
+        print(f"estimate for adrcarm study robustness-mc (4,000 runs of the 3.9 s circle) on two workers: "
+              f"{4000 * per_run_2 / 60:.0f} min ({per_run_2:.3f} s per run; planning the runs is extra)")
+
+
+if __name__ == "__main__":
+    main()
