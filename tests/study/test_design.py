@@ -80,3 +80,10 @@ def test_bad_factor_is_one_error_naming_the_key(spec, key):
         parse_factor("s.toml", "k", spec)
     assert e.value.key == key and e.value.file == "s.toml"
     assert "\n" not in str(e.value)
+
+
+def test_a_quick_sobol_design_is_the_start_of_the_full_one():
+    # so the rows of `--samples 64` are rows of the 1,000-sample study (same keys, same seeds)
+    full = build_design((Factor("a", "uniform", (0.0, 6.0)), Factor("b", "log-uniform", (0.5, 2.0))), "sobol", 1000, 7)
+    quick = build_design((Factor("a", "uniform", (0.0, 6.0)), Factor("b", "log-uniform", (0.5, 2.0))), "sobol", 64, 7)
+    assert full.values[:64] == quick.values

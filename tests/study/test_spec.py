@@ -99,3 +99,16 @@ def test_cli_prints_one_line_and_exits_2(tmp_path, body, key):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("adrcarm: error: ") and f"{key} = " in lines[0], r.stderr
     assert not (tmp_path / "o").exists()   # nothing written
+
+
+def test_metrics_to_keep_fix_the_columns(write_study):
+    from adrcarm.study.engine import row_schema
+
+    p = write_study(head='metrics = ["contour_max_error_mm"]\n')
+    s = load_study(p)
+    names = row_schema(s).names
+    # the analysed metric is always kept; the factors are columns named by their dotted keys
+    assert [n for n in names if n.endswith("_mm") or n.endswith("_rad")] == ["cartesian_max_error_mm", "contour_max_error_mm"]
+    assert {"key", "sample", "controller", "seed", "status", "diagnosis", "wall_time_s",
+            "plant.payload.mass", "plant.friction_scale"} <= set(names)
+    assert "real_time_factor" not in row_schema(load_study(write_study(name="all"))).names

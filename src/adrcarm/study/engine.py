@@ -15,6 +15,7 @@ process per core is started and closed at the end.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import socket
@@ -134,10 +135,10 @@ class DaskExecutor:
             env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, env=env)
+                                        dashboard_address=None, env=env, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
             self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
-        self.workers = len(self.client.scheduler_info(n_workers=-1)["workers"]) if not self.cluster else workers or os.cpu_count()
+        self.workers = len(self.client.nthreads()) if not self.cluster else n
 
     def map_unordered(self, batches):
         from dask.distributed import as_completed

@@ -118,8 +118,8 @@ def _int(file, key, v, lo, what):
 def _scenario_dict(file, value, base: Path) -> tuple[dict, str]:
     from ..scenario import load_scenario_dict
 
-    if isinstance(value, dict):
-        return dict(value), f"{file} [scenario]"
+    if isinstance(value, dict):  # inline: its relative paths are beside the study file
+        return dict(value), str(file)
     if not isinstance(value, str):
         raise ConfigError(file, "scenario", value, "a shipped scenario name, a .toml path or a [scenario] table")
     cand = base / value
