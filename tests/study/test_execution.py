@@ -97,7 +97,7 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
     from dask.distributed import Client, LocalCluster
 
     study, ref = reference
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         pids = client.run(os.getpid)
         box = {}

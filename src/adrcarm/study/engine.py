@@ -131,11 +131,12 @@ class DaskExecutor:
             self.description = f"the Dask cluster at {scheduler}"
         else:
             n = workers or os.cpu_count() or 1
-            # one single-threaded process per core; numba and BLAS stay on that thread
+            # one single-threaded process per core; numba and BLAS stay on that thread; the
+            # scheduler's HTTP server on any free port (another cluster may hold 8787)
             env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, env=env, silence_logs=logging.ERROR)
+                                        dashboard_address=":0", env=env, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
             self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
         self.workers = len(self.client.nthreads()) if not self.cluster else n

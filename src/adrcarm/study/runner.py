@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .engine import StudyRun, make_executor, run_batch, run_study
 from .spec import Study, load_study
 
@@ -58,8 +60,8 @@ def series_path(out: Path, key: str) -> Path:
 
 
 def keep_worst_series(study: Study, out: Path, worst: dict, executor) -> dict[str, Path]:
-    """Rerun the worst runs with their time series kept (``out/series/<key>.npz`` at 1 ms);
-    a series already saved is not rerun. Returns run key -> file."""
+    """Rerun the worst runs with their time series kept (``out/series/<key>.npz``: every 1 ms and the
+    tick of the largest Cartesian error); a series already saved is not rerun. Returns key -> file."""
     from ..sim import SimResult
 
     by_key = {r.key: r for r in study.runs}
@@ -80,8 +82,11 @@ def keep_worst_series(study: Study, out: Path, worst: dict, executor) -> dict[st
         res = rows[0]["result"]
         dt = float(res.time[1] - res.time[0]) if len(res.time) > 1 else SERIES_PERIOD
         every = max(1, int(round(SERIES_PERIOD / dt)))
+        idx = np.arange(0, len(res.time), every)
+        if "x_meas" in res and "x_ref" in res:  # keep the instant of the largest error: the redraw shows the metric
+            idx = np.union1d(idx, np.argmax(np.linalg.norm(res["x_meas"] - res["x_ref"], axis=1)))
         metrics = {k: v for k, v in rows[0].items() if k not in ("result", "worker")}
-        saved = SimResult(time=res.time[::every], signals={k: v[::every] for k, v in res.signals.items()},
+        saved = SimResult(time=res.time[idx], signals={k: v[idx] for k, v in res.signals.items()},
                           config=res.config, meta={**res.meta, "metrics": metrics, "saved_every_s": every * dt})
         files[keys[0]] = saved.save(series_path(out, keys[0]))
     return files
