@@ -46,6 +46,7 @@ def add_parser(subparsers) -> None:
     s.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786 "
                    "(its workers need adrcarm installed)")
     s.add_argument("--samples", type=_samples, help="replace the file's sample count (e.g. a quick version)")
+    s.add_argument("--worst", type=_count, help="replace the file's number of worst runs per controller redrawn")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -55,7 +56,7 @@ def run(args) -> int:
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(None, "--workers", args.workers, "left out with --scheduler (the cluster has its own workers)")
-    study = load_study(args.study, samples=args.samples)
+    study = load_study(args.study, samples=args.samples, worst=args.worst)
     out = args.out or Path("out") / study.name
     try:
         s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)

@@ -713,7 +713,8 @@ def study_factors_figure(factors: Sequence[Mapping], y: Mapping[str, Sequence[fl
             if cats:
                 pos = {str(cv): i for i, cv in enumerate(cats)}
                 x = np.array([pos[str(a)] for a in x], dtype=float) + rng.uniform(-0.15, 0.15, len(x))
-            ax.plot(x, v, ".", ms=3.5, alpha=0.55, color=c, label=name if k == 0 else None)
+            # thousands of points: rasterised inside the SVG, which stays small
+            ax.plot(x, v, ".", ms=3.5, alpha=0.55, color=c, label=name if k == 0 else None, rasterized=len(x) > 500)
         if cats:
             ax.set_xticks(np.arange(len(cats)), cats)
         if log:

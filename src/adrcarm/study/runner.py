@@ -10,6 +10,8 @@ import numpy as np
 from .engine import StudyRun, make_executor, run_batch, run_study
 from .spec import Study, load_study
 
+__all__ = ["run", "run_batch", "keep_worst_series", "worst_runs", "robustness_mc"]
+
 #: the worst runs' series are saved at this period (metrics were computed at the full tick rate)
 SERIES_PERIOD = 1e-3
 
@@ -93,15 +95,16 @@ def keep_worst_series(study: Study, out: Path, worst: dict, executor) -> dict[st
 
 
 def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None = None,
-        progress: bool = True, samples: int | None = None) -> dict:
+        progress: bool = True, samples: int | None = None, worst: int | None = None) -> dict:
     """Run a study end to end into ``out``: rows (resuming), worst series, figures and reports.
 
-    Returns the summary (as written to ``out/summary.json``).
+    ``samples`` and ``worst`` override the file's (for a study given by file or name). Returns the
+    summary (as written to ``out/summary.json``).
     """
     from .analysis import analyse
 
     t0 = time.perf_counter()
-    study = study_or_path if isinstance(study_or_path, Study) else load_study(study_or_path, samples=samples)
+    study = study_or_path if isinstance(study_or_path, Study) else load_study(study_or_path, samples=samples, worst=worst)
     t_plan = time.perf_counter() - t0
     out = Path(out)
     ex = LazyExecutor(workers, scheduler)
@@ -122,11 +125,8 @@ def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None
     return analyse(study, out, df, worst, result, timings)
 
 
-__all__ = ["run", "run_batch", "keep_worst_series", "worst_runs", "robustness_mc"]
-
-
 def robustness_mc(out, *, samples: int | None = 64, workers: int | None = None, scheduler: str | None = None,
-                  progress: bool = False) -> dict:
+                  progress: bool = False, worst: int | None = None) -> dict:
     """The shipped Monte Carlo of the paper's robustness claim (``data/studies/robustness-mc.toml``).
 
     ``samples`` (default 64, the quick version ``adrcarm reproduce`` reports; None: the file's
@@ -135,5 +135,7 @@ def robustness_mc(out, *, samples: int | None = 64, workers: int | None = None, 
     and returns the summary: ``summary["controllers"][name]`` has ``p50, p95, p99, max`` of the
     maximum Cartesian error [mm], ``within_tolerance`` (share of runs within
     ``summary["tolerance"]`` mm), ``ok``, ``diverged``; ``summary["paired"]`` the paired comparison.
+    ``worst`` overrides the file's 3 redrawn runs per controller.
     """
-    return run("robustness-mc", out, samples=samples, workers=workers, scheduler=scheduler, progress=progress)
+    return run("robustness-mc", out, samples=samples, workers=workers, scheduler=scheduler, progress=progress,
+               worst=worst)

@@ -128,10 +128,11 @@ def _scenario_dict(file, value, base: Path) -> tuple[dict, str]:
     return load_scenario_dict(value)
 
 
-def load_study(path_or_name, *, samples: int | None = None) -> Study:
+def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None) -> Study:
     """Read, check and plan a study (a file or a shipped name such as ``robustness-mc``).
 
-    ``samples`` replaces the file's sample count (a quick version of a shipped study).
+    ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
+    its number of worst runs per controller whose series are kept.
     """
     s = str(path_or_name)
     shipped = shipped_studies()
@@ -145,10 +146,10 @@ def load_study(path_or_name, *, samples: int | None = None) -> Study:
             raise ConfigError(file, "<file>", s, f"not a study file; {hint}give a .toml path or one of the "
                               f"shipped studies: {', '.join(shipped) or 'none'}")
     d = read_toml(file)
-    return parse_study(d, str(file), samples=samples)
+    return parse_study(d, str(file), samples=samples, worst=worst)
 
 
-def parse_study(d: dict, file: str, *, samples: int | None = None) -> Study:
+def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | None = None) -> Study:
     """A study from its parsed TOML ``d`` (read from ``file``)."""
     from ..scenario import resolve, set_dotted
     from ..scenario.schema import CONTROLLER_KINDS
@@ -238,7 +239,8 @@ def parse_study(d: dict, file: str, *, samples: int | None = None) -> Study:
     tol = d.get("tolerance", 0.05)
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not tol > 0:
         raise ConfigError(file, "tolerance", tol, "a number > 0 in the metric's unit")
-    worst = _int(file, "worst", d.get("worst", 3), 0, "a whole number >= 0 (runs per controller)")
+    worst = _int(file, "worst", d.get("worst", 3) if worst is None else worst, 0,
+                 "a whole number >= 0 (runs per controller)")
     engine = d.get("engine")
     if engine is not None and not isinstance(engine, str):
         raise ConfigError(file, "engine", engine, "the name of a simulation engine")
