@@ -78,3 +78,17 @@ def test_saved_runs_load_and_replot(quick_out, tmp_path):
     assert res.meta["metrics"]["cartesian_max_error_mm"] > 0
     assert main(["plot", str(f), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "paper_adrc_w8_path.png").is_file()
+
+
+def test_reproduce_reports_the_monte_carlo_beside_the_fixed_cases(quick_out):
+    s = json.loads((quick_out / "summary.json").read_text())
+    mc = s["robustness_mc"]
+    assert mc["study"] == "robustness-mc" and mc["samples"] == 2
+    assert set(mc["controllers"]) == {"adrc", "pi", "pi+ff", "adrc-leso"}
+    for c, v in mc["controllers"].items():
+        assert v["ok"] + v["diverged"] == v["planned"] == 2, c
+        if v["ok"]:
+            assert 0 < v["p50"] <= v["p95"] <= v["max"], c
+    assert (quick_out / "robustness-mc" / "study.md").is_file()
+    md = (quick_out / "summary.md").read_text()
+    assert "Monte Carlo: 2 random cases per controller" in md and "robustness-mc/study.md" in md

@@ -245,6 +245,11 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
         a("")
         a(_robust_sentence(val, cases, "adrc-leso"))
     a("")
+    mc = summary.get("robustness_mc")
+    if mc:
+        for line in _monte_carlo_lines(mc):
+            a(line)
+        a("")
     a("## What differs from the paper, and why")
     a("")
     a("- Table 2's TD speed factor R = 40, PI gains beta1 = 1000 / beta3 = 10000 and zeta < 1 are read "
@@ -430,3 +435,29 @@ def case_sentence(change: dict, spec: RunSpec) -> str:
         else:
             out.append(f"{k} = {v}")
     return ", ".join(out)
+
+
+def _monte_carlo_lines(mc: dict) -> list[str]:
+    """Beside the five fixed cases: the same claim over random plants, models and pulses."""
+    n = mc["samples"]
+    tol = mc["tolerance_mm"]
+    out = [f"### Monte Carlo: {n} random cases per controller (`adrcarm study {mc['study']}`)", "",
+           f"Payload, model mass and inertia error, friction, gear stiffness, encoder noise and a torque pulse "
+           f"drawn together from the first {n} points of the Sobol' sequence of the shipped study "
+           f"(src/adrcarm/data/studies/{mc['study']}.toml, docs/studies.md; the full study has 1,000); every "
+           f"controller runs the same samples. Details and figures: [{mc['folder']}/study.md]({mc['folder']}/study.md).",
+           "",
+           f"| controller | p50 [mm] | p95 [mm] | max [mm] | within {tol:g} mm | diverged |",
+           "|---|---|---|---|---|---|"]
+    for c, v in mc["controllers"].items():
+        share = v.get("within_tolerance")
+        out.append(f"| {_lbl(c)} | {_fmt(v.get('p50'))} | {_fmt(v.get('p95'))} | {_fmt(v.get('max'))} | "
+                   f"{'-' if share is None else f'{share:.0%}'} | {v.get('diverged', 0)} of {v.get('planned', n)} |")
+    pairs = [p for p in mc.get("paired", []) if p.get("first") == "adrc"]
+    if pairs:
+        out.append("")
+        out.append("Paired on the same samples, ADRC is better than " + "; ".join(
+            f"{_lbl(p['other'])} in {p['first_better_share']:.0%} of them (median ratio "
+            f"{_lbl(p['other'])} / ADRC {p['median_ratio_other_to_first']:.2f})" for p in pairs) +
+            (f". With {n} samples these shares are coarse (one sample is {1 / n:.0%})." if n < 64 else "."))
+    return out

@@ -157,15 +157,50 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
         if renderer.jobs:  # a figure whose runs never came: a bug, not a user error
             raise RuntimeError(f"figures not drawn: {[j[0] for j in renderer.jobs]}")
         t2 = time.perf_counter()
+        mc = robustness_monte_carlo(st.tmp / "robustness-mc", plan, workers, progress)
+        t3 = time.perf_counter()
         summary = summary_json(runs, sections, plan)
-        summary["wall_time_s"] = t2 - t0
+        summary["robustness_mc"] = mc
+        summary["wall_time_s"] = t3 - t0
         summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
+                                "robustness_mc": t3 - t2,
                                 "simulated_time": sum(float(r.result.time[-1]) for r in runs.values())}
         _write_json(st.tmp, summary, runs, plan)
         (st.tmp / "summary.md").write_text(summary_markdown(summary, sections, plan))
         _save_runs(runs, st.tmp)
         st.commit()
     return summary
+
+
+def mc_samples(quick: bool) -> int:
+    """Samples per controller of reproduce's Monte Carlo: 64 on the compiled engine, 8 on the
+    Python one (about +20 s on two cores: 32 runs of the 3.9 s circle), 2 in quick mode."""
+    import inspect
+
+    from ..sim import simulate
+
+    if quick:
+        return 2
+    return 64 if "engine" in inspect.signature(simulate).parameters else 8
+
+
+def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
+    """The small version of the shipped study ``robustness-mc`` (docs/studies.md): the first points
+    of its Sobol' sequence, every controller on the same samples. Its files go to ``folder``; the
+    numbers beside the five fixed cases are returned for summary.json."""
+    from ..study import robustness_mc
+
+    import inspect
+
+    n = mc_samples(plan.quick)
+    # one redraw of the worst run per controller: the study's default three would re-run 12
+    extra = {"worst": 1} if "worst" in inspect.signature(robustness_mc).parameters else {}
+    s = robustness_mc(folder, samples=n, workers=workers, progress=progress, **extra)
+    keep = ("planned", "ok", "diverged", "p50", "p95", "p99", "max", "mean", "within_tolerance")
+    return {"study": "robustness-mc", "samples": n, "metric": s["metric"], "tolerance_mm": s["tolerance"],
+            "controllers": {c: {k: v.get(k) for k in keep} for c, v in s["controllers"].items()},
+            "paired": s.get("paired", []), "folder": folder.name,
+            "files": [f"{folder.name}/{f}" for f in s.get("files", [])]}
 
 
 def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Scenario], object]]:

@@ -1,0 +1,59 @@
+"""The built-in URDF robots (UR5, Panda of example-robot-data) load right and track their circle."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import adrcarm
+from adrcarm.robot.loader import example_robot_data_file
+from adrcarm.scenario import execute_run, load_scenario_dict, resolve, set_dotted
+
+URDF = {"ur5": "ur_description/urdf/ur5_robot.urdf", "panda": "panda_description/urdf/panda.urdf"}
+
+
+@pytest.mark.parametrize("name, n", [("ur5", 6), ("panda", 7)])
+def test_mass_matrix_is_the_urdf_arm_plus_payload_and_armature(name, n):
+    """Against a model built here from the URDF alone (fingers locked, payload added by hand)."""
+    robot = adrcarm.load_robot(name)
+    assert robot.n == n
+    model = pin.buildModelFromUrdf(str(example_robot_data_file(URDF[name])))
+    if name == "panda":
+        locked = [model.getJointId(j) for j in ("panda_finger_joint1", "panda_finger_joint2")]
+        model = pin.buildReducedModel(model, locked, pin.neutral(model))
+    frame = model.frames[model.getFrameId({"ur5": "tool0", "panda": "panda_hand_tcp"}[name])]
+    pay = pin.Inertia(robot.payload.mass, np.asarray(robot.payload.com), np.zeros((3, 3)))
+    model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(pay)
+    q = robot.q_home + 0.1
+    M = pin.crba(model, model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T + np.diag(robot.drives.armature)
+    np.testing.assert_allclose(robot.mass_matrix(q), M, rtol=1e-12, atol=1e-12)
+
+
+def test_the_first_urdf_robot_of_a_process_has_finite_dynamics():
+    """The loader once kept a view into model.frames across addFrame: the first URDF robot of a
+    process could read freed memory (a NaN payload inertia)."""
+    code = ("import numpy as np, adrcarm\n"
+            "for name in ('ur5', 'panda', 'ur5'):\n"
+            "    r = adrcarm.load_robot(name)\n"
+            "    assert np.isfinite(r.mass_matrix(r.q_home)).all(), name\n"
+            "    assert np.isfinite(r.model.inertias[r.model.njoints - 1].inertia).all(), name\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+
+
+@pytest.mark.parametrize("name", ["ur5-circle", "panda-circle"])
+def test_each_arm_tracks_its_circle_closed_loop(name):
+    """The first second of the shipped circle, cascade ADRC on the paper plant: the encoders
+    through FK stay within 0.05 mm of the reference (the JR605 manages 0.017 mm)."""
+    d, src = load_scenario_dict(name)
+    d = set_dotted(d, "duration", 1.0)
+    spec = next(r for r in resolve(d, src).runs() if r.controller.kind == "adrc")
+    out = execute_run(spec)
+    assert out.status == "ok", out.diagnosis
+    m = out.metrics
+    assert 0 < m.cartesian_max_error_mm < 0.05
+    assert m.contour_max_error_mm <= m.cartesian_max_error_mm + 1e-9
+    assert len(m.joint_max_error_rad) == spec.load_robot().n
