@@ -47,6 +47,7 @@ def add_parser(subparsers) -> None:
                    "(its workers need adrcarm installed)")
     s.add_argument("--samples", type=_samples, help="replace the file's sample count (e.g. a quick version)")
     s.add_argument("--worst", type=_count, help="replace the file's number of worst runs per controller redrawn")
+    s.add_argument("--engine", help="simulation engine of every run (simulate(engine=...); default: the file's)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -56,7 +57,7 @@ def run(args) -> int:
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(None, "--workers", args.workers, "left out with --scheduler (the cluster has its own workers)")
-    study = load_study(args.study, samples=args.samples, worst=args.worst)
+    study = load_study(args.study, samples=args.samples, worst=args.worst, engine=args.engine)
     out = args.out or Path("out") / study.name
     try:
         s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)

@@ -128,11 +128,13 @@ def _scenario_dict(file, value, base: Path) -> tuple[dict, str]:
     return load_scenario_dict(value)
 
 
-def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None) -> Study:
+def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None,
+               engine: str | None = None) -> Study:
     """Read, check and plan a study (a file or a shipped name such as ``robustness-mc``).
 
     ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
-    its number of worst runs per controller whose series are kept.
+    its number of worst runs per controller whose series are kept, ``engine`` the simulation
+    engine every run is passed to (``simulate(engine=...)``; default: the file's, else simulate's).
     """
     s = str(path_or_name)
     shipped = shipped_studies()
@@ -146,6 +148,8 @@ def load_study(path_or_name, *, samples: int | None = None, worst: int | None = 
             raise ConfigError(file, "<file>", s, f"not a study file; {hint}give a .toml path or one of the "
                               f"shipped studies: {', '.join(shipped) or 'none'}")
     d = read_toml(file)
+    if engine is not None:
+        d = {**d, "engine": engine}
     return parse_study(d, str(file), samples=samples, worst=worst)
 
 
@@ -242,8 +246,15 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
     worst = _int(file, "worst", d.get("worst", 3) if worst is None else worst, 0,
                  "a whole number >= 0 (runs per controller)")
     engine = d.get("engine")
-    if engine is not None and not isinstance(engine, str):
-        raise ConfigError(file, "engine", engine, "the name of a simulation engine")
+    if engine is not None:
+        import inspect
+
+        from ..sim import simulate
+
+        if not isinstance(engine, str):
+            raise ConfigError(file, "engine", engine, "the name of a simulation engine")
+        if "engine" not in inspect.signature(simulate).parameters:
+            raise ConfigError(file, "engine", engine, "left out: this adrcarm's simulate() has one engine only")
 
     _check_values(file, base_dict, scen_source, factors)
     design = build_design(factors, sampler, n, seed)
