@@ -108,6 +108,8 @@ def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None
     t_plan = time.perf_counter() - t0
     out = Path(out)
     ex = LazyExecutor(workers, scheduler)
+    if scheduler:
+        ex.get()  # a wrong address stops here, before anything is written
     try:
         result: StudyRun = run_study(study, out, progress=progress, executor=ex)
         from .store import RunStore
