@@ -58,6 +58,9 @@ def main(argv=None):
     tmp = tempfile.mkdtemp(prefix="bench_study_")
     seeds = iter(range(10_000, 20_000))
     times = {k: [] for k in ("bare", "serial", "cluster-1", "cluster-2")}
+    # CPU seconds: this process (with the LocalCluster's scheduler) plus the workers; a busy machine
+    # inflates wall times, much less the CPU a job uses
+    cpu = {k: [] for k in times}
     n_runs = len(make_study(args.samples, duration, 0).runs)
     try:
         # warm-up: compiled kernels, the robot, the reference path, in this process and in the workers
@@ -73,7 +76,8 @@ def main(argv=None):
             for how in times:
                 study = make_study(args.samples, duration, next(seeds))
                 out = os.path.join(tmp, f"{how}-{rnd}")
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
+                w0 = _worker_cpu(clusters.get(how))
                 if how == "bare":
                     for r in study.runs:
                         execute_run(r.spec, key=r.key)
@@ -84,28 +88,38 @@ def main(argv=None):
                     res = run_study(study, out, progress=False, executor=clusters[how])
                     assert res.done == n_runs and not res.failed
                 times[how].append(time.perf_counter() - t0)
+                cpu[how].append(time.process_time() - c0 + _worker_cpu(clusters.get(how)) - w0)
         for ex in clusters.values():
             ex.close()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
     med = {k: statistics.median(v) for k, v in times.items()}
+    mcpu = {k: statistics.median(v) for k, v in cpu.items()}
     sim_s = duration or 3.8916
     print(f"robustness-mc cut to {sim_s:g} s of the circle: {args.samples} samples x 4 controllers = {n_runs} runs "
-          f"per measurement, {args.rounds} interleaved rounds, medians; {os.cpu_count()} cores")
-    print(f"{'how':10s} {'wall [s]':>9s} {'runs/s':>8s} {'s per run':>10s} {'vs bare':>8s}")
+          f"per measurement, {args.rounds} interleaved rounds, medians; {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.1f}")
+    print(f"{'how':10s} {'wall [s]':>9s} {'runs/s':>8s} {'wall vs bare':>13s} {'CPU s/run':>10s} {'CPU vs bare':>12s}")
     for k, t in med.items():
-        print(f"{k:10s} {t:9.2f} {n_runs / t:8.2f} {t / n_runs:10.3f} {t / med['bare']:8.3f}")
-    over_serial = med["serial"] / med["bare"] - 1
-    over_c1 = med["cluster-1"] / med["bare"] - 1
-    print(f"engine overhead per run against the bare simulations: in-process {100 * over_serial:+.1f} %, "
-          f"one Dask worker {100 * over_c1:+.1f} % (target < 10 %)")
-    print(f"two workers against one: speed-up x{med['cluster-1'] / med['cluster-2']:.2f}")
+        print(f"{k:10s} {t:9.2f} {n_runs / t:8.2f} {t / med['bare']:13.3f} {mcpu[k] / n_runs:10.3f} "
+              f"{mcpu[k] / mcpu['bare']:12.3f}")
+    for k in ("serial", "cluster-1", "cluster-2"):
+        print(f"engine overhead per run against the bare simulations, {k}: CPU {100 * (mcpu[k] / mcpu['bare'] - 1):+.1f} %,"
+              f" wall {100 * (med[k] / med['bare'] - 1):+.1f} % (target < 10 %)")
+    print(f"two workers against one (wall): x{med['cluster-1'] / med['cluster-2']:.2f}")
     if duration is None:
-        per_run_2 = med["cluster-2"] / n_runs
-        print(f"estimate for adrcarm study robustness-mc (4,000 runs of the 3.9 s circle) on two workers: "
-              f"{4000 * per_run_2 / 60:.0f} min ({per_run_2:.3f} s per run; planning the runs is extra)")
+        cpu_run = mcpu["cluster-2"] / n_runs
+        print(f"estimate for adrcarm study robustness-mc (4,000 runs of the 3.9 s circle) on two idle cores: "
+              f"{4000 * cpu_run / 2 / 60:.0f} min ({cpu_run:.3f} CPU s per run on the two-worker cluster; "
+              f"measured here at the machine's load: {4000 * med['cluster-2'] / n_runs / 60:.0f} min)")
 
+
+def _worker_cpu(ex) -> float:
+    """CPU seconds the cluster's worker processes have used so far."""
+    if ex is None:
+        return 0.0
+    return float(sum(ex.client.run(time.process_time).values()))
 
 if __name__ == "__main__":
     main()

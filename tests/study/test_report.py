@@ -31,3 +31,22 @@ def test_study_writes_report_and_the_worst_series_redraws_the_metric(write_study
     assert "## Worst runs" in md and w["series"] in md
     for name in ("study_distribution", "study_factors", "study_worst_pi"):
         assert (out / f"{name}.png").stat().st_size > 0 and (out / f"{name}.svg").stat().st_size > 0
+
+
+def test_a_diverged_run_is_a_row_with_its_diagnosis_not_a_crash(write_study, tmp_path):
+    p = write_study(samples=1, controllers=("pi",), worst=2, factors='"plant.loads.0.torque.1" = [0.0, 1.0e6]')
+    text = p.read_text().replace("[set]\n", "[set]\n" + '"plant.loads" = [{ kind = "pulse", t0 = 0.05, width = 0.1, '
+                                 'torque = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] }]\n')
+    p.write_text(text)
+    out = tmp_path / "out"
+    s = run(load_study(p), out, workers=0, progress=False)
+    df = pd.read_parquet(out / "runs").set_index("plant.loads.0.torque.1")
+    assert df.loc[0.0, "status"] == "ok" and df.loc[1e6, "status"] == "diverged"
+    assert "diverged at t = " in df.loc[1e6, "diagnosis"] and np.isnan(df.loc[1e6, "cartesian_max_error_mm"])
+    d = s["controllers"]["pi"]
+    # the diverged run counts as outside the tolerance: the share is over both runs
+    assert d["diverged"] == 1 and d["ok"] == 1
+    assert d["within_tolerance"] == (df.loc[0.0, "cartesian_max_error_mm"] <= 0.05) / 2
+    first, second = s["worst"]["pi"]
+    assert first["status"] == "diverged" and first["series"] is None and second["series"] is not None
+    assert "diverged: simulation diverged" in (out / "study.md").read_text()
