@@ -173,15 +173,17 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
 
 
 def mc_samples(quick: bool) -> int:
-    """Samples per controller of reproduce's Monte Carlo: 64 on the compiled engine, 8 on the
-    Python one (about +20 s on two cores: 32 runs of the 3.9 s circle), 2 in quick mode."""
+    """Samples per controller of reproduce's Monte Carlo: 64 on the compiled engine, 4 on the
+    Python one, 2 in quick mode. On the Python engine a run of the 3.9 s circle costs about 1.5 s of
+    CPU, so 4 samples (16 runs and one redraw per controller) add about 30 s of CPU, 15-20 s on
+    two cores; 8 would add about 30 s."""
     import inspect
 
     from ..sim import simulate
 
     if quick:
         return 2
-    return 64 if "engine" in inspect.signature(simulate).parameters else 8
+    return 64 if "engine" in inspect.signature(simulate).parameters else 4
 
 
 def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
