@@ -67,7 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=_workers, default=2, help="processes to run scenarios in (default 2)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    u = sub.add_parser("run", help="run one experiment", description="Run one experiment and write its figure, "
+    u = sub.add_parser("run", help="run one experiment or scenario file", description="Run one experiment of the "
+                       "paper, or every controller of a scenario file (docs/scenarios.md), and write its figures, "
                        "summary.json, config.json and the raw time series (NPZ and CSV) into --out.")
     u.add_argument("experiment", metavar="EXPERIMENT|SCENARIO",
                    help=f"an experiment ({', '.join(EXPERIMENTS)}), a shipped scenario or a scenario .toml")

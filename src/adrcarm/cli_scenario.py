@@ -38,7 +38,7 @@ def run(args) -> int:
                               "(fig9 ... circle); in a scenario file set it in the file (adrcarm show NAME)")
     scenario = load_scenario(args.experiment)
     print(f"scenario {scenario.name}: {scenario.source}")
-    s = run_file(scenario, Path(args.out), progress=not args.no_progress)
+    s = run_file(scenario, Path(args.out), workers=args.workers, progress=not args.no_progress)
     for r in s["runs"]:
         if r["status"] != "ok":
             print(f"{r['controller']}: {r['status']}: {r['diagnosis']}")

@@ -275,7 +275,13 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
     return summary
 
 
-def run_file(scenario, out, progress: bool = True, csv: bool = True) -> dict:
+def _run_kept(spec):
+    from ..scenario import execute_run
+
+    return execute_run(spec, keep_series=True)
+
+
+def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool = True) -> dict:
     """``adrcarm run FILE.toml``: every controller of a resolved scenario, the Cartesian error and
     path figures, summary.json (one row per run, with its run key and status), config.json (the
     resolved scenario) and the raw series. A diverged run is a row with its diagnosis."""
@@ -290,10 +296,21 @@ def run_file(scenario, out, progress: bool = True, csv: bool = True) -> dict:
             from tqdm import tqdm
 
             bar = tqdm(total=len(specs), desc="adrcarm", unit="run", dynamic_ncols=True)
-        for spec in specs:
-            outcomes.append(execute_run(spec, keep_series=True))
-            if bar:
-                bar.update()
+        if workers <= 1 or len(specs) == 1:
+            for spec in specs:
+                outcomes.append(execute_run(spec, keep_series=True))
+                if bar:
+                    bar.update()
+        else:  # one process per controller, results in file order
+            import multiprocessing as mp
+
+            ctx = mp.get_context("fork") if hasattr(os, "fork") else mp.get_context()
+            with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=ctx) as pool:
+                futs = [pool.submit(_run_kept, spec) for spec in specs]
+                for f in as_completed(futs):
+                    if bar:
+                        bar.update()
+                outcomes = [f.result() for f in futs]
         if bar:
             bar.close()
         done = [o for o in outcomes if o.ok]
