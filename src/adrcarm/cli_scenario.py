@@ -32,8 +32,8 @@ def run(args) -> int:
     from .errors import ConfigError
     from .experiments.reproduce import run_file
 
-    for flag in ("controller", "w", "plant", "config"):
-        if getattr(args, flag, None) is not None:
+    for flag in ("controller", "w", "plant", "config", "quick"):
+        if getattr(args, flag, None) not in (None, False):
             raise ConfigError(None, f"--{flag}", str(getattr(args, flag)), "only with a paper experiment "
                               "(fig9 ... circle); in a scenario file set it in the file (adrcarm show NAME)")
     scenario = load_scenario(args.experiment)

@@ -5,8 +5,9 @@ a :class:`matplotlib.figure.Figure` built directly (no global figure manager, no
 safe to use from several threads), and all styling is passed explicitly instead of through the
 global ``rcParams``.
 
-Every function takes plain numpy arrays and dicts (no adrcarm objects) and returns a ``Figure``
-whose ``suptitle`` is the ``title`` passed in. Units follow the names: ``*_mm`` in millimetres,
+Every function takes plain numpy arrays and the small plot-input dataclasses below
+(:class:`JointTrace`, :class:`PathTrace`, :class:`ErrorTrace`; a dict with the same keys is read
+as one) -- no adrcarm objects -- and returns a ``Figure`` whose ``suptitle`` is the ``title`` passed in. Units follow the names: ``*_mm`` in millimetres,
 ``*_rad`` in radians, time in seconds.
 
 Conventions
@@ -28,6 +29,7 @@ import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +40,9 @@ from matplotlib.ticker import MaxNLocator
 from matplotlib.transforms import blended_transform_factory
 
 __all__ = [
+    "JointTrace",
+    "PathTrace",
+    "ErrorTrace",
     "auto_magnification",
     "save_figure",
     "joint_tracking_figure",
@@ -47,6 +52,55 @@ __all__ = [
     "repeatability_figure",
     "robustness_figure",
 ]
+
+# --------------------------------------------------------------------------------------------
+# plot inputs
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class JointTrace:
+    """One run of a joint tracking figure: reference and actual angle [rad] (own time [s] optional)."""
+
+    label: str
+    q_ref: np.ndarray
+    q: np.ndarray
+    t: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class PathTrace:
+    """One run of a path figure: the actual tool path [mm] (its own reference [mm] optional)."""
+
+    label: str
+    xyz_mm: np.ndarray
+    ref_xyz_mm: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class ErrorTrace:
+    """One run of a Cartesian error figure: the error norm or vector [mm], optional own time [s]
+    and per-joint maximum errors [rad]."""
+
+    label: str
+    error_mm: np.ndarray
+    t: np.ndarray | None = None
+    joint_max_error_rad: np.ndarray | None = None
+
+
+def _traces(runs, cls) -> list:
+    """The runs as ``cls`` (a dict with its field names is converted; another key is an error)."""
+    out = []
+    names = {f.name for f in fields(cls)}
+    for run in runs:
+        if isinstance(run, cls):
+            out.append(run)
+        elif isinstance(run, Mapping) and set(run) <= names:
+            out.append(cls(**run))
+        else:
+            keys = sorted(run) if isinstance(run, Mapping) else type(run).__name__
+            raise ValueError(f"a plot run must be a {cls.__name__} (or a dict of {sorted(names)}), got {keys}")
+    return out
+
 
 # --------------------------------------------------------------------------------------------
 # style
@@ -186,23 +240,23 @@ def joint_tracking_figure(t, runs: Sequence[Mapping], joint, title: str) -> Figu
     same y-scale in every column. Panels are lettered down the columns like the paper:
     (a) run 1 angle, (b) run 1 error, (c) run 2 angle, (d) run 2 error, ...
     """
-    runs = list(runs)
+    runs = _traces(runs, JointTrace)
     if not runs:
         raise ValueError("joint_tracking_figure: no runs")
     ncol = len(runs)
     fig = _new_figure(4.6 * ncol + 0.6, 6.4, title)
     axes = fig.subplots(2, ncol, squeeze=False)
-    colors = _run_colors([r["label"] for r in runs])
+    colors = _run_colors([r.label for r in runs])
     qname = f"q{joint}" if isinstance(joint, (int, np.integer)) else str(joint)
 
     errors = []
     times = []
     for run in runs:
-        tt = np.asarray(run.get("t", t), dtype=float).ravel()
-        q_ref = np.asarray(run["q_ref"], dtype=float).ravel()
-        q = np.asarray(run["q"], dtype=float).ravel()
+        tt = np.asarray(t if run.t is None else run.t, dtype=float).ravel()
+        q_ref = np.asarray(run.q_ref, dtype=float).ravel()
+        q = np.asarray(run.q, dtype=float).ravel()
         if not (tt.shape == q_ref.shape == q.shape):
-            raise ValueError(f"run {run['label']!r}: t, q_ref and q must have the same length "
+            raise ValueError(f"run {run.label!r}: t, q_ref and q must have the same length "
                              f"(got {tt.shape}, {q_ref.shape}, {q.shape})")
         times.append(tt)
         errors.append(q_ref - q)
@@ -214,10 +268,10 @@ def joint_tracking_figure(t, runs: Sequence[Mapping], joint, title: str) -> Figu
     lim = 1.08 * emax * scale if np.isfinite(emax) and emax > 0 else 1.0
 
     for j, (run, tt, e, c) in enumerate(zip(runs, times, errors, colors)):
-        label = str(run["label"])
+        label = str(run.label)
         ax_q, ax_e = axes[0, j], axes[1, j]
-        q_ref = np.asarray(run["q_ref"], dtype=float).ravel()
-        q = np.asarray(run["q"], dtype=float).ravel()
+        q_ref = np.asarray(run.q_ref, dtype=float).ravel()
+        q = np.asarray(run.q, dtype=float).ravel()
         ax_q.plot(tt, q, color=c, lw=2.0, label=f"{label} actual", zorder=2)
         ax_q.plot(tt, q_ref, color=REF_COLOR, ls="--", lw=1.2, label="reference", zorder=3)
         _style(ax_q)
@@ -291,13 +345,13 @@ def _paths_figure(ref_xyz_mm, runs, title, magnify, colors, name_fmt) -> Figure:
     ref = np.asarray(ref_xyz_mm, dtype=float)
     if ref.ndim != 2 or ref.shape[1] != 3:
         raise ValueError(f"ref_xyz_mm must be (N, 3), got {ref.shape}")
-    runs = list(runs)
+    runs = _traces(runs, PathTrace)
     pairs = []
     for run in runs:
-        r = np.asarray(run.get("ref_xyz_mm", ref), dtype=float)
-        a = np.asarray(run["xyz_mm"], dtype=float)
+        r = np.asarray(ref if run.ref_xyz_mm is None else run.ref_xyz_mm, dtype=float)
+        a = np.asarray(run.xyz_mm, dtype=float)
         if a.shape != r.shape:
-            raise ValueError(f"run {run['label']!r}: xyz_mm {a.shape} does not match its "
+            raise ValueError(f"run {run.label!r}: xyz_mm {a.shape} does not match its "
                              f"reference {r.shape} (give the run its own 'ref_xyz_mm')")
         pairs.append((r, a))
     if isinstance(magnify, str):
@@ -314,7 +368,7 @@ def _paths_figure(ref_xyz_mm, runs, title, magnify, colors, name_fmt) -> Figure:
     ax3 = fig.add_subplot(2, 2, 1, projection="3d")
     axp = [fig.add_subplot(2, 2, i) for i in (2, 3, 4)]
 
-    drawn = [(str(run["label"]), r, r + k * (a - r)) for run, (r, a) in zip(runs, pairs)]
+    drawn = [(str(run.label), r, r + k * (a - r)) for run, (r, a) in zip(runs, pairs)]
 
     # (a) 3D
     ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], color=REF_COLOR, ls="--", lw=1.3, label="reference")
@@ -378,8 +432,8 @@ def cartesian_path_figure(ref_xyz_mm, runs: Sequence[Mapping], title: str,
     ``magnify=1`` draws the true path. Returns the Figure; ``fig.adrcarm_magnification`` is ``k``.
     A dot marks the start of the reference.
     """
-    runs = list(runs)
-    colors = _run_colors([r["label"] for r in runs])
+    runs = _traces(runs, PathTrace)
+    colors = _run_colors([r.label for r in runs])
     return _paths_figure(ref_xyz_mm, runs, title, magnify, colors, lambda s: s)
 
 
@@ -408,11 +462,11 @@ def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto")
     (log when the largest error exceeds 30x the smallest run median). If any run has
     ``joint_max_error_rad`` a second, narrower panel shows them as grouped bars in mrad.
     """
-    runs = list(runs)
+    runs = _traces(runs, ErrorTrace)
     if not runs:
         raise ValueError("cartesian_error_figure: no runs")
-    colors = _run_colors([r["label"] for r in runs])
-    has_bars = any(r.get("joint_max_error_rad") is not None for r in runs)
+    colors = _run_colors([r.label for r in runs])
+    has_bars = any(r.joint_max_error_rad is not None for r in runs)
     if has_bars:
         fig = _new_figure(12.0, 4.8, title)
         ax, axb = fig.subplots(1, 2, width_ratios=[2.6, 1.0])
@@ -422,13 +476,13 @@ def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto")
 
     series = []
     for run in runs:
-        tt = np.asarray(run.get("t", t), dtype=float).ravel()
-        e = np.asarray(run["error_mm"], dtype=float)
+        tt = np.asarray(t if run.t is None else run.t, dtype=float).ravel()
+        e = np.asarray(run.error_mm, dtype=float)
         if e.ndim == 2:
             e = np.linalg.norm(e, axis=1)
         e = e.ravel()
         if tt.shape != e.shape:
-            raise ValueError(f"run {run['label']!r}: t {tt.shape} and error {e.shape} differ")
+            raise ValueError(f"run {run.label!r}: t {tt.shape} and error {e.shape} differ")
         series.append((tt, e))
 
     if log_y == "auto":
@@ -439,7 +493,7 @@ def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto")
     for run, (tt, e), c in zip(runs, series, colors):
         fin = np.isfinite(e)
         peak = f", max {np.max(e[fin]):.3g} mm" if fin.any() else ", no data"
-        ax.plot(tt, e, color=c, lw=1.4, label=f"{run['label']}{peak}")
+        ax.plot(tt, e, color=c, lw=1.4, label=f"{run.label}{peak}")
     if log_y:
         ax.set_yscale("log", nonpositive="mask")
     else:
@@ -454,16 +508,16 @@ def cartesian_error_figure(t, runs: Sequence[Mapping], title: str, log_y="auto")
 
     if axb is not None:
         bar_runs = [(run, c) for run, c in zip(runs, colors)
-                    if run.get("joint_max_error_rad") is not None]
-        n = max(len(np.asarray(r["joint_max_error_rad"]).ravel()) for r, _ in bar_runs)
+                    if run.joint_max_error_rad is not None]
+        n = max(len(np.asarray(r.joint_max_error_rad).ravel()) for r, _ in bar_runs)
         width = 0.8 / len(bar_runs)
         x = np.arange(n)
         for i, (run, c) in enumerate(bar_runs):
             v = np.full(n, np.nan)
-            vals = np.asarray(run["joint_max_error_rad"], dtype=float).ravel() * 1e3
+            vals = np.asarray(run.joint_max_error_rad, dtype=float).ravel() * 1e3
             v[: vals.size] = vals
             pos = x - 0.4 + width * (i + 0.5)
-            axb.bar(pos, np.nan_to_num(v, nan=0.0), width * 0.92, color=c, label=str(run["label"]))
+            axb.bar(pos, np.nan_to_num(v, nan=0.0), width * 0.92, color=c, label=str(run.label))
             for p in pos[~np.isfinite(v)]:
                 axb.text(p, 0, "×", ha="center", va="bottom", color=c, fontsize=LABEL_SIZE)
         axb.set_xticks(x, [f"J{i + 1}" for i in range(n)])

@@ -169,8 +169,8 @@ def render_fig9(runs: list[Run], joint: int = 1):
     from .. import plots
 
     eta = _eta(runs[0])
-    data = [{"label": _label(r), "q_ref": r.result["q_ref"][:, joint],
-             "q": r.result["y_motor"][:, joint] / eta[joint]} for r in runs]
+    data = [plots.JointTrace(_label(r), q_ref=r.result["q_ref"][:, joint], q=r.result["y_motor"][:, joint] / eta[joint])
+            for r in runs]
     title = f"Fig. 9: joint {joint + 1} tracking, w = {runs[0].scenario.w:g} rad/s ({runs[0].scenario.plant} plant)"
     fig = plots.joint_tracking_figure(runs[0].result.time, data, joint + 1, title)
     nums = {_label(r): r.metrics.joint_max_error_rad[joint] for r in runs}
@@ -188,7 +188,7 @@ def render_path(run: Run, name: str):
     s = run.scenario
     what = f"Fig. {name[3:]}" if name.startswith("fig") else "Circle"
     title = f"{what}: end-point path with {_label(run)}, w = {s.w:g} rad/s ({s.plant} plant)"
-    fig = plots.cartesian_path_figure(_mm(run.result["x_ref"]), [{"label": _label(run), "xyz_mm": _mm(run.result["x_meas"])}], title)
+    fig = plots.cartesian_path_figure(_mm(run.result["x_ref"]), [plots.PathTrace(_label(run), _mm(run.result["x_meas"]))], title)
     return {name: fig}, {"controller": s.controller, "cartesian_max_error_mm": run.metrics.cartesian_max_error_mm,
                          "magnification": getattr(fig, "adrcarm_magnification", 1.0)}
 
@@ -197,8 +197,8 @@ def render_fig12(runs: list[Run]):
     from .. import plots
 
     runs = sorted(runs, key=lambda r: r.scenario.w)
-    data = [{"label": f"w = {r.scenario.w:g} rad/s", "xyz_mm": _mm(r.result["x_meas"]),
-             "ref_xyz_mm": _mm(r.result["x_ref"])} for r in runs]
+    data = [plots.PathTrace(f"w = {r.scenario.w:g} rad/s", _mm(r.result["x_meas"]), ref_xyz_mm=_mm(r.result["x_ref"]))
+            for r in runs]
     title = f"Fig. 12: end-point path with {_label(runs[0])} at several speeds ({runs[0].scenario.plant} plant)"
     fig = plots.speeds_figure(_mm(runs[0].result["x_ref"]), data, title)
     return {"fig12": fig}, {f"{r.scenario.w:g}": r.metrics.cartesian_max_error_mm for r in runs}
@@ -245,8 +245,9 @@ def render_robustness(runs: list[Run], plan: Plan):
 def render_errors(runs: list[Run], title: str, name: str):
     from .. import plots
 
-    data = [{"label": f"{_label(r)} ({r.scenario.plant})", "error_mm": _mm(np.linalg.norm(r.result["x_meas"] - r.result["x_ref"], axis=1)),
-             "t": r.result.time, "joint_max_error_rad": np.array(r.metrics.joint_max_error_rad)} for r in runs]
+    data = [plots.ErrorTrace(f"{_label(r)} ({r.scenario.plant})",
+                             _mm(np.linalg.norm(r.result["x_meas"] - r.result["x_ref"], axis=1)), t=r.result.time,
+                             joint_max_error_rad=np.array(r.metrics.joint_max_error_rad)) for r in runs]
     return {name: plots.cartesian_error_figure(runs[0].result.time, data, title)}
 
 

@@ -319,12 +319,12 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
         files = []
         if done:
             t = done[0].result.time
-            err = [{"label": label[o.key], "t": o.result.time,
-                    "error_mm": np.linalg.norm(o.result["x_meas"] - o.result["x_ref"], axis=1) * 1e3,
-                    "joint_max_error_rad": np.array(o.metrics.joint_max_error_rad)} for o in done]
+            err = [plots.ErrorTrace(label[o.key], np.linalg.norm(o.result["x_meas"] - o.result["x_ref"], axis=1) * 1e3,
+                                    t=o.result.time, joint_max_error_rad=np.array(o.metrics.joint_max_error_rad))
+                   for o in done]
             figs = {"cartesian_error": plots.cartesian_error_figure(t, err, f"{scenario.name}: Cartesian error"),
                     "path": plots.cartesian_path_figure(done[0].result["x_ref"] * 1e3,
-                                                        [{"label": label[o.key], "xyz_mm": o.result["x_meas"] * 1e3}
+                                                        [plots.PathTrace(label[o.key], o.result["x_meas"] * 1e3)
                                                          for o in done], f"{scenario.name}: end-point path")}
             files = _save_figs(figs, st.tmp)
         rows = [{"run_key": o.key, "controller": o.controller, "kind": o.spec.controller.kind, "status": o.status,
