@@ -88,13 +88,37 @@ def _problem(names, X):
             "bounds": [[float(a), float(b) if b > a else float(a) + 1.0] for a, b in zip(lo, hi)]}
 
 
+class _Quiet:
+    """SALib's notes on bins and bias go to stdout and, as warnings, to stderr -- after it resets the
+    warning filters and replaces ``warnings.formatwarning`` for the whole process; the numbers and
+    their confidence intervals are what a study reports, so both streams are muted here and the
+    formatter put back."""
+
+    def __enter__(self):
+        self._fmt = warnings.formatwarning
+        self._cw = warnings.catch_warnings()
+        self._cw.__enter__()
+        self._out = contextlib.redirect_stdout(io.StringIO())
+        self._err = contextlib.redirect_stderr(io.StringIO())
+        self._out.__enter__()
+        self._err.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self._err.__exit__(*exc)
+        self._out.__exit__(*exc)
+        self._cw.__exit__(*exc)
+        warnings.formatwarning = self._fmt
+        return False
+
+
 def sensitivity(study, df, controller: str) -> dict:
     """SALib indices of the metric for one controller (see the module docstring)."""
     sub = df[df["controller"] == controller].sort_values("sample")
     numeric = [f for f in study.factors if f.numeric]
     if not numeric:
         return {"method": None, "note": "no numeric factor"}
-    quiet = contextlib.redirect_stdout(io.StringIO())
+    quiet = _Quiet()
     if study.sampler == "saltelli":
         from SALib.analyze import sobol
 
@@ -106,8 +130,7 @@ def sensitivity(study, df, controller: str) -> dict:
         Y = sub[study.metric].astype(float).to_numpy()
         problem = {"num_vars": len(study.factors), "names": [f.key for f in study.factors],
                    "bounds": [[0.0, 1.0]] * len(study.factors)}
-        with quiet, warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with quiet:
             r = sobol.analyze(problem, Y, calc_second_order=False, seed=study.seed)
         return {"method": "sobol", "names": problem["names"],
                 "S1": _finite(r["S1"]), "S1_conf": _finite(r["S1_conf"]),
@@ -122,8 +145,7 @@ def sensitivity(study, df, controller: str) -> dict:
     if len(Y) < 20 or np.ptp(Y) == 0:
         return {"method": "delta", "note": f"not computed: {len(Y)} finished runs with a metric that varies "
                 "(at least 20 needed)"}
-    with quiet, warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with quiet:
         r = delta.analyze(_problem([f.key for f in numeric], X), X, Y, seed=study.seed, method="all",
                           num_resamples=50)
     note = "" if len(Y) == len(sub) else f"{len(sub) - len(Y)} runs that did not finish are left out"
@@ -286,9 +308,14 @@ def markdown(study, s: dict) -> str:
         sv = s["sensitivity"][c]
         if sv.get("names"):
             key = "ST" if sv["method"] == "sobol" else "S1"
-            vals = [(v if v is not None else -1, n) for v, n in zip(sv[key], sv["names"])]
+            vals = [(v if v is not None else -1.0, e if e is not None else math.inf, n)
+                    for v, e, n in zip(sv[key], sv[f"{key}_conf"], sv["names"])]
             top = max(vals)
-            L.append(f"- The {m} of {lab[c]} depends most on `{top[1]}` ({key} = {top[0]:.2f}).")
+            if top[0] - top[1] > 0:  # its 95 % interval excludes zero
+                L.append(f"- The {m} of {lab[c]} depends most on `{top[2]}` ({key} = {top[0]:.2f} ± {top[1]:.2f}).")
+            else:
+                L.append(f"- No factor's {key} for {lab[c]} is told apart from zero at this sample count "
+                         f"(largest: `{top[2]}`, {top[0]:.2f} ± {top[1]:.2f}).")
     ex = s["execution"]
     if s["failed"]:
         L.append(f"- **{len(s['failed'])} runs failed** and are not stored (a rerun retries them); first: "
