@@ -9,7 +9,7 @@ compiled kernels are warm everywhere. The rounds interleave the four ways of run
 medians are reported:
 
 * ``bare``: ``execute_run`` on each RunSpec in a loop, nothing else (the simulation time);
-* ``serial``: ``run_study(workers=0)``: batches, rows, Parquet parts, in this process;
+* ``serial``: ``run_study(workers=0)``: batches, rows, Parquet parts, in one process;
 * ``cluster-1`` / ``cluster-2``: the same on a LocalCluster of one / two single-threaded workers
   (started once, warmed up, then reused), so the overhead of scheduling and moving rows shows.
 
@@ -48,7 +48,23 @@ def make_study(samples: int, duration: float | None, seed: int):
     return parse_study(d, str(path))
 
 
+def _local(how: str, samples: int, duration, seed: int, out: str) -> tuple[float, float]:
+    """One ``bare`` or ``serial`` measurement (wall s, CPU s), in the helper process."""
+    study = make_study(samples, duration, seed)
+    t0, c0 = time.perf_counter(), time.process_time()
+    if how == "bare":
+        for r in study.runs:
+            execute_run(r.spec, key=r.key)
+    else:
+        res = run_study(study, out, workers=0, progress=False)
+        assert res.done == len(study.runs) and not res.failed
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
 def main(argv=None):
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=4, help="samples per measurement (x 4 controllers)")
     ap.add_argument("--duration", type=float, default=0.0, help="simulated seconds of the circle (0: all 3.9 s)")
@@ -58,14 +74,16 @@ def main(argv=None):
     tmp = tempfile.mkdtemp(prefix="bench_study_")
     seeds = iter(range(10_000, 20_000))
     times = {k: [] for k in ("bare", "serial", "cluster-1", "cluster-2")}
-    # CPU seconds: this process (with the LocalCluster's scheduler) plus the workers; a busy machine
-    # inflates wall times, much less the CPU a job uses
+    # CPU seconds: the measuring process plus, on a cluster, its workers; a busy machine inflates
+    # wall times, much less the CPU a job uses
     cpu = {k: [] for k in times}
     n_runs = len(make_study(args.samples, duration, 0).runs)
+    # bare and serial run in a helper process of their own: the LocalClusters' schedulers live in
+    # this one (as in `adrcarm study`) and their event loops would take CPU and the GIL from them
+    helper = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
     try:
-        # warm-up: compiled kernels, the robot, the reference path, in this process and in the workers
-        warm = make_study(1, duration, next(seeds))
-        run_study(warm, os.path.join(tmp, "warm0"), workers=0, progress=False)
+        # warm-up: compiled kernels, the robot, the reference path, in the helper and in the workers
+        helper.submit(_local, "serial", 1, duration, next(seeds), os.path.join(tmp, "warm0")).result()
         clusters = {}
         for n in (1, 2):
             ex = DaskExecutor(workers=n)
@@ -74,24 +92,22 @@ def main(argv=None):
             clusters[f"cluster-{n}"] = ex
         for rnd in range(args.rounds):
             for how in times:
-                study = make_study(args.samples, duration, next(seeds))
                 out = os.path.join(tmp, f"{how}-{rnd}")
-                t0, c0 = time.perf_counter(), time.process_time()
-                w0 = _worker_cpu(clusters.get(how))
-                if how == "bare":
-                    for r in study.runs:
-                        execute_run(r.spec, key=r.key)
-                elif how == "serial":
-                    res = run_study(study, out, workers=0, progress=False)
-                    assert res.done == n_runs and not res.failed
+                if how in ("bare", "serial"):
+                    wall, c = helper.submit(_local, how, args.samples, duration, next(seeds), out).result()
                 else:
+                    study = make_study(args.samples, duration, next(seeds))
+                    t0, c0, w0 = time.perf_counter(), time.process_time(), _worker_cpu(clusters[how])
                     res = run_study(study, out, progress=False, executor=clusters[how])
                     assert res.done == n_runs and not res.failed
-                times[how].append(time.perf_counter() - t0)
-                cpu[how].append(time.process_time() - c0 + _worker_cpu(clusters.get(how)) - w0)
+                    wall = time.perf_counter() - t0
+                    c = time.process_time() - c0 + _worker_cpu(clusters[how]) - w0
+                times[how].append(wall)
+                cpu[how].append(c)
         for ex in clusters.values():
             ex.close()
     finally:
+        helper.shutdown()
         shutil.rmtree(tmp, ignore_errors=True)
 
     med = {k: statistics.median(v) for k, v in times.items()}
