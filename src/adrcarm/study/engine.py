@@ -15,10 +15,13 @@ process per core is started and closed at the end.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
+import signal
 import socket
+import threading
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -135,8 +138,9 @@ class DaskExecutor:
             # scheduler's HTTP server on any free port (another cluster may hold 8787)
             env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=":0", env=env, silence_logs=logging.ERROR)
+            with _workers_ignore_sigint():
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                            dashboard_address=":0", env=env, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
             self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
         self.workers = len(self.client.nthreads()) if not self.cluster else n
@@ -166,6 +170,20 @@ class DaskExecutor:
         finally:
             if self.cluster is not None:
                 self.cluster.close()
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint():
+    """Worker processes started inside inherit an ignored SIGINT: Ctrl-C in a terminal reaches the
+    whole process group, and this process alone should answer it (by closing the cluster)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def make_executor(workers: int | None, scheduler: str | None):
