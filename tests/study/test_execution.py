@@ -118,3 +118,20 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
         r = box["r"]
         assert r.done == 20 and not r.failed and r.executor.startswith("the Dask cluster at tcp://")
     _same_rows(study, pd.read_parquet(tmp_path / "runs"), ref)
+
+
+def test_ctrl_c_in_a_terminal_stops_the_study_and_keeps_complete_parts(study_file, tmp_path):
+    """SIGINT to the whole process group (what Ctrl-C does): the study answers, its workers do not."""
+    p = subprocess.Popen([sys.executable, "-m", "adrcarm", "study", str(study_file), "--samples", "60", "--out",
+                          str(tmp_path), "--workers", "2", "--no-progress"], env=ENV, start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 90
+    while not list((tmp_path / "runs").glob("part-*.parquet")) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and "interrupted; the runs finished so far are stored" in err, err
+    assert "Traceback" not in err, err
+    rows = pd.read_parquet(tmp_path / "runs")
+    assert 0 < len(rows) < 120 and rows["key"].is_unique
