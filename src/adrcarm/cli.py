@@ -5,6 +5,8 @@
 robustness, circle) with a chosen controller, speed, plant or gains file;
 ``adrcarm plot RESULT.npz``  redraw the figures of a saved run;
 ``adrcarm robot [NAME|FILE]``  check and describe a robot file;
+``adrcarm run FILE.toml`` / ``adrcarm show NAME``  scenario files (``adrcarm.cli_scenario``);
+``adrcarm study FILE|NAME --out DIR``  Monte Carlo studies and sweeps on Dask (``adrcarm.cli_study``);
 ``adrcarm config --template``  a documented gains file to start from (``adrcarm.cli_config``);
 ``adrcarm analyze`` / ``adrcarm tune``  loop margins and Bode plots / tuning from margins (``adrcarm.cli_analysis``).
 
@@ -34,7 +36,7 @@ from ._process import Interrupted, signals_interrupt
 from .errors import AdrcarmError, ConfigError, PlausibilityWarning
 
 #: Subcommands that live in their own module ``adrcarm.cli_<name>``; register one by its name here.
-MODULES: tuple[str, ...] = ("config", "analysis")
+MODULES: tuple[str, ...] = ("config", "analysis", "scenario", "study")
 
 #: The longest revolution ``--w`` may ask for [s]: the run is simulated at 5 kHz and recorded.
 MAX_REVOLUTION_S = 60.0
@@ -138,8 +140,8 @@ def _add_run(sub) -> None:
     w_full, w_quick = Plan().w_main, Plan(quick=True).w_main
     u = sub.add_parser("run", help="run one experiment", description="Run one experiment and write its figure, "
                        "summary.json, config.json and the raw time series (NPZ and CSV) into --out.")
-    u.add_argument("experiment", choices=EXPERIMENTS, metavar="EXPERIMENT",
-                   help=f"one of {', '.join(EXPERIMENTS)}")
+    u.add_argument("experiment", metavar="EXPERIMENT|SCENARIO", type=_nonempty_scenario,
+                   help=f"an experiment ({', '.join(EXPERIMENTS)}), a shipped scenario or a scenario .toml")
     u.add_argument("--controller", choices=CONTROLLERS, help="controller (default: the experiment's own)")
     u.add_argument("--w", type=_speed, help=f"angular speed about the circle centre [rad/s], in "
                    f"[{W_MIN:.3g}, {W_MAX:g}] (default {w_full:g}; {w_quick:g} with --quick; fig12 without "
@@ -154,9 +156,22 @@ def _add_run(sub) -> None:
     u.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _run_run(args) -> int:
-    from .experiments import run_one
+def _nonempty_scenario(text: str) -> str:
+    if text.strip() == "" or "\0" in text:
+        raise argparse.ArgumentTypeError(f"{text!r}: an experiment, a shipped scenario or a scenario .toml")
+    return text
 
+
+def _run_run(args) -> int:
+    from .experiments import EXPERIMENTS, run_one
+
+    if args.experiment not in EXPERIMENTS:          # a scenario name or file (adrcarm.cli_scenario)
+        from . import cli_scenario
+        from ._files import check_input_file
+
+        if args.experiment.endswith(".toml") or os.path.lexists(args.experiment):
+            check_input_file(args.experiment, "scenario", "a scenario .toml file (see: adrcarm show circle)")
+        return cli_scenario.run(args)
     _check_config(args.config)
     s = run_one(args.experiment, args.out, controller=args.controller, w=args.w, plant=args.plant,
                 controller_config=str(args.config) if args.config else None, quick=args.quick,
@@ -164,6 +179,7 @@ def _run_run(args) -> int:
     for m in s["runs"]:
         print(f"{m['plant']:6s} {m['controller']:6s} w = {m['w']:g} rad/s: max Cartesian error "
               f"{m['cartesian_max_error_mm']:.4f} mm, RMS {m['cartesian_rms_error_mm']:.4f} mm")
+    print(f"scenario file: {', '.join(s['scenario_files'])}")
     print(f"wrote {', '.join(s['files'])} and the run data into {_show(args.out)}")
     return 0
 

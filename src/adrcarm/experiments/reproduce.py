@@ -11,6 +11,8 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .._outdir import OutputFolder
 from .._process import map_unordered
 from ..errors import AdrcarmError, ConfigError
@@ -81,7 +83,7 @@ def _save_runs(runs: dict[str, Run], folder: Path, csv: bool = False) -> None:
         dt = float(res.time[1] - res.time[0]) if len(res.time) > 1 else SAVE_PERIOD
         every = max(1, int(round(SAVE_PERIOD / dt)))
         saved = SimResult(time=res.time[::every], signals={k: v[::every] for k, v in res.signals.items()},
-                          config=res.config, meta={**res.meta, "metrics": run.metrics,
+                          config=res.config, meta={**res.meta, "metrics": run.summary(),
                                                    "saved_every_s": every * dt})
         saved.save(folder / "runs" / f"{key}.npz")
         if csv:
@@ -89,9 +91,9 @@ def _save_runs(runs: dict[str, Run], folder: Path, csv: bool = False) -> None:
 
 
 def _resolved_config(runs: dict[str, Run], plan: P.Plan) -> dict:
-    from .scenario import _robot
+    from ..scenario import builtin_robot
 
-    robot = _robot(plan.robot)
+    robot = builtin_robot(plan.robot)
     return {
         "plan": {"quick": plan.quick, "speeds": list(plan.speeds), "w_main": plan.w_main,
                  "cycles": plan.cycles, "dwell": plan.dwell, "controller_config": plan.controller_config},
@@ -115,15 +117,52 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
         if renderer.jobs:  # a figure whose runs never came: a bug, not a user error
             raise RuntimeError(f"figures not drawn: {[j[0] for j in renderer.jobs]}")
         t2 = time.perf_counter()
+        mc = robustness_monte_carlo(st.tmp / "robustness-mc", plan, workers, progress)
+        t3 = time.perf_counter()
         summary = summary_json(runs, sections, plan)
-        summary["wall_time_s"] = t2 - t0
+        summary["robustness_mc"] = mc
+        summary["wall_time_s"] = t3 - t0
         summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
+                                "robustness_mc": t3 - t2,
                                 "simulated_time": sum(float(r.result.time[-1]) for r in runs.values())}
         _write_json(st.tmp, summary, runs, plan)
         (st.tmp / "summary.md").write_text(summary_markdown(summary, sections, plan))
         _save_runs(runs, st.tmp)
         st.commit()
     return summary
+
+
+def mc_samples(quick: bool) -> int:
+    """Samples per controller of reproduce's Monte Carlo: 64 on the compiled engine, 4 on the
+    Python one, 2 in quick mode. On the Python engine a run of the 3.9 s circle costs about 1.5 s of
+    CPU, so 4 samples (16 runs and one redraw per controller) add about 30 s of CPU, 15-20 s on
+    two cores; 8 would add about 30 s."""
+    import inspect
+
+    from ..sim import simulate
+
+    if quick:
+        return 2
+    return 64 if "engine" in inspect.signature(simulate).parameters else 4
+
+
+def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
+    """The small version of the shipped study ``robustness-mc`` (docs/studies.md): the first points
+    of its Sobol' sequence, every controller on the same samples. Its files go to ``folder``; the
+    numbers beside the five fixed cases are returned for summary.json."""
+    from ..study import robustness_mc
+
+    import inspect
+
+    n = mc_samples(plan.quick)
+    # one redraw of the worst run per controller: the study's default three would re-run 12
+    extra = {"worst": 1} if "worst" in inspect.signature(robustness_mc).parameters else {}
+    s = robustness_mc(folder, samples=n, workers=workers, progress=progress, **extra)
+    keep = ("planned", "ok", "diverged", "p50", "p95", "p99", "max", "mean", "within_tolerance")
+    return {"study": "robustness-mc", "samples": n, "metric": s["metric"], "tolerance_mm": s["tolerance"],
+            "controllers": {c: {k: v.get(k) for k in keep} for c, v in s["controllers"].items()},
+            "paired": s.get("paired", []), "folder": folder.name,
+            "files": [f"{folder.name}/{f}" for f in s.get("files", [])]}
 
 
 def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Scenario], object]]:
@@ -186,12 +225,85 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
         else:  # "circle": the error along the path and the path itself
             figs = P.render_errors(lst, f"Cartesian error, {lst[0].scenario.key()}", "cartesian_error")
             figs.update(P.render_path(lst[0], "path")[0])
-            nums = lst[0].metrics
+            nums = lst[0].summary()
         files = _save_figs(figs, st.tmp)
         summary = {"experiment": experiment, "numbers": nums, "files": files,
-                   "runs": [r.metrics for r in lst]}
+                   "scenario_files": sorted({P.shipped_file(s.base) for s in scens}),
+                   "runs": [r.summary() for r in lst]}
         _write_json(st.tmp, summary, runs, plan)
         _save_runs(runs, st.tmp, csv=csv)
+        st.commit()
+    return summary
+
+
+def _run_kept(spec):
+    from ..scenario import execute_run
+
+    return execute_run(spec, keep_series=True)
+
+
+def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool = True) -> dict:
+    """``adrcarm run FILE.toml``: every controller of a resolved scenario, the Cartesian error and
+    path figures, summary.json (one row per run, with its run key and status), config.json (the
+    resolved scenario) and the raw series. A diverged run is a row with its diagnosis."""
+    from .. import plots
+    from ..scenario import execute_run
+
+    specs = scenario.runs()
+    with _Staging(out) as st:
+        outcomes = []
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(specs), desc="adrcarm", unit="run", dynamic_ncols=True)
+        if workers <= 1 or len(specs) == 1:
+            for spec in specs:
+                outcomes.append(execute_run(spec, keep_series=True))
+                if bar:
+                    bar.update()
+        else:  # one process per controller (interrupt-safe pool), results in file order
+            got = {}
+
+            def arrived(spec, outcome):
+                got[spec.key()] = outcome
+                if bar:
+                    bar.update()
+
+            map_unordered(_run_kept, specs, min(workers, len(specs)), arrived)
+            outcomes = [got[spec.key()] for spec in specs]
+        if bar:
+            bar.close()
+        done = [o for o in outcomes if o.ok]
+        label = {o.key: (P._label_kind(o.spec.controller.kind) if o.controller == o.spec.controller.kind
+                         else f"{o.controller} ({P._label_kind(o.spec.controller.kind)})") for o in done}
+        files = []
+        if done:
+            t = done[0].result.time
+            err = [plots.ErrorTrace(label[o.key], np.linalg.norm(o.result["x_meas"] - o.result["x_ref"], axis=1) * 1e3,
+                                    t=o.result.time, joint_max_error_rad=np.array(o.metrics.joint_max_error_rad))
+                   for o in done]
+            figs = {"cartesian_error": plots.cartesian_error_figure(t, err, f"{scenario.name}: Cartesian error"),
+                    "path": plots.cartesian_path_figure(done[0].result["x_ref"] * 1e3,
+                                                        [plots.PathTrace(label[o.key], o.result["x_meas"] * 1e3)
+                                                         for o in done], f"{scenario.name}: end-point path")}
+            files = _save_figs(figs, st.tmp)
+        rows = [{"run_key": o.key, "controller": o.controller, "kind": o.spec.controller.kind, "status": o.status,
+                 "diagnosis": o.diagnosis, "wall_time_s": o.wall_time_s, **o.metrics.to_json()} for o in outcomes]
+        summary = {"scenario": scenario.name, "source": scenario.source, "runs": rows, "files": files}
+        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+        (st.tmp / "config.json").write_text(json.dumps(
+            {"scenario": scenario.to_dict(), "runs": {o.key: o.result.config for o in done}}, indent=2,
+            default=json_default))
+        (st.tmp / "runs").mkdir()
+        for o in done:
+            res = o.result
+            every = max(1, int(round(SAVE_PERIOD / (res.time[1] - res.time[0])))) if len(res.time) > 1 else 1
+            saved = SimResult(time=res.time[::every], signals={k: v[::every] for k, v in res.signals.items()},
+                              config=res.config, meta={**res.meta, "metrics": o.metrics.to_json(), "run_key": o.key})
+            saved.save(st.tmp / "runs" / f"{o.spec.label}.npz")
+            if csv:
+                saved.to_csv(st.tmp / "runs" / f"{o.spec.label}.csv")
         st.commit()
     return summary
 
@@ -213,4 +325,4 @@ def _write_json(folder: Path, summary: dict, runs: dict[str, Run], plan: P.Plan)
     (folder / "config.json").write_text(json.dumps(_resolved_config(runs, plan), indent=2, default=json_default))
 
 
-__all__ = ["AdrcarmError", "execute", "reproduce", "run_one"]
+__all__ = ["AdrcarmError", "execute", "reproduce", "run_file", "run_one"]

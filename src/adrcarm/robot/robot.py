@@ -424,6 +424,7 @@ class Robot:
         J_m_scale=1.0,
         payload_mass: float | None = None,
         payload_com: Sequence[float] | None = None,
+        gear_stiffness_scale=1.0,
     ) -> "Robot":
         """A copy with changed dynamic parameters (e.g. the controller's nominal model).
 
@@ -441,6 +442,8 @@ class Robot:
             New payload mass [kg] (default: unchanged).
         payload_com : (3,) array, optional
             New payload COM [m] in the flange frame (default: unchanged).
+        gear_stiffness_scale : float or (n,) array
+            Factor on the gear stiffnesses (a rigid gear, ``inf``, stays rigid).
 
         Returns
         -------
@@ -452,6 +455,10 @@ class Robot:
         isc = self._scale(inertia_scale, "inertia_scale")
         fs = self._scale(friction_scale, "friction_scale")
         js = self._scale(J_m_scale, "J_m_scale")
+        ks = self._scale(gear_stiffness_scale, "gear_stiffness_scale")
+        if np.any(ks <= 0):
+            raise ConfigError(f"{self.name}.with_changes()", "gear_stiffness_scale", ks.tolist(),
+                              "a finite factor > 0 (a gear without stiffness transmits nothing)")
         where = f"{self.name}.with_changes()"
         pl = Plausibility(where)
         for k in range(n):
@@ -498,6 +505,8 @@ class Robot:
             pl.check("payload_com", com, "length")
             payload = replace(payload, com=frozen_array(com))
         drives = self.drives.replace(J_m=self.drives.J_m * js)
+        if np.any(ks != 1.0):
+            drives = drives.replace(gear_stiffness=self.drives.gear_stiffness * ks)
         return Robot(
             name=self.name, source=self.source, link_model=link_model, payload=payload,
             flange_joint=self._flange_joint, flange_placement=self._flange_placement,
