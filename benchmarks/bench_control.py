@@ -16,7 +16,7 @@ import pinocchio as pin
 
 import adrcarm
 from adrcarm.experiments import Scenario, run_scenario
-from adrcarm.experiments.scenario import circle_reference, make_controller
+from adrcarm.scenario.run import build_run
 
 
 def best(fn, number, repeat=7):
@@ -25,7 +25,7 @@ def best(fn, number, repeat=7):
 
 def main():
     robot = adrcarm.load_robot("jr605")
-    _, ref = circle_reference("jr605", 2.0, 1, 0.5)
+    ref = build_run(Scenario(controller="adrc", w=2.0).spec())[2]
     y0 = robot.q_home * robot.drives.eta
     Y = y0 + 1e-3 * np.random.default_rng(0).standard_normal((4096, 6))
     m = pin.Model(robot.model)
@@ -38,7 +38,7 @@ def main():
     print(f"{'controller':22s} {'velocity tick':>14s} {'/ period':>9s} {'/ aba':>7s} "
           f"{'position task':>14s} {'/ aba':>7s} {'closed-loop RTF':>16s}")
     for kind in ("adrc", "adrc-leso", "pi", "pi+ff", "adrc2"):
-        ctrl = make_controller(kind, robot, ref)
+        ctrl = build_run(Scenario(controller=kind, w=2.0).spec())[1]
         ctrl.reset(y0)
         tasks = {tk.name: tk.update for tk in ctrl.tasks()}
         k = [1]

@@ -21,8 +21,8 @@ import time
 import numpy as np
 from numba import njit
 
-from adrcarm.experiments.scenario import (CONTROLLERS, PLANTS, Scenario, circle_reference,
-                                          make_controller, nominal_robot, plant_config, true_robot)
+from adrcarm.experiments.scenario import CONTROLLERS, PLANTS, Scenario
+from adrcarm.scenario.run import build_run
 from adrcarm.plant import Plant
 from adrcarm.sim import SimOptions, simulate, simulate_batch
 from adrcarm.sim.simulator import plant_kernels
@@ -31,11 +31,8 @@ DT = 2e-4
 
 
 def build(controller, plant, seed=0):
-    s = Scenario(controller=controller, plant=plant, seed=seed)
-    _, ref = circle_reference("jr605", 2.0, 1, 0.5)
-    key = ("jr605", plant == "rigid", None, 2.0, 1, 0.5)
-    return (Plant(true_robot(s), plant_config(plant, seed)),
-            make_controller(controller, nominal_robot(s), ref, ff_key=key), ref)
+    p, c, ref, _ = build_run(Scenario(controller=controller, plant=plant, seed=seed, w=2.0).spec())
+    return p, c, ref
 
 
 @njit

@@ -161,7 +161,7 @@ def test_readme_set_up_names_every_dependency():
     assert "venv" in setup
     names = {"pin": "Pinocchio", "numpy": "NumPy", "scipy": "SciPy"}
     for dep in tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"]:
-        name = dep.split(">")[0].split("=")[0].split("<")[0].strip()
+        name = dep.split(">")[0].split("=")[0].split("<")[0].split("[")[0].strip()
         assert names.get(name, name).lower() in setup.lower(), name
 
 

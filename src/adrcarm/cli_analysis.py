@@ -247,11 +247,12 @@ def _circle_run(args) -> dict:
     except SimulationDiverged as exc:      # a result to report, not a crash of the tool
         return {"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
                 "cartesian_rms_error_mm": math.nan, "diverged": str(exc)}
+    m = r.summary()
     return {"controller": ctrl, "gains": gains,
-            "cartesian_max_error_mm": r.metrics["cartesian_max_error_mm"],
-            "cartesian_rms_error_mm": r.metrics["cartesian_rms_error_mm"],
-            "joint_max_error_rad": r.metrics["joint_max_error_rad"],
-            "peak_current_A": r.metrics["peak_current_A"]}
+            "cartesian_max_error_mm": m["cartesian_max_error_mm"],
+            "cartesian_rms_error_mm": m["cartesian_rms_error_mm"],
+            "joint_max_error_rad": m["joint_max_error_rad"],
+            "peak_current_A": m["peak_current_A"]}
 
 
 def _circle(path: Path, robot: str, workers: int = 2) -> list:

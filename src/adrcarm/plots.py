@@ -79,20 +79,22 @@ class ErrorTrace:
     error_mm: np.ndarray
     t: np.ndarray | None = None
     joint_max_error_rad: np.ndarray | None = None
+    panel: str | None = None          # runs with the same panel share one (default: from the label)
 
 
 def _run_maps(runs, cls) -> list[dict]:
-    """The runs (``cls`` traces, or mappings with its field names and the figure's own optional
-    keys) as the mappings the figure functions read; a field left at ``None`` is left out."""
+    """The runs (``cls`` traces, or mappings of its field names) as the mappings the figure
+    functions read; a field left at ``None`` is left out, a key that is not a field is refused."""
+    names = [f.name for f in fields(cls)]
     out = []
     for r in runs:
         if isinstance(r, cls):
-            out.append({f.name: getattr(r, f.name) for f in fields(cls) if getattr(r, f.name) is not None})
-        elif isinstance(r, Mapping):
+            out.append({k: getattr(r, k) for k in names if getattr(r, k) is not None})
+        elif isinstance(r, Mapping) and set(r) <= set(names):
             out.append(dict(r))
         else:
-            raise ValueError(f"a plot run must be a {cls.__name__} (or a dict of its fields), got "
-                             f"{type(r).__name__}")
+            keys = sorted(r) if isinstance(r, Mapping) else type(r).__name__
+            raise ValueError(f"a plot run must be a {cls.__name__} (or a dict of {names}), got {keys}")
     return out
 
 

@@ -6,6 +6,9 @@ The timing fields (they measure the machine, not the simulation) are exactly:
   runs/*.npz     in ``meta_json``: ``wall_time_s``, ``real_time_factor``,
                  ``metrics.real_time_factor`` (and hence the zip bytes); every array and
                  ``config_json`` are identical.
+  robustness-mc/ the study's rows (runs/*.parquet): the ``wall_time_s`` and ``worker`` columns;
+                 its summary.json: the run rates and times; its study.md: the sentence
+                 "N runs stored; N run now on ... in N s (N runs/s)"; its series/*.npz as above.
 Everything else -- PNG, SVG, CSV, config.json, the file list -- is compared byte for byte.
 The second run goes into the first run's folder, so this also checks that it replaces the set.
 """
@@ -20,7 +23,10 @@ import numpy as np
 
 from adrcarm.cli import main
 
-TIMING_KEYS = {"wall_time_s", "timings_s", "real_time_factor"}
+TIMING_KEYS = {"wall_time_s", "timings_s", "real_time_factor", "runs_per_s", "mean_run_wall_time_s",
+               "plan_s", "runs_s", "total_s"}
+#: columns of a study's rows that measure the machine (or which worker ran it), not the run
+TIMING_COLUMNS = ["wall_time_s", "worker"]
 
 
 def _drop_timing(obj):
@@ -56,7 +62,17 @@ def test_two_quick_reproductions_are_identical_but_for_timing(tmp_path, capsys):
         kinds.add(a.suffix)
         if a.suffix == ".npz":
             _same_npz(a, b)
-        elif a.name == "summary.json":
+        elif a.suffix == ".parquet":
+            import pandas as pd
+
+            ra, rb = (pd.read_parquet(x).drop(columns=TIMING_COLUMNS).sort_values("key")
+                      .reset_index(drop=True) for x in (a, b))
+            pd.testing.assert_frame_equal(ra, rb)
+        elif a.name == "study.md":
+            rate = re.compile(r"in [0-9.]+ s \([0-9.]+ runs/s\)")
+            assert rate.search(a.read_text()), "the study's timing sentence moved: update this test"
+            assert rate.sub("", a.read_text()) == rate.sub("", b.read_text())
+        elif a.name == "summary.json":     # the paper's and the study's
             assert _drop_timing(json.loads(a.read_text())) == _drop_timing(json.loads(b.read_text()))
         elif a.name == "summary.md":
             wall = re.compile(r"Wall time [0-9.]+ s\.")
@@ -64,4 +80,4 @@ def test_two_quick_reproductions_are_identical_but_for_timing(tmp_path, capsys):
             assert wall.sub("", a.read_text()) == wall.sub("", b.read_text())
         else:
             assert a.read_bytes() == b.read_bytes(), f"{rel} differs"
-    assert {".png", ".svg", ".npz", ".json", ".md"} <= kinds
+    assert {".png", ".svg", ".npz", ".json", ".md", ".parquet"} <= kinds

@@ -16,7 +16,7 @@ def test_dataclass_and_dict_inputs_draw_the_same_figure():
                                               "joint_max_error_rad": np.full(6, 1e-5)}], "t")
     a, b = typed.axes[0].lines[0], plain.axes[0].lines[0]
     np.testing.assert_array_equal(a.get_ydata(), b.get_ydata())
-    assert a.get_label() == b.get_label() == "ADRC, max 0.02 mm"
+    assert a.get_label() == b.get_label() == "ADRC: max 20 µm"        # max of e: 0.02 mm
     path = plots.cartesian_path_figure(REF, [plots.PathTrace("PI", REF + 0.1)], "p")
     assert path.adrcarm_magnification >= 1
     joint = plots.joint_tracking_figure(T, [plots.JointTrace("PI", np.sin(T), np.sin(T) - 1e-4)], 2, "j")

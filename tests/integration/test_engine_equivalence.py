@@ -4,18 +4,17 @@ and both plant presets: 1 s of the paper's circle, every recorded signal, to 1e-
 import numpy as np
 import pytest
 
-from adrcarm.experiments.scenario import (Scenario, circle_reference, make_controller, nominal_robot,
-                                          plant_config, true_robot)
+from adrcarm.experiments.scenario import Scenario
 from adrcarm.plant import Plant
+from adrcarm.scenario.run import build_run
 from adrcarm.sim import SimOptions, simulate, simulate_batch
 
 DURATION = 1.0
 
 
 def build(controller, plant, seed=0):
-    s = Scenario(controller=controller, plant=plant, seed=seed)
-    _, ref = circle_reference("jr605", 2.0, 1, 0.5)
-    return Plant(true_robot(s), plant_config(plant, seed)), make_controller(controller, nominal_robot(s), ref), ref
+    p, c, ref, _ = build_run(Scenario(controller=controller, plant=plant, seed=seed, w=2.0).spec())
+    return p, c, ref
 
 
 @pytest.mark.parametrize("plant", ["paper", "rigid"])

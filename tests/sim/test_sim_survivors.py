@@ -54,13 +54,13 @@ def test_divergence_is_judged_against_the_reference_of_the_new_state(engine):
 @pytest.mark.parametrize("engine", ["compiled", "python"])
 def test_motor_side_signals_are_eta_times_the_joint_side_on_the_real_plant(engine):
     import adrcarm
-    from adrcarm.experiments.scenario import make_controller
+    from adrcarm.control import CascadeADRC, load_controller_config
     from adrcarm.plant import Plant, PlantConfig
 
     robot = adrcarm.load_robot("jr605")
     ref = JointReference.hold(robot.q_home, 0.02, DT)
     ref.q[:, 0] += 0.001 * np.arange(len(ref))[:, None][:, 0] * DT   # a slow move of joint 1
-    ctrl = make_controller("adrc", robot, ref)
+    ctrl = CascadeADRC(load_controller_config(None, "adrc"), robot, ref)
     res = simulate(Plant(robot, PlantConfig(elastic=False)), ctrl, ref, engine=engine)
     eta = robot.drives.eta
     np.testing.assert_allclose(res["q_motor"], eta * res["q"], rtol=1e-15, atol=0)

@@ -46,13 +46,14 @@ def controller_config(kind: str, path=None, n: int = 6):
 def arm_models(robot_name: str = "jr605", plant: str = "paper"):
     """``(true robot, nominal robot, plant options)`` of a scenario's plant preset: the controller's
     ``b0`` comes from its nominal model, the plant model from the true one."""
-    from ..experiments.scenario import Scenario, nominal_robot, plant_config, true_robot
+    from ..experiments.scenario import Scenario, plant_config
+    from ..scenario.run import nominal_robot, true_robot
 
-    s = Scenario(robot=robot_name, plant=plant)
+    spec = Scenario(robot=robot_name, plant=plant).spec()
     pc = plant_config(plant)
     opts = {"elastic": pc.elastic, "current_loop": pc.current_loop, "friction": pc.friction,
             "delay_ticks": pc.command_delay_ticks}
-    return true_robot(s), nominal_robot(s), opts
+    return true_robot(spec), nominal_robot(spec.robot, spec.nominal), opts
 
 
 def analyze_joint(kind: str, cfg, b0: float, plant: JointPlant, n_freq: int = 400) -> dict:

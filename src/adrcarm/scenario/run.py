@@ -280,13 +280,11 @@ def _config_dict(ctrl) -> dict:
 
 
 # ---------------------------------------------------------------------- one run
-def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key: str | None = None) -> RunOutcome:
-    """Simulate ``spec`` in this process and measure it. A diverged run is an outcome, not an error."""
+def build_run(spec: RunSpec):
+    """``(plant, controller, reference, (cartesian trajectory, path))`` of a run, ready for
+    :func:`adrcarm.sim.simulate` (what :func:`execute_run` simulates)."""
     from ..plant import Plant
-    from ..sim import SimOptions, simulate
 
-    t_wall = time.perf_counter()
-    key = key or spec.key()
     try:
         cart, ref, path = reference(spec.robot, _path_json(spec))
     except (TrajectoryError, KinematicsError) as exc:
@@ -294,8 +292,18 @@ def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key:
                           f"a path {spec.robot.label()} can follow: {exc}") from None
     robot = true_robot(spec)
     plant = Plant(robot, plant_config(spec.plant, robot.n, spec.seed), tau_load=load_function(spec.plant, robot.n))
-    nominal = nominal_robot(spec.robot, spec.nominal)
-    ctrl = make_controller(spec, nominal, ref)
+    ctrl = make_controller(spec, nominal_robot(spec.robot, spec.nominal), ref)
+    return plant, ctrl, ref, (cart, path)
+
+
+def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key: str | None = None) -> RunOutcome:
+    """Simulate ``spec`` in this process and measure it. A diverged run is an outcome, not an error."""
+    from ..sim import SimOptions, simulate
+
+    t_wall = time.perf_counter()
+    key = key or spec.key()
+    plant, ctrl, ref, (cart, path) = build_run(spec)
+    robot = plant.robot
     kw = {"engine": spec.engine} if spec.engine is not None else {}
     try:
         res = simulate(plant, ctrl, ref, duration=spec.duration,

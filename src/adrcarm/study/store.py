@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import fcntl
 import os
-import uuid
+import hashlib
 from pathlib import Path
 
 import pyarrow as pa
@@ -80,7 +80,9 @@ class RunStore:
             return None
         cols = {name: [r.get(name) for r in rows] for name in self.schema.names}
         table = pa.Table.from_pydict(cols, schema=self.schema)
-        final = self.dir / f"part-{uuid.uuid4().hex[:16]}.parquet"
+        # named by the runs it holds (each run is stored once): the same study writes the same names
+        keys = "\n".join(sorted(str(r.get("key")) for r in rows))
+        final = self.dir / f"part-{hashlib.sha256(keys.encode()).hexdigest()[:16]}.parquet"
         _atomic(final, lambda tmp: pq.write_table(table, tmp))
         return final
 
