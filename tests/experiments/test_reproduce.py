@@ -10,13 +10,6 @@ from adrcarm.metrics import TABLE3
 from adrcarm.sim import SimResult
 
 
-@pytest.fixture(scope="module")
-def quick_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("repro") / "out"
-    assert main(["reproduce", "--out", str(out), "--quick", "--no-progress"]) == 0
-    return out
-
-
 FIGURES = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "cartesian_error")
 
 

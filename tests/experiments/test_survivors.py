@@ -9,7 +9,6 @@ import adrcarm
 from adrcarm.experiments.scenario import plant_config
 from adrcarm.plant import Plant
 
-from test_reproduce import quick_out  # noqa: F401  (the quick `adrcarm reproduce` output)
 
 
 def test_paper_plant_applies_a_command_one_tick_after_it_was_computed():
@@ -32,7 +31,7 @@ def test_paper_plant_applies_a_command_one_tick_after_it_was_computed():
     assert di["rigid"][0] > 0.1
 
 
-def test_three_delta_row_is_three_times_delta(quick_out):  # noqa: F811
+def test_three_delta_row_is_three_times_delta(quick_out):
     md = (quick_out / "summary.md").read_text()
     row = lambda name: next(line for line in md.splitlines() if line.startswith(f"| {name} |"))
     delta = [float(x) for x in re.findall(r"\d+\.\d+", row("delta (Eq. 40)"))]
