@@ -47,11 +47,10 @@ def _same_npz(a, b) -> None:
                 assert za[k].dtype == zb[k].dtype and np.array_equal(za[k], zb[k]), (a.name, k)
 
 
-def test_two_quick_reproductions_are_identical_but_for_timing(tmp_path, capsys):
+def test_two_quick_reproductions_are_identical_but_for_timing(quick_out, tmp_path, capsys):
+    first = quick_out                      # the session's quick reproduce (tests/conftest.py)
     out = tmp_path / "out"
-    assert main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
-    first = tmp_path / "first"
-    shutil.copytree(out, first)
+    shutil.copytree(first, out)
     assert main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
     capsys.readouterr()
     names = sorted(p.relative_to(first) for p in first.rglob("*") if p.is_file())

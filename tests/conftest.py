@@ -1,4 +1,4 @@
-"""Fixtures of the experiment tests."""
+"""Fixtures shared across the test folders."""
 
 import pytest
 
