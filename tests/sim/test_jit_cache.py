@@ -44,3 +44,34 @@ def test_an_edit_of_a_callee_in_another_module_reaches_its_cached_caller(tmp_pat
     src.write_text(text.replace(old, "            z[i, j] = z[i, j] - 3.0 * le\n"))
     edited = _run(root, cache)
     assert edited["z"] == [1.5, 0.75]                     # the caller runs the edited callee
+
+
+_LOOP_SCRIPT = """
+import numpy as np, adrcarm
+from adrcarm.control import CascadeADRC, load_controller_config
+from adrcarm.plant import Plant
+from adrcarm.sim import engine, simulate
+from adrcarm.traj import JointReference
+robot = adrcarm.load_robot("jr605")
+ref = JointReference.hold(robot.q_home, 0.01, 2e-4)
+ctrl = CascadeADRC(load_controller_config(None, "adrc"), robot, ref)
+res = simulate(Plant(robot), ctrl, ref)
+assert res.meta["engine"] == "compiled"
+loop = engine.loop_for(engine._LOOPS["kernels"], [t[2] for t in ctrl.compiled().tasks])
+assert loop is engine.run_loop_adrc, loop
+print("hits", sum(loop.stats.cache_hits.values()), "misses", sum(loop.stats.cache_misses.values()))
+"""
+
+
+def test_the_package_controllers_loop_is_disk_cached_across_processes():
+    """The loop of a package controller on the package plant is loaded from the disk cache by a
+    second process (the generic loop, kernels and tasks passed as values, cannot be cached). The
+    user-wide cache is shared with the rest of the suite, so the first process may hit already."""
+    import subprocess
+    import sys
+
+    outs = [subprocess.run([sys.executable, "-c", _LOOP_SCRIPT], capture_output=True, text=True,
+                           timeout=600) for _ in range(2)]
+    for o in outs:
+        assert o.returncode == 0, o.stderr[-2000:]
+    assert "hits 1 misses 0" in outs[1].stdout, outs[1].stdout

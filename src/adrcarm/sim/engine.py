@@ -12,11 +12,21 @@ Both know the plant and the controller only through what they declare:
 
 No Python code runs between the first and the last tick. The readable reference of the same loop,
 which also runs controllers written in Python, is :func:`adrcarm.sim.simulator._python_loop`.
+
+The loop is written once, :func:`_loop`. :func:`run_loop` calls it with the kernels and tasks
+passed as values, for any plant and controller; numba cannot cache such a function on disk (a
+dispatcher passed as a value makes it "use dynamic globals"), so it compiles once per process and
+controller kind (4-5 s). For the package's own plant kernels and controllers,
+:func:`loop_for` returns a loop per controller kind that names its kernels and tasks as globals:
+with :func:`_loop` inlined into it, it is disk-cached by :mod:`adrcarm._jit` and a new process
+loads it in well under a second (tests/sim/test_jit_cache.py shows the cache cannot go stale).
 """
 
 from __future__ import annotations
 
 from numba import njit
+
+from .._jit import njit as cached_njit
 
 
 @njit
@@ -25,10 +35,10 @@ def no_task(params, state, k, y):
     return
 
 
-@njit
-def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
-             m0, task0, m1, task1, m2, task2, cparams, cstate,
-             q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+@njit(inline="always")
+def _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
+          m0, task0, m1, task1, m2, task2, cparams, cstate,
+          q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
     """One run of ``N`` ticks. Returns ``(status, joint, tick, recorded)``.
 
     Per tick ``k``: 1 sample (``measure``), 2 the tasks due (``k % m == 0``) in list order,
@@ -66,6 +76,77 @@ def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load
         if status != 0:
             return status, joint, k + 1, r
     return 0, -1, N, r
+
+
+@njit
+def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
+             m0, task0, m1, task1, m2, task2, cparams, cstate,
+             q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` for any plant kernels and compiled tasks, passed as values."""
+    return _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
+                 m0, task0, m1, task1, m2, task2, cparams, cstate,
+                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
+
+
+# --- disk-cached loops of the package's controllers ----------------------------------------
+# Their kernels and tasks are module globals, bound by _bind() at the first call of loop_for()
+# (the control modules import adrcarm.sim, so they cannot be imported here at load time); numba
+# reads a global when it compiles, which is after the binding.
+_measure = _step = _record = _check = None
+_adrc_position = _adrc_velocity = _adrc2_update = _pi_position = _pi_velocity = None
+_LOOPS = {}
+
+
+@cached_njit
+def run_loop_adrc(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
+                  q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` of the cascade ADRC (Eq. 19-20) on the package's plant kernels."""
+    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
+                 m0, _adrc_position, m1, _adrc_velocity, m2, no_task, cparams, cstate,
+                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
+
+
+@cached_njit
+def run_loop_adrc2(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
+                   q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` of the second-order ADRC (Fig. 4) on the package's plant kernels."""
+    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
+                 m0, _adrc2_update, m1, no_task, m2, no_task, cparams, cstate,
+                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
+
+
+@cached_njit
+def run_loop_pi(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
+                q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` of the cascade PI (Eq. 36-38) on the package's plant kernels."""
+    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
+                 m0, _pi_position, m1, _pi_velocity, m2, no_task, cparams, cstate,
+                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
+
+
+def _bind() -> None:
+    global _measure, _step, _record, _check
+    global _adrc_position, _adrc_velocity, _adrc2_update, _pi_position, _pi_velocity
+    from ..control.adrc import adrc2_update, adrc_position, adrc_velocity
+    from ..control.pi import pi_position, pi_velocity
+    from ..plant import kernels as K
+
+    _measure, _step, _record, _check = K.measure, K.step, K.record, K.check
+    _adrc_position, _adrc_velocity, _adrc2_update = adrc_position, adrc_velocity, adrc2_update
+    _pi_position, _pi_velocity = pi_position, pi_velocity
+    _LOOPS.update({(adrc_position, adrc_velocity): run_loop_adrc, (adrc2_update,): run_loop_adrc2,
+                   (pi_position, pi_velocity): run_loop_pi})
+    _LOOPS["kernels"] = K
+
+
+def loop_for(kernels, task_fns):
+    """The disk-cached loop of the package's plant ``kernels`` and a controller's compiled
+    ``task_fns`` (in list order), or None (then :func:`run_loop` runs it)."""
+    if not _LOOPS:
+        _bind()
+    if kernels is not _LOOPS["kernels"]:
+        return None
+    return _LOOPS.get(tuple(task_fns))
 
 
 @njit

@@ -272,11 +272,16 @@ def _compiled_loop(run: _Run, progress, config) -> SimResult:
     out_probe = np.zeros((run.n_rec, P, run.n))
     K = run.K
     t_wall = _time.perf_counter()
-    status, joint, tick, r = _engine.run_loop(
-        K.measure, K.step, K.record, K.check, run.model, run.state, run.noise_y, run.noise_i,
-        run.load, *slots, cc.params, cc.state, run.q_ref, run.speed_limit,
-        float(run.opt.max_position_error), float(run.dt), run.N, run.rec, run.out_sig, out_probe,
-        run.y, run.i_cmd)
+    tail = (cc.params, cc.state, run.q_ref, run.speed_limit, float(run.opt.max_position_error),
+            float(run.dt), run.N, run.rec, run.out_sig, out_probe, run.y, run.i_cmd)
+    cached = _engine.loop_for(K, [t[2] for t in cc.tasks])
+    if cached is not None:      # the package's kernels and controller: the disk-cached loop
+        status, joint, tick, r = cached(run.model, run.state, run.noise_y, run.noise_i, run.load,
+                                        slots[0], slots[2], slots[4], *tail)
+    else:
+        status, joint, tick, r = _engine.run_loop(
+            K.measure, K.step, K.record, K.check, run.model, run.state, run.noise_y, run.noise_i,
+            run.load, *slots, *tail)
     wall = _time.perf_counter() - t_wall
     probes = {name: out_probe[:, a, :] for a, name in enumerate(cc.probe_names)}
     if status != OK:
