@@ -69,13 +69,8 @@ def signals_interrupt():
             signal.signal(s, _handler)
         yield
     finally:
-        # once stopped by a signal, the cleanup is done and the process is leaving with 128 + signum:
-        # a second signal now is ignored, not left to the default action that would kill the
-        # process by the signal (Python restores SIG_DFL for its own handlers at shutdown, but
-        # keeps SIG_IGN)
-        stopped = _STATE["count"] > 0
         for s, h in old.items():
-            signal.signal(s, signal.SIG_IGN if stopped else h)
+            signal.signal(s, h)
         _STATE["installed"] = False
 
 

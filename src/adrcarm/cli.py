@@ -326,6 +326,23 @@ def _one_line_warnings():
 _show_warning = warnings.showwarning
 
 
+def entry() -> None:
+    """The ``adrcarm`` console command: :func:`main`, then exit with its status. A run stopped by
+    a signal leaves at once with ``os._exit`` (its cleanup is done), so a second signal arriving
+    while the interpreter would shut down cannot kill it by the signal or find it hanging."""
+    try:
+        status = main()
+    except KeyboardInterrupt:          # a second Ctrl-C between the cleanup and the exit
+        status = 130
+    if status in (130, 143):
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(status)
+    sys.exit(status)
+
+
 def _describe(robot) -> str:
     import numpy as np
 
