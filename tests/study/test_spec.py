@@ -63,6 +63,7 @@ def test_bad_factor_lines(write_study, factor, key):
     ('metric = "cartesian_max_eror_mm"', "metric"),
     ("sampels = 3", "sampels"),
     ('controllers = ["adrc", "lqr"]', "controllers"),
+    ('engine = "fast"', "engine"),
 ])
 def test_bad_settings(write_study, head, key):
     p = write_study()

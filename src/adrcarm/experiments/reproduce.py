@@ -133,17 +133,9 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
 
 
 def mc_samples(quick: bool) -> int:
-    """Samples per controller of reproduce's Monte Carlo: 64 on the compiled engine, 4 on the
-    Python one, 2 in quick mode. On the Python engine a run of the 3.9 s circle costs about 1.5 s of
-    CPU, so 4 samples (16 runs and one redraw per controller) add about 30 s of CPU, 15-20 s on
-    two cores; 8 would add about 30 s."""
-    import inspect
-
-    from ..sim import simulate
-
-    if quick:
-        return 2
-    return 64 if "engine" in inspect.signature(simulate).parameters else 4
+    """Samples per controller of reproduce's Monte Carlo: 64 (256 runs, about 90 s on two cores
+    with the compiled engine), 2 in quick mode."""
+    return 2 if quick else 64
 
 
 def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
@@ -152,12 +144,9 @@ def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: b
     numbers beside the five fixed cases are returned for summary.json."""
     from ..study import robustness_mc
 
-    import inspect
-
     n = mc_samples(plan.quick)
     # one redraw of the worst run per controller: the study's default three would re-run 12
-    extra = {"worst": 1} if "worst" in inspect.signature(robustness_mc).parameters else {}
-    s = robustness_mc(folder, samples=n, workers=workers, progress=progress, **extra)
+    s = robustness_mc(folder, samples=n, workers=workers, progress=progress, worst=1)
     keep = ("planned", "ok", "diverged", "p50", "p95", "p99", "max", "mean", "within_tolerance")
     return {"study": "robustness-mc", "samples": n, "metric": s["metric"], "tolerance_mm": s["tolerance"],
             "controllers": {c: {k: v.get(k) for k in keep} for c, v in s["controllers"].items()},

@@ -247,14 +247,10 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
                  "a whole number >= 0 (runs per controller)")
     engine = d.get("engine")
     if engine is not None:
-        import inspect
+        from ..sim.simulator import ENGINES
 
-        from ..sim import simulate
-
-        if not isinstance(engine, str):
-            raise ConfigError(file, "engine", engine, "the name of a simulation engine")
-        if "engine" not in inspect.signature(simulate).parameters:
-            raise ConfigError(file, "engine", engine, "left out: this adrcarm's simulate() has one engine only")
+        if not isinstance(engine, str) or engine not in ENGINES:
+            raise ConfigError(file, "engine", engine, f"one of {', '.join(ENGINES)} (the simulation engine)")
 
     _check_values(file, base_dict, scen_source, factors)
     design = build_design(factors, sampler, n, seed)
