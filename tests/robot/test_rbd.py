@@ -133,3 +133,37 @@ def test_unsupported_joints_are_refused_by_name():
     m.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
     with pytest.raises(ValueError, match="only 1-DoF joints"):
         rbd.chain_from_model(m)
+
+
+def test_axis_aligned_fast_path_equals_the_general_products(robot):
+    # joints about +x/+y/+z read S's one non-zero coordinate instead of multiplying by S; with
+    # unit_axis = -1 every product with S is formed in full. The skipped terms are exact zeros, so
+    # both must agree to the last bit (a wrong coordinate index would not).
+    name, m, ch, wk = robot
+    general = ch._replace(unit_axis=np.full_like(ch.unit_axis, -1))
+    if np.all(ch.unit_axis < 0):
+        pytest.skip(f"{name}: no axis-aligned joint")
+    wg = rbd.make_work(general)
+    a1, a2 = np.empty(m.nv), np.empty(m.nv)
+    M1, M2 = np.empty((m.nv, m.nv)), np.empty((m.nv, m.nv))
+    for q, v, a, arm in _states(m, 5):
+        rbd.aba(ch, wk, q, v, a, arm, a1)
+        rbd.aba(general, wg, q, v, a, arm, a2)
+        np.testing.assert_array_equal(a1, a2)
+        rbd.rnea(ch, wk, q, v, a, a1)
+        rbd.rnea(general, wg, q, v, a, a2)
+        np.testing.assert_array_equal(a1, a2)
+        rbd.crba(ch, wk, q, arm, M1)
+        rbd.crba(general, wg, q, arm, M2)
+        np.testing.assert_array_equal(M1, M2)
+
+
+def test_unit_axis_marks_exactly_the_unit_motion_subspaces(robot):
+    name, m, ch, _ = robot
+    for k in range(m.nv):
+        e = np.zeros(6)
+        if ch.unit_axis[k] >= 0:
+            e[ch.unit_axis[k]] = 1.0
+            np.testing.assert_array_equal(ch.S[k], e)
+        else:
+            assert np.count_nonzero(ch.S[k]) != 1 or ch.S[k].max() != 1.0

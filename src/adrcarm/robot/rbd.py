@@ -48,6 +48,8 @@ class Chain(NamedTuple):
     kind : (nb,) int64, ``REVOLUTE`` or ``PRISMATIC``.
     axis : (nb, 3) unit joint axis in the joint frame.
     S : (nb, 6) motion subspace ``(0, axis)`` (revolute) or ``(axis, 0)`` (prismatic).
+    unit_axis : (nb,) int64, the coordinate ``i`` where ``S`` is the unit vector ``e_i`` (joints
+        about or along +x, +y or +z: the products with ``S`` are then a read), ``-1`` otherwise.
     R0, p0 : (nb, 3, 3), (nb, 3) ``model.jointPlacements`` (rotation, translation).
     I : (nb, 6, 6) spatial inertia of each body in its joint frame (``model.inertias``).
     a0 : (6,) spatial acceleration of the universe, ``-model.gravity``.
@@ -57,6 +59,7 @@ class Chain(NamedTuple):
     kind: np.ndarray
     axis: np.ndarray
     S: np.ndarray
+    unit_axis: np.ndarray
     R0: np.ndarray
     p0: np.ndarray
     I: np.ndarray
@@ -142,7 +145,9 @@ def chain_from_model(model) -> Chain:
         Y = model.inertias[jid]
         I[k] = _spatial_inertia(Y.mass, Y.lever, Y.inertia)
     g = np.asarray(model.gravity.vector, float)
-    return Chain(parent, kind, axis, S, R0, p0, I, np.ascontiguousarray(-g))
+    unit = np.array([int(np.flatnonzero(row)[0]) if np.count_nonzero(row) == 1 and row.max() == 1.0
+                     else -1 for row in S], np.int64)
+    return Chain(parent, kind, axis, S, unit, R0, p0, I, np.ascontiguousarray(-g))
 
 
 def make_work(chain: Chain) -> Work:
@@ -154,14 +159,16 @@ def make_work(chain: Chain) -> Work:
 
 
 # ---------------------------------------------------------------------------------- spatial algebra
+# Every helper takes whole arrays and row indices, never a row view: a view made inside a compiled
+# loop costs a reference-count round trip, and these run 6-20 times per body per call. Terms with a
+# structural zero (the zero block of X, the zero entries of an axis-aligned S) are skipped, which
+# leaves every sum's non-zero terms, and so its rounding, as they were.
 @njit
 def _placements(ch, wk, q):
     """``X[k]``: the force transform ``[[R, 0], [p^ R, R]]`` of ``liMi = placement * X_J(q_k)``."""
+    X, R0, P0, axis = wk.X, ch.R0, ch.p0, ch.axis
     for k in range(q.size):
-        X = wk.X[k]
-        ax0, ax1, ax2 = ch.axis[k, 0], ch.axis[k, 1], ch.axis[k, 2]
-        R0 = ch.R0[k]
-        p0 = ch.p0[k]
+        ax0, ax1, ax2 = axis[k, 0], axis[k, 1], axis[k, 2]
         if ch.kind[k] == REVOLUTE:
             # Rodrigues: R_J = cos I + sin [a]x + (1 - cos) a a^T;  R = R0 R_J
             cq, sq = math.cos(q[k]), math.sin(q[k])
@@ -176,123 +183,158 @@ def _placements(ch, wk, q):
             J21 = vq * ax2 * ax1 + sq * ax0
             J22 = cq + vq * ax2 * ax2
             for r in range(3):
-                X[r, 0] = R0[r, 0] * J00 + R0[r, 1] * J10 + R0[r, 2] * J20
-                X[r, 1] = R0[r, 0] * J01 + R0[r, 1] * J11 + R0[r, 2] * J21
-                X[r, 2] = R0[r, 0] * J02 + R0[r, 1] * J12 + R0[r, 2] * J22
-            px, py, pz = p0[0], p0[1], p0[2]
+                X[k, r, 0] = R0[k, r, 0] * J00 + R0[k, r, 1] * J10 + R0[k, r, 2] * J20
+                X[k, r, 1] = R0[k, r, 0] * J01 + R0[k, r, 1] * J11 + R0[k, r, 2] * J21
+                X[k, r, 2] = R0[k, r, 0] * J02 + R0[k, r, 1] * J12 + R0[k, r, 2] * J22
+            px, py, pz = P0[k, 0], P0[k, 1], P0[k, 2]
         else:
             for r in range(3):
                 for s in range(3):
-                    X[r, s] = R0[r, s]
-            px = p0[0] + q[k] * (R0[0, 0] * ax0 + R0[0, 1] * ax1 + R0[0, 2] * ax2)
-            py = p0[1] + q[k] * (R0[1, 0] * ax0 + R0[1, 1] * ax1 + R0[1, 2] * ax2)
-            pz = p0[2] + q[k] * (R0[2, 0] * ax0 + R0[2, 1] * ax1 + R0[2, 2] * ax2)
+                    X[k, r, s] = R0[k, r, s]
+            px = P0[k, 0] + q[k] * (R0[k, 0, 0] * ax0 + R0[k, 0, 1] * ax1 + R0[k, 0, 2] * ax2)
+            py = P0[k, 1] + q[k] * (R0[k, 1, 0] * ax0 + R0[k, 1, 1] * ax1 + R0[k, 1, 2] * ax2)
+            pz = P0[k, 2] + q[k] * (R0[k, 2, 0] * ax0 + R0[k, 2, 1] * ax1 + R0[k, 2, 2] * ax2)
         for s in range(3):
-            r0, r1, r2 = X[0, s], X[1, s], X[2, s]
-            X[0, s + 3] = 0.0
-            X[1, s + 3] = 0.0
-            X[2, s + 3] = 0.0
-            X[3, s + 3] = r0
-            X[4, s + 3] = r1
-            X[5, s + 3] = r2
-            X[3, s] = py * r2 - pz * r1   # (p x R)[:, s]
-            X[4, s] = pz * r0 - px * r2
-            X[5, s] = px * r1 - py * r0
+            r0, r1, r2 = X[k, 0, s], X[k, 1, s], X[k, 2, s]
+            X[k, 0, s + 3] = 0.0
+            X[k, 1, s + 3] = 0.0
+            X[k, 2, s + 3] = 0.0
+            X[k, 3, s + 3] = r0
+            X[k, 4, s + 3] = r1
+            X[k, 5, s + 3] = r2
+            X[k, 3, s] = py * r2 - pz * r1   # (p x R)[:, s]
+            X[k, 4, s] = pz * r0 - px * r2
+            X[k, 5, s] = px * r1 - py * r0
 
 
 @njit
-def _motion_from_parent(X, m_parent, out):
-    """``out = X^T m_parent``: a parent-frame motion vector in the child frame (``liMi.actInv``).
-    ``X[:3, 3:]`` is zero, so the angular part needs only ``X[3:, 3:]``."""
+def _motion_from_parent(X, k, src, p, dst):
+    """``dst[k] = X[k]^T src[p]``: a parent-frame motion vector in body ``k``'s frame
+    (``liMi.actInv``). ``X[:3, 3:]`` is zero, so the angular part needs only ``X[3:, 3:]``."""
     for r in range(3):
         s = 0.0
-        for k in range(6):
-            s += X[k, r] * m_parent[k]
-        out[r] = s
+        for m in range(6):
+            s += X[k, m, r] * src[p, m]
+        dst[k, r] = s
     for r in range(3, 6):
         s = 0.0
-        for k in range(3, 6):
-            s += X[k, r] * m_parent[k]
-        out[r] = s
+        for m in range(3, 6):
+            s += X[k, m, r] * src[p, m]
+        dst[k, r] = s
 
 
 @njit
-def _add_force_to_parent(X, f_child, f_parent):
-    """``f_parent += X f_child`` (``liMi.act`` on a force; ``X[:3, 3:]`` is zero)."""
+def _add_force_to_parent(X, k, f, p):
+    """``f[p] += X[k] f[k]`` (``liMi.act`` on a force; ``X[:3, 3:]`` is zero)."""
     for r in range(3):
         s = 0.0
-        for k in range(3):
-            s += X[r, k] * f_child[k]
-        f_parent[r] += s
+        for m in range(3):
+            s += X[k, r, m] * f[k, m]
+        f[p, r] += s
     for r in range(3, 6):
         s = 0.0
-        for k in range(6):
-            s += X[r, k] * f_child[k]
-        f_parent[r] += s
+        for m in range(6):
+            s += X[k, r, m] * f[k, m]
+        f[p, r] += s
 
 
 @njit
-def _add_inertia_to_parent(X, I_child, tmp, I_parent):
-    """``I_parent += X I_child X^T`` (a symmetric 6x6 inertia carried to the parent frame;
+def _add_inertia_to_parent(X, k, I, p, tmp):
+    """``I[p] += X[k] I[k] X[k]^T`` (a symmetric 6x6 inertia carried to the parent frame;
     ``X[:3, 3:]`` is zero, and only the upper triangle is computed)."""
     for r in range(6):
         k1 = 6 if r >= 3 else 3
         for s in range(6):
             acc = 0.0
-            for k in range(k1):
-                acc += X[r, k] * I_child[k, s]
+            for m in range(k1):
+                acc += X[k, r, m] * I[k, m, s]
             tmp[r, s] = acc
     for r in range(6):
         for s in range(r, 6):
             k1 = 3 if s < 3 else 6
             acc = 0.0
-            for k in range(k1):
-                acc += tmp[r, k] * X[s, k]
-            I_parent[r, s] += acc
+            for m in range(k1):
+                acc += tmp[r, m] * X[k, s, m]
+            I[p, r, s] += acc
             if s != r:
-                I_parent[s, r] += acc
+                I[p, s, r] += acc
 
 
 @njit
-def _cross_motion_add(v, m, scale, out):
-    """``out += scale * (v x m)``, the spatial motion cross product."""
-    vl0, vl1, vl2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
-    ml0, ml1, ml2, mw0, mw1, mw2 = m[0], m[1], m[2], m[3], m[4], m[5]
-    out[0] += scale * (w1 * ml2 - w2 * ml1 + vl1 * mw2 - vl2 * mw1)
-    out[1] += scale * (w2 * ml0 - w0 * ml2 + vl2 * mw0 - vl0 * mw2)
-    out[2] += scale * (w0 * ml1 - w1 * ml0 + vl0 * mw1 - vl1 * mw0)
-    out[3] += scale * (w1 * mw2 - w2 * mw1)
-    out[4] += scale * (w2 * mw0 - w0 * mw2)
-    out[5] += scale * (w0 * mw1 - w1 * mw0)
+def _add_velocity_product(V, S, k, scale, C):
+    """``C[k] += scale * (V[k] x S[k])``, the spatial motion cross product (``v x (S qd)``)."""
+    vl0, vl1, vl2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
+    ml0, ml1, ml2, mw0, mw1, mw2 = S[k, 0], S[k, 1], S[k, 2], S[k, 3], S[k, 4], S[k, 5]
+    C[k, 0] += scale * (w1 * ml2 - w2 * ml1 + vl1 * mw2 - vl2 * mw1)
+    C[k, 1] += scale * (w2 * ml0 - w0 * ml2 + vl2 * mw0 - vl0 * mw2)
+    C[k, 2] += scale * (w0 * ml1 - w1 * ml0 + vl0 * mw1 - vl1 * mw0)
+    C[k, 3] += scale * (w1 * mw2 - w2 * mw1)
+    C[k, 4] += scale * (w2 * mw0 - w0 * mw2)
+    C[k, 5] += scale * (w0 * mw1 - w1 * mw0)
 
 
 @njit
-def _bias_force(I, v, out):
-    """``out = v x* (I v)``, the gyroscopic force of a body moving at ``v``."""
-    h0 = I[0, 0] * v[0] + I[0, 1] * v[1] + I[0, 2] * v[2] + I[0, 3] * v[3] + I[0, 4] * v[4] + I[0, 5] * v[5]
-    h1 = I[1, 0] * v[0] + I[1, 1] * v[1] + I[1, 2] * v[2] + I[1, 3] * v[3] + I[1, 4] * v[4] + I[1, 5] * v[5]
-    h2 = I[2, 0] * v[0] + I[2, 1] * v[1] + I[2, 2] * v[2] + I[2, 3] * v[3] + I[2, 4] * v[4] + I[2, 5] * v[5]
-    h3 = I[3, 0] * v[0] + I[3, 1] * v[1] + I[3, 2] * v[2] + I[3, 3] * v[3] + I[3, 4] * v[4] + I[3, 5] * v[5]
-    h4 = I[4, 0] * v[0] + I[4, 1] * v[1] + I[4, 2] * v[2] + I[4, 3] * v[3] + I[4, 4] * v[4] + I[4, 5] * v[5]
-    h5 = I[5, 0] * v[0] + I[5, 1] * v[1] + I[5, 2] * v[2] + I[5, 3] * v[3] + I[5, 4] * v[4] + I[5, 5] * v[5]
-    vl0, vl1, vl2, w0, w1, w2 = v[0], v[1], v[2], v[3], v[4], v[5]
+def _bias_force(I, V, k, F):
+    """``F[k] = V[k] x* (I[k] V[k])``, the gyroscopic force of body ``k`` moving at ``V[k]``."""
+    vl0, vl1, vl2, w0, w1, w2 = V[k, 0], V[k, 1], V[k, 2], V[k, 3], V[k, 4], V[k, 5]
+    h0 = I[k, 0, 0] * vl0 + I[k, 0, 1] * vl1 + I[k, 0, 2] * vl2 + I[k, 0, 3] * w0 + I[k, 0, 4] * w1 + I[k, 0, 5] * w2
+    h1 = I[k, 1, 0] * vl0 + I[k, 1, 1] * vl1 + I[k, 1, 2] * vl2 + I[k, 1, 3] * w0 + I[k, 1, 4] * w1 + I[k, 1, 5] * w2
+    h2 = I[k, 2, 0] * vl0 + I[k, 2, 1] * vl1 + I[k, 2, 2] * vl2 + I[k, 2, 3] * w0 + I[k, 2, 4] * w1 + I[k, 2, 5] * w2
+    h3 = I[k, 3, 0] * vl0 + I[k, 3, 1] * vl1 + I[k, 3, 2] * vl2 + I[k, 3, 3] * w0 + I[k, 3, 4] * w1 + I[k, 3, 5] * w2
+    h4 = I[k, 4, 0] * vl0 + I[k, 4, 1] * vl1 + I[k, 4, 2] * vl2 + I[k, 4, 3] * w0 + I[k, 4, 4] * w1 + I[k, 4, 5] * w2
+    h5 = I[k, 5, 0] * vl0 + I[k, 5, 1] * vl1 + I[k, 5, 2] * vl2 + I[k, 5, 3] * w0 + I[k, 5, 4] * w1 + I[k, 5, 5] * w2
     # v x* h = (w x h_f, w x h_n + v_l x h_f)
-    out[0] = w1 * h2 - w2 * h1
-    out[1] = w2 * h0 - w0 * h2
-    out[2] = w0 * h1 - w1 * h0
-    out[3] = w1 * h5 - w2 * h4 + vl1 * h2 - vl2 * h1
-    out[4] = w2 * h3 - w0 * h5 + vl2 * h0 - vl0 * h2
-    out[5] = w0 * h4 - w1 * h3 + vl0 * h1 - vl1 * h0
+    F[k, 0] = w1 * h2 - w2 * h1
+    F[k, 1] = w2 * h0 - w0 * h2
+    F[k, 2] = w0 * h1 - w1 * h0
+    F[k, 3] = w1 * h5 - w2 * h4 + vl1 * h2 - vl2 * h1
+    F[k, 4] = w2 * h3 - w0 * h5 + vl2 * h0 - vl0 * h2
+    F[k, 5] = w0 * h4 - w1 * h3 + vl0 * h1 - vl1 * h0
 
 
 @njit
-def _add_inertia_times(I, m, out):
-    """``out += I m``."""
+def _add_inertia_times(I, k, A, F):
+    """``F[k] += I[k] A[k]``."""
     for r in range(6):
         acc = 0.0
         for s in range(6):
-            acc += I[r, s] * m[s]
-        out[r] += acc
+            acc += I[k, r, s] * A[k, s]
+        F[k, r] += acc
+
+
+@njit
+def _add_motion_subspace(S, e, k, x, V):
+    """``V[k] += S[k] x`` (``e[k] >= 0``: S is the unit vector of coordinate ``e[k]``)."""
+    if e[k] >= 0:
+        V[k, e[k]] += x
+    else:
+        for r in range(6):
+            V[k, r] += S[k, r] * x
+
+
+@njit
+def _project(S, e, k, F, i):
+    """``S[k]^T F[i]``: a spatial force projected on joint ``k``'s axis."""
+    if e[k] >= 0:
+        return F[i, e[k]]
+    acc = 0.0
+    for r in range(6):
+        acc += S[k, r] * F[i, r]
+    return acc
+
+
+@njit
+def _inertia_times_subspace(S, e, k, IA, U):
+    """``U[k] = IA[k] S[k]``."""
+    if e[k] >= 0:
+        for r in range(6):
+            U[k, r] = IA[k, r, e[k]]
+    else:
+        for r in range(6):
+            acc = 0.0
+            for s in range(6):
+                acc += IA[k, r, s] * S[k, s]
+            U[k, r] = acc
 
 
 # ---------------------------------------------------------------------------------- algorithms
@@ -306,31 +348,27 @@ def rnea(ch, wk, q, qd, qdd, tau_out):
     """
     nb = q.size
     _placements(ch, wk, q)
+    X, V, A, F, S, e, I = wk.X, wk.v, wk.a, wk.f, ch.S, ch.unit_axis, ch.I
+    a0 = ch.a0.reshape((1, 6))
     for k in range(nb):
         p = ch.parent[k]
-        v, a, S, X = wk.v[k], wk.a[k], ch.S[k], wk.X[k]
         if p >= 0:
-            _motion_from_parent(X, wk.v[p], v)
-            _motion_from_parent(X, wk.a[p], a)
+            _motion_from_parent(X, k, V, p, V)
+            _motion_from_parent(X, k, A, p, A)
         else:
             for r in range(6):
-                v[r] = 0.0
-            _motion_from_parent(X, ch.a0, a)
-        for r in range(6):
-            v[r] += S[r] * qd[k]
-            a[r] += S[r] * qdd[k]
-        _cross_motion_add(v, S, qd[k], a)      # v x (S qd)
-        _bias_force(ch.I[k], v, wk.f[k])
-        _add_inertia_times(ch.I[k], a, wk.f[k])
+                V[k, r] = 0.0
+            _motion_from_parent(X, k, a0, 0, A)
+        _add_motion_subspace(S, e, k, qd[k], V)
+        _add_motion_subspace(S, e, k, qdd[k], A)
+        _add_velocity_product(V, S, k, qd[k], A)      # v x (S qd)
+        _bias_force(I, V, k, F)
+        _add_inertia_times(I, k, A, F)
     for k in range(nb - 1, -1, -1):
-        f, S = wk.f[k], ch.S[k]
-        s = 0.0
-        for r in range(6):
-            s += S[r] * f[r]
-        tau_out[k] = s
+        tau_out[k] = _project(S, e, k, F, k)
         p = ch.parent[k]
         if p >= 0:
-            _add_force_to_parent(wk.X[k], f, wk.f[p])
+            _add_force_to_parent(X, k, F, p)
 
 
 @njit
@@ -349,45 +387,31 @@ def crba(ch, wk, q, armature, M_out):
     """
     nb = q.size
     _placements(ch, wk, q)
+    X, IC, S, e, I, Fc = wk.X, wk.IA, ch.S, ch.unit_axis, ch.I, wk.U
     for k in range(nb):
         for j in range(nb):
             M_out[k, j] = 0.0      # entries of bodies on other branches of a tree stay zero
         for r in range(6):
             for s in range(6):
-                wk.IA[k, r, s] = ch.I[k, r, s]
-    F = wk.t6
+                IC[k, r, s] = I[k, r, s]
     for k in range(nb - 1, -1, -1):
-        IC, S = wk.IA[k], ch.S[k]
-        for r in range(6):
-            acc = 0.0
-            for s in range(6):
-                acc += IC[r, s] * S[s]
-            F[r] = acc
-        m = armature[k]
-        for r in range(6):
-            m += S[r] * F[r]
-        M_out[k, k] = m
+        # the column's force IC_k S_k, carried down the path in row k of Fc (then in the rows of
+        # the bodies it passes, which no later column of this pass reads before writing)
+        _inertia_times_subspace(S, e, k, IC, Fc)
+        M_out[k, k] = armature[k] + _project(S, e, k, Fc, k)
         j = k
         while ch.parent[j] >= 0:
-            X = wk.X[j]
-            Fp = wk.t6b
+            pj = ch.parent[j]
             for r in range(6):
-                acc = 0.0
-                for s in range(6):
-                    acc += X[r, s] * F[s]
-                Fp[r] = acc
-            for r in range(6):
-                F[r] = Fp[r]
-            j = ch.parent[j]
-            Sj = ch.S[j]
-            m = 0.0
-            for r in range(6):
-                m += Sj[r] * F[r]
+                Fc[pj, r] = 0.0
+            _add_force_to_parent(X, j, Fc, pj)
+            j = pj
+            m = _project(S, e, j, Fc, j)
             M_out[j, k] = m
             M_out[k, j] = m
         p = ch.parent[k]
         if p >= 0:
-            _add_inertia_to_parent(wk.X[k], IC, wk.t66, wk.IA[p])
+            _add_inertia_to_parent(X, k, IC, p, wk.t66)
 
 
 @njit
@@ -401,37 +425,28 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
     """
     nb = q.size
     _placements(ch, wk, q)
+    X, V, A, C, pA, IA, U, S, e, I = wk.X, wk.v, wk.a, wk.c, wk.f, wk.IA, wk.U, ch.S, ch.unit_axis, ch.I
+    a0 = ch.a0.reshape((1, 6))
     for k in range(nb):
         p = ch.parent[k]
-        v, c, S, X = wk.v[k], wk.c[k], ch.S[k], wk.X[k]
         if p >= 0:
-            _motion_from_parent(X, wk.v[p], v)
+            _motion_from_parent(X, k, V, p, V)
         else:
             for r in range(6):
-                v[r] = 0.0
+                V[k, r] = 0.0
+        _add_motion_subspace(S, e, k, qd[k], V)
         for r in range(6):
-            v[r] += S[r] * qd[k]
-            c[r] = 0.0
-        _cross_motion_add(v, S, qd[k], c)       # c = v x (S qd)
-        _bias_force(ch.I[k], v, wk.f[k])        # pA = v x* (I v)
-        IA, I = wk.IA[k], ch.I[k]
+            C[k, r] = 0.0
+        _add_velocity_product(V, S, k, qd[k], C)       # c = v x (S qd)
+        _bias_force(I, V, k, pA)                       # pA = v x* (I v)
         for r in range(6):
             for s in range(6):
-                IA[r, s] = I[r, s]
+                IA[k, r, s] = I[k, r, s]
     for k in range(nb - 1, -1, -1):
-        IA, S, U, pA = wk.IA[k], ch.S[k], wk.U[k], wk.f[k]
-        for r in range(6):
-            acc = 0.0
-            for s in range(6):
-                acc += IA[r, s] * S[s]
-            U[r] = acc
-        D = armature[k]
-        sp = 0.0
-        for r in range(6):
-            D += S[r] * U[r]
-            sp += S[r] * pA[r]
+        _inertia_times_subspace(S, e, k, IA, U)
+        D = armature[k] + _project(S, e, k, U, k)
         wk.D[k] = D
-        u = tau[k] - sp
+        u = tau[k] - _project(S, e, k, pA, k)
         wk.u[k] = u
         p = ch.parent[k]
         if p >= 0:
@@ -439,29 +454,25 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
             invD = 1.0 / D
             for r in range(6):
                 for s in range(6):
-                    IA[r, s] -= U[r] * U[s] * invD
-            c = wk.c[k]
-            t = wk.t6
+                    IA[k, r, s] -= U[k, r] * U[k, s] * invD
             for r in range(6):
-                acc = pA[r] + U[r] * u * invD
+                acc = pA[k, r] + U[k, r] * u * invD
                 for s in range(6):
-                    acc += IA[r, s] * c[s]
-                t[r] = acc
-            _add_force_to_parent(wk.X[k], t, wk.f[p])
-            _add_inertia_to_parent(wk.X[k], IA, wk.t66, wk.IA[p])
+                    acc += IA[k, r, s] * C[k, s]
+                pA[k, r] = acc
+            _add_force_to_parent(X, k, pA, p)
+            _add_inertia_to_parent(X, k, IA, p, wk.t66)
     for k in range(nb):
         p = ch.parent[k]
-        a, S, U, c = wk.a[k], ch.S[k], wk.U[k], wk.c[k]
         if p >= 0:
-            _motion_from_parent(wk.X[k], wk.a[p], a)
+            _motion_from_parent(X, k, A, p, A)
         else:
-            _motion_from_parent(wk.X[k], ch.a0, a)
+            _motion_from_parent(X, k, a0, 0, A)
         for r in range(6):
-            a[r] += c[r]
+            A[k, r] += C[k, r]
         ua = 0.0
         for r in range(6):
-            ua += U[r] * a[r]
+            ua += U[k, r] * A[k, r]
         qdd = (wk.u[k] - ua) / wk.D[k]
         qdd_out[k] = qdd
-        for r in range(6):
-            a[r] += S[r] * qdd
+        _add_motion_subspace(S, e, k, qdd, A)
