@@ -101,7 +101,7 @@ def encoder_points(robot, y_motor, eta=None, stride: int = 1) -> np.ndarray:
     eta : (n,), optional
         Gear ratios (default ``robot.drives.eta``).
     stride : int
-        Use every ``stride``-th sample (FK is a Python call per sample).
+        Use every ``stride``-th sample.
 
     Returns
     -------
@@ -113,9 +113,10 @@ def encoder_points(robot, y_motor, eta=None, stride: int = 1) -> np.ndarray:
 
 
 def tool_points(robot, q, stride: int = 1) -> np.ndarray:
-    """Tool points [m] of joint angles ``q`` (N, n) through ``robot.fk``: (ceil(N / stride), 3)."""
+    """Tool points [m] of joint angles ``q`` (N, n), the translation of ``robot.fk`` at each
+    row (``robot.frame_positions``): (ceil(N / stride), 3)."""
     q = np.atleast_2d(np.asarray(q, dtype=float))[::stride]
-    return np.array([robot.fk(qk)[:3, 3] for qk in q])
+    return robot.frame_positions(q)
 
 
 def cartesian_error_points(x, x_ref) -> CartesianError:

@@ -167,3 +167,33 @@ def test_unit_axis_marks_exactly_the_unit_motion_subspaces(robot):
             np.testing.assert_array_equal(ch.S[k], e)
         else:
             assert np.count_nonzero(ch.S[k]) != 1 or ch.S[k].max() != 1.0
+
+
+def test_frame_positions_match_pinocchio_fk(robot):
+    # every frame of the model (joint frames, fixed links, the tool) at 100 random states
+    name, m, ch, wk = robot
+    d = m.createData()
+    Q = np.array([q for q, _, _, _ in _states(m, 6)])
+    worst = 0.0
+    for fid, f in enumerate(m.frames):
+        if f.parentJoint == 0:
+            continue
+        out = np.empty((len(Q), 3))
+        rbd.frame_positions(ch, wk, Q, f.parentJoint - 1, np.array(f.placement.translation), out)
+        for q, x in zip(Q, out):
+            pin.forwardKinematics(m, d, q)
+            ref = pin.updateFramePlacement(m, d, fid).translation
+            worst = max(worst, np.abs(x - ref).max())
+    assert worst < 1e-12, (name, worst)
+
+
+def test_robot_frame_positions_are_the_fk_translations():
+    # the JR605 as loaded: payload, tool frame and base placement included
+    r = adrcarm.load_robot("jr605")
+    Q = np.random.default_rng(8).uniform(r.q_min, r.q_max, (50, r.n))
+    ref = np.array([r.fk(q)[:3, 3] for q in Q])
+    np.testing.assert_allclose(r.frame_positions(Q), ref, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(r.frame_positions(Q, "flange"),
+                               [r.fk(q, "flange")[:3, 3] for q in Q], rtol=0, atol=1e-13)
+    with pytest.raises(adrcarm.errors.ConfigError, match="frame_positions"):
+        r.frame_positions(Q[:, :5])

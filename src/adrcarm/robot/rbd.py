@@ -34,7 +34,7 @@ import numpy as np
 from .._jit import njit
 
 __all__ = ["Chain", "Work", "chain_from_model", "make_work", "rnea", "crba", "aba",
-           "nonlinear_effects", "REVOLUTE", "PRISMATIC"]
+           "nonlinear_effects", "frame_positions", "REVOLUTE", "PRISMATIC"]
 
 REVOLUTE, PRISMATIC = 0, 1
 
@@ -78,10 +78,13 @@ class Work(NamedTuple):
     U: np.ndarray      # (nb, 6) IA S
     D: np.ndarray      # (nb,) S^T IA S + armature
     u: np.ndarray      # (nb,) tau - S^T pA
-    t6: np.ndarray     # (6,) scratch
-    t6b: np.ndarray    # (6,) scratch
     t66: np.ndarray    # (6, 6) scratch
     zero: np.ndarray   # (nb,) zeros
+    R: np.ndarray      # (nb, 3, 3) rotation of liMi
+    P: np.ndarray      # (nb, 3) translation of liMi
+    oR: np.ndarray     # (nb, 3, 3) rotation of oMi (frame_positions)
+    oP: np.ndarray     # (nb, 3) translation of oMi
+    path: np.ndarray   # (nb,) int64 scratch: a path to the root
 
 
 def _spatial_inertia(mass, lever, inertia):
@@ -155,7 +158,8 @@ def make_work(chain: Chain) -> Work:
     nb = chain.parent.shape[0]
     return Work(np.zeros((nb, 6, 6)), np.zeros((nb, 6)), np.zeros((nb, 6)), np.zeros((nb, 6)),
                 np.zeros((nb, 6)), np.zeros((nb, 6, 6)), np.zeros((nb, 6)), np.zeros(nb),
-                np.zeros(nb), np.zeros(6), np.zeros(6), np.zeros((6, 6)), np.zeros(nb))
+                np.zeros(nb), np.zeros((6, 6)), np.zeros(nb), np.zeros((nb, 3, 3)), np.zeros((nb, 3)),
+                np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros(nb, np.int64))
 
 
 # ---------------------------------------------------------------------------------- spatial algebra
@@ -163,37 +167,46 @@ def make_work(chain: Chain) -> Work:
 # loop costs a reference-count round trip, and these run 6-20 times per body per call. Terms with a
 # structural zero (the zero block of X, the zero entries of an axis-aligned S) are skipped, which
 # leaves every sum's non-zero terms, and so its rounding, as they were.
+@njit(inline="always")   # inlined in this module's callers only (docs: no cross-module inlining)
+def _joint_placement(ch, k, qk, R, P):
+    """``liMi = jointPlacement * X_J(q_k)`` of body ``k`` into ``R[k, :3, :3]`` (rotation) and
+    ``P[k]`` (translation): Rodrigues' formula for a revolute joint, a shift along the axis for a
+    prismatic one."""
+    R0, P0 = ch.R0, ch.p0
+    ax0, ax1, ax2 = ch.axis[k, 0], ch.axis[k, 1], ch.axis[k, 2]
+    if ch.kind[k] == REVOLUTE:
+        # R_J = cos I + sin [a]x + (1 - cos) a a^T;  R = R0 R_J
+        cq, sq = math.cos(qk), math.sin(qk)
+        vq = 1.0 - cq
+        J00 = cq + vq * ax0 * ax0
+        J01 = vq * ax0 * ax1 - sq * ax2
+        J02 = vq * ax0 * ax2 + sq * ax1
+        J10 = vq * ax1 * ax0 + sq * ax2
+        J11 = cq + vq * ax1 * ax1
+        J12 = vq * ax1 * ax2 - sq * ax0
+        J20 = vq * ax2 * ax0 - sq * ax1
+        J21 = vq * ax2 * ax1 + sq * ax0
+        J22 = cq + vq * ax2 * ax2
+        for r in range(3):
+            R[k, r, 0] = R0[k, r, 0] * J00 + R0[k, r, 1] * J10 + R0[k, r, 2] * J20
+            R[k, r, 1] = R0[k, r, 0] * J01 + R0[k, r, 1] * J11 + R0[k, r, 2] * J21
+            R[k, r, 2] = R0[k, r, 0] * J02 + R0[k, r, 1] * J12 + R0[k, r, 2] * J22
+            P[k, r] = P0[k, r]
+    else:
+        for r in range(3):
+            for s in range(3):
+                R[k, r, s] = R0[k, r, s]
+            P[k, r] = P0[k, r] + qk * (R0[k, r, 0] * ax0 + R0[k, r, 1] * ax1 + R0[k, r, 2] * ax2)
+
+
 @njit
 def _placements(ch, wk, q):
-    """``X[k]``: the force transform ``[[R, 0], [p^ R, R]]`` of ``liMi = placement * X_J(q_k)``."""
-    X, R0, P0, axis = wk.X, ch.R0, ch.p0, ch.axis
+    """``X[k]``: the force transform ``[[R, 0], [p^ R, R]]`` of ``liMi = placement * X_J(q_k)``
+    (``R`` written by :func:`_joint_placement` straight into the top-left block)."""
+    X, P = wk.X, wk.P
     for k in range(q.size):
-        ax0, ax1, ax2 = axis[k, 0], axis[k, 1], axis[k, 2]
-        if ch.kind[k] == REVOLUTE:
-            # Rodrigues: R_J = cos I + sin [a]x + (1 - cos) a a^T;  R = R0 R_J
-            cq, sq = math.cos(q[k]), math.sin(q[k])
-            vq = 1.0 - cq
-            J00 = cq + vq * ax0 * ax0
-            J01 = vq * ax0 * ax1 - sq * ax2
-            J02 = vq * ax0 * ax2 + sq * ax1
-            J10 = vq * ax1 * ax0 + sq * ax2
-            J11 = cq + vq * ax1 * ax1
-            J12 = vq * ax1 * ax2 - sq * ax0
-            J20 = vq * ax2 * ax0 - sq * ax1
-            J21 = vq * ax2 * ax1 + sq * ax0
-            J22 = cq + vq * ax2 * ax2
-            for r in range(3):
-                X[k, r, 0] = R0[k, r, 0] * J00 + R0[k, r, 1] * J10 + R0[k, r, 2] * J20
-                X[k, r, 1] = R0[k, r, 0] * J01 + R0[k, r, 1] * J11 + R0[k, r, 2] * J21
-                X[k, r, 2] = R0[k, r, 0] * J02 + R0[k, r, 1] * J12 + R0[k, r, 2] * J22
-            px, py, pz = P0[k, 0], P0[k, 1], P0[k, 2]
-        else:
-            for r in range(3):
-                for s in range(3):
-                    X[k, r, s] = R0[k, r, s]
-            px = P0[k, 0] + q[k] * (R0[k, 0, 0] * ax0 + R0[k, 0, 1] * ax1 + R0[k, 0, 2] * ax2)
-            py = P0[k, 1] + q[k] * (R0[k, 1, 0] * ax0 + R0[k, 1, 1] * ax1 + R0[k, 1, 2] * ax2)
-            pz = P0[k, 2] + q[k] * (R0[k, 2, 0] * ax0 + R0[k, 2, 1] * ax1 + R0[k, 2, 2] * ax2)
+        _joint_placement(ch, k, q[k], X, P)
+        px, py, pz = P[k, 0], P[k, 1], P[k, 2]
         for s in range(3):
             r0, r1, r2 = X[k, 0, s], X[k, 1, s], X[k, 2, s]
             X[k, 0, s + 3] = 0.0
@@ -205,6 +218,42 @@ def _placements(ch, wk, q):
             X[k, 3, s] = py * r2 - pz * r1   # (p x R)[:, s]
             X[k, 4, s] = pz * r0 - px * r2
             X[k, 5, s] = px * r1 - py * r0
+
+
+@njit
+def frame_positions(ch, wk, Q, joint, p_frame, out):
+    """Forward kinematics of a frame on many configurations: ``out[r]`` ``(3,)`` is the origin
+    of the frame at ``p_frame`` in body ``joint``'s frame, in the universe, for ``q = Q[r]``
+    (``oMi = oMparent liMi`` from the root; ``pin.forwardKinematics`` + ``updateFramePlacement``
+    of a frame whose parent joint is ``joint + 1``). ``Q`` is ``(N, nb)``, ``out`` ``(N, 3)``."""
+    R, P, oR, oP = wk.R, wk.P, wk.oR, wk.oP
+    path = wk.path
+    m = 0
+    j = joint
+    while j >= 0:              # the bodies from the frame's joint down to the root
+        path[m] = j
+        m += 1
+        j = ch.parent[j]
+    for row in range(Q.shape[0]):
+        for i in range(m - 1, -1, -1):
+            k = path[i]
+            _joint_placement(ch, k, Q[row, k], R, P)
+            pk = ch.parent[k]
+            if pk < 0:
+                for a in range(3):
+                    for b in range(3):
+                        oR[k, a, b] = R[k, a, b]
+                    oP[k, a] = P[k, a]
+            else:
+                for a in range(3):
+                    for b in range(3):
+                        oR[k, a, b] = oR[pk, a, 0] * R[k, 0, b] + oR[pk, a, 1] * R[k, 1, b] + \
+                            oR[pk, a, 2] * R[k, 2, b]
+                    oP[k, a] = oP[pk, a] + oR[pk, a, 0] * P[k, 0] + oR[pk, a, 1] * P[k, 1] + \
+                        oR[pk, a, 2] * P[k, 2]
+        for a in range(3):
+            out[row, a] = oP[joint, a] + oR[joint, a, 0] * p_frame[0] + oR[joint, a, 1] * p_frame[1] + \
+                oR[joint, a, 2] * p_frame[2]
 
 
 @njit

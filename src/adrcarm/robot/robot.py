@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from ..errors import ConfigError, KinematicsError
 from .description import Drives, Friction, KinematicDescription, Payload, frozen_array
-from ._friction import friction_pair, friction_table
+from ._friction import friction_pair, friction_table, stribeck_columns
 from .model import add_payload
 from .plausibility import BOUNDS, Plausibility
 
@@ -134,6 +134,7 @@ class Robot:
         self._shape = (self.n,)
         self._nframes = len(self.model.frames)
         self._ik_solver = None
+        self._fk_chain = self._fk_work = None     # compiled FK (frame_positions), made on first use
         # a twin model with the armature, for pin.aba (forward dynamics); self.model has none
         self._model_arm = pin.Model(self.model)
         self._model_arm.armature = self._armature.copy()
@@ -275,6 +276,29 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, self._vec(q, "fk", "q", "joint angles [rad]"))
         return pin.updateFramePlacement(self.model, self.data, fid).homogeneous
 
+    def frame_positions(self, q, frame=None) -> np.ndarray:
+        """Origins of a frame (default: the tool point) over many configurations ``q`` ``(N, n)``:
+        ``(N, 3)`` [m], the translation of :meth:`fk` row by row, in one compiled pass
+        (:func:`adrcarm.robot.rbd.frame_positions`, checked against Pinocchio's FK)."""
+        from . import rbd
+
+        fid = self.tool_frame_id if frame is None else self.frame_id(frame)
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+        if q.ndim != 2 or q.shape[1] != self.n:
+            raise ConfigError(f"{self.name}.frame_positions()", "q", f"shape {q.shape}",
+                              f"joint angles of shape (N, {self.n}) [rad]")
+        if self._fk_chain is None:
+            self._fk_chain = rbd.chain_from_model(self.model)
+            self._fk_work = rbd.make_work(self._fk_chain)
+        f = self.model.frames[fid]
+        out = np.empty((q.shape[0], 3))
+        if f.parentJoint == 0:      # a frame on the universe
+            out[:] = f.placement.translation
+            return out
+        rbd.frame_positions(self._fk_chain, self._fk_work, q, int(f.parentJoint) - 1,
+                            np.array(f.placement.translation, dtype=float), out)
+        return out
+
     def jacobian(self, q, frame=None) -> np.ndarray:
         """Geometric Jacobian ``(6, n)``, rows ``[v; w]`` of the frame origin, base axes.
 
@@ -368,14 +392,37 @@ class Robot:
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """Joint torque [N m] for ``(q, qd, qdd)``.
 
-        ``tau = (M + armature) qdd + C qd + g + F_joint(qd) + eta F_motor(eta qd)``.
+        ``tau = (M + armature) qdd + C qd + g + F_joint(qd) + eta F_motor(eta qd)``
+        (:meth:`inverse_dynamics_rows` of one row).
         """
         q = self._vec(q, "inverse_dynamics", "q", "joint angles [rad]")
         qd = self._vec(qd, "inverse_dynamics", "qd", "joint speeds [rad/s]")
         qdd = self._vec(qdd, "inverse_dynamics", "qdd", "joint accelerations [rad/s^2]")
-        F, _ = self._friction_pair(qd)
-        return pin.rnea(self.model, self.data, q, qd, qdd) + self._armature * qdd + \
-            (F[: self.n] + F[self.n:])
+        return self.inverse_dynamics_rows(q[None], qd[None], qdd[None])[0]
+
+    def inverse_dynamics_rows(self, q, qd, qdd) -> np.ndarray:
+        """:meth:`inverse_dynamics` of every row of ``(N, n)`` arrays, ``(N, n)`` [N m]: one
+        ``pin.rnea`` per row, the armature and friction terms on the whole arrays (the same
+        operations in the same order, so each row equals a single call to the last bit)."""
+        where = f"{self.name}.inverse_dynamics_rows()"
+        arrs = []
+        for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+            a = np.ascontiguousarray(np.asarray(x, dtype=float))
+            if a.ndim != 2 or a.shape[1] != self.n or (arrs and a.shape != arrs[0].shape):
+                raise ConfigError(where, name, f"shape {a.shape}", f"an (N, {self.n}) array, the "
+                                  "shape of q")
+            if self.check_inputs and not np.all(np.isfinite(a)):
+                raise ConfigError(where, name, "non-finite values", "finite values")
+            arrs.append(a)
+        q, qd, qdd = arrs
+        n = self.n
+        rnea = np.empty_like(q)
+        for k in range(len(q)):
+            rnea[k] = pin.rnea(self.model, self.data, q[k], qd[k], qdd[k])
+        F, D = np.empty((len(q), 2 * n)), np.empty((len(q), 2 * n))
+        t = self._fr_table
+        stribeck_columns(np.hstack([qd, qd]), t[0], t[1], t[2], t[3], t[4], F, D)
+        return rnea + self._armature * qdd + (F[:, :n] + F[:, n:])
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint acceleration [rad/s^2], the exact inverse of :meth:`inverse_dynamics`."""
