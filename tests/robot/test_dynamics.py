@@ -54,6 +54,24 @@ def test_inverse_forward_dynamics_round_trip(jr605):
         np.testing.assert_allclose(tau, parts, atol=1e-9)
 
 
+def test_inverse_dynamics_rows_is_the_contract_on_every_row(jr605):
+    # against pin.rnea on a copy of the model with the armature in it, plus the friction laws
+    rng = np.random.default_rng(12)
+    q, qd, qdd = rng.uniform(-2, 2, (40, 6)), rng.normal(scale=0.05, size=(40, 6)), rng.normal(size=(40, 6))
+    tau = jr605.inverse_dynamics_rows(q, qd, qdd)
+    m = pin.Model(jr605.model)
+    m.armature = jr605.drives.armature
+    d = m.createData()
+    for k in range(len(q)):
+        ref = (pin.rnea(m, d, q[k], qd[k], qdd[k]) + jr605.friction_joint.torque(qd[k])
+               + jr605.drives.eta * jr605.friction_motor.torque(jr605.drives.eta * qd[k]))
+        np.testing.assert_allclose(tau[k], ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(jr605.inverse_dynamics(q[k], qd[k], qdd[k]), tau[k])
+    from adrcarm.errors import ConfigError
+    with pytest.raises(ConfigError, match="qd.*shape"):
+        jr605.inverse_dynamics_rows(q, qd[:-1], qdd)
+
+
 def test_friction_model_and_derivative(jr605):
     f = jr605.friction_joint
     v = np.array([-0.5, -0.01, 0.0, 1e-4, 0.02, 2.0])

@@ -27,7 +27,8 @@ def feedforward_current(robot, ref, mode: str = "full") -> np.ndarray:
         Joint-side reference ``q, qd, qdd`` sampled at the simulator tick.
     mode : {"full", "gravity", "off"}
         ``"full"``: ``I_pre = tau_pre / (eta k_m)`` with ``tau_pre = robot.inverse_dynamics(q, qd,
-        qdd)`` (links, payload, armature ``eta^2 J_m``, joint and motor friction): the joint-side
+        qdd)`` row by row (``robot.inverse_dynamics_rows``; links, payload, armature
+        ``eta^2 J_m``, joint and motor friction): the joint-side
         torque expressed as motor current, ``Lambda tau / k_m`` of Eq. 3/5/10.
         ``"gravity"``: ``g(q) / (eta k_m)`` only. ``"off"``: zeros.
 
@@ -50,7 +51,11 @@ def feedforward_current(robot, ref, mode: str = "full") -> np.ndarray:
     else:
         qd = np.asarray(ref.qd, dtype=float)
         qdd = np.asarray(ref.qdd, dtype=float)
-        for k in range(N):
-            out[k] = robot.inverse_dynamics(q[k], qd[k], qdd[k])
+        rows = getattr(robot, "inverse_dynamics_rows", None)
+        if rows is not None:        # a Robot: the whole path in one call
+            out = rows(q, qd, qdd)
+        else:                       # any object with the single-row inverse_dynamics
+            for k in range(N):
+                out[k] = robot.inverse_dynamics(q[k], qd[k], qdd[k])
     out *= scale
     return out
