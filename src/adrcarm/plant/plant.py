@@ -321,7 +321,10 @@ class Plant:
         ``tau_load`` function evaluated once per tick, as :meth:`step` does)."""
         times = np.asarray(times, dtype=float).reshape(-1)
         out = np.zeros((times.size, self.n))
-        if self.tau_load_fn is not None:
+        table = getattr(self.tau_load_fn, "table", None)
+        if table is not None:      # the loads of adrcarm.plant.loads: all ticks in one call
+            out[:] = table(times)
+        elif self.tau_load_fn is not None:
             for k, t in enumerate(times):
                 out[k] = self._load(float(t))
         return out
