@@ -105,29 +105,35 @@ CascadeADRCParams, CascadeADRCState = record_types(
 def adrc_reset(p, s, y0):
     """Start at rest at ``y0``: ESO1 at ``(y0, 0)``, ESO2 at ``(0, 0)``, ``u1 = 0``,
     ``u = sat(u_ff[0])``."""
+    z1, z2, e_o1, e_o2 = s.z1, s.z2, s.e_o1, s.e_o2
+    live1, live2, z11, z12 = s.live1, s.live2, s.z11, s.z12
+    z21, z22, u1, u1_fb = s.z21, s.z22, s.u1, s.u1_fb
+    u1_eso, u_i, e1, e2 = s.u1_eso, s.u_i, s.e1, s.e2
+    u_ff, u_ff_table, u, sat2 = s.u_ff, p.u_ff_table, s.u, s.sat2
+    i_max = p.i_max
     reset_feedback(p, s, y0)
     for j in range(y0.size):
-        s.z1[0, j] = y0[j]
-        s.z1[1, j] = 0.0
-        s.z2[0, j] = 0.0
-        s.z2[1, j] = 0.0
-        s.e_o1[j] = 0.0
-        s.e_o2[j] = 0.0
-        s.live1[j] = 1.0
-        s.live2[j] = 1.0
-        s.z11[j] = y0[j]
-        s.z12[j] = 0.0
-        s.z21[j] = 0.0
-        s.z22[j] = 0.0
-        s.u1[j] = 0.0
-        s.u1_fb[j] = 0.0
-        s.u1_eso[j] = 0.0
-        s.u_i[j] = 0.0
-        s.e1[j] = 0.0
-        s.e2[j] = 0.0
-        s.u_ff[j] = p.u_ff_table[0, j]
-        s.u[j] = limit(s.u_ff[j], p.i_max[j])
-        s.sat2[j] = False
+        z1[0, j] = y0[j]
+        z1[1, j] = 0.0
+        z2[0, j] = 0.0
+        z2[1, j] = 0.0
+        e_o1[j] = 0.0
+        e_o2[j] = 0.0
+        live1[j] = 1.0
+        live2[j] = 1.0
+        z11[j] = y0[j]
+        z12[j] = 0.0
+        z21[j] = 0.0
+        z22[j] = 0.0
+        u1[j] = 0.0
+        u1_fb[j] = 0.0
+        u1_eso[j] = 0.0
+        u_i[j] = 0.0
+        e1[j] = 0.0
+        e2[j] = 0.0
+        u_ff[j] = u_ff_table[0, j]
+        u[j] = limit(u_ff[j], i_max[j])
+        sat2[j] = False
 
 
 @njit
@@ -138,23 +144,28 @@ def adrc_position(p, s, k, y):
     velocity feedforward, see the module docstring); ESO1 step with the velocity command that acts
     over ``[t_k, t_k + h1]`` (``aligned``) or the previous one (``paper`` order, Eq. 19 literal).
     """
+    z11, z1, z12, e1 = s.z11, s.z1, s.z12, s.e1
+    tmp, q_m, beta1, qd_m = s.tmp, s.q_m, p.beta1, s.qd_m
+    law_alpha, law_delta, u1_eso, u1 = p.law_alpha, p.law_delta, s.u1_eso, s.u1
+    u1_fb, v_max, qm_ref, live1 = s.u1_fb, p.v_max, p.qm_ref, s.live1
+    sat2 = s.sat2
     kr = position_inputs(p, s, k, y)
     n = y.size
     if p.freeze:                      # current limited since the last position sample: hold z12
         for j in range(n):
-            s.live1[j] = 0.0 if s.sat2[j] else 1.0
-            s.sat2[j] = False
+            live1[j] = 0.0 if sat2[j] else 1.0
+            sat2[j] = False
     eso_correct(p.eso1, s.z1, s.y_pos, s.e_o1, p.L1, s.live1, p.freeze)
     if not p.aligned:                 # Eq. 19 order: previous u1, z -> t_{k+1}
         eso_predict(p.eso1, s.z1, s.e_o1, s.u1_eso, p.h1, p.beta_e1, p.alpha_e1, p.delta_e1,
                     s.live1, p.freeze)
     for j in range(n):
-        s.z11[j] = s.z1[0, j]
-        s.z12[j] = s.z1[1, j]
-        s.e1[j] = s.q_m[j] - s.z11[j]
-        s.tmp[j] = p.beta1[j] * fal(s.e1[j], p.law_alpha[j], p.law_delta[j]) - s.z12[j]
+        z11[j] = z1[0, j]
+        z12[j] = z1[1, j]
+        e1[j] = q_m[j] - z11[j]
+        tmp[j] = beta1[j] * fal(e1[j], law_alpha[j], law_delta[j]) - z12[j]
         if p.vff == VFF_POSITION:     # eta qd_ref(t_k), held over h1
-            s.tmp[j] = s.tmp[j] + s.qd_m[j]
+            tmp[j] = tmp[j] + qd_m[j]
     limit_filter(s.tmp, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat2)
     for j in range(n):
         if p.vff == VFF_VELOCITY:
@@ -162,13 +173,13 @@ def adrc_position(p, s, k, y):
             # command over [t_k, t_k + h1], exact for the reference
             if not p.td_ref_on:
                 kn = kr + p.P if kr + p.P < p.N else p.N - 1
-                v = (p.qm_ref[kn, j] - p.qm_ref[kr, j]) * p.inv_h1 + s.u1_fb[j]
+                v = (qm_ref[kn, j] - qm_ref[kr, j]) * p.inv_h1 + u1_fb[j]
             else:                     # arranged command: its TD speed
-                v = s.qd_m[j] + s.u1_fb[j]
-            s.u1_eso[j] = limit(v, p.v_max[j])
+                v = qd_m[j] + u1_fb[j]
+            u1_eso[j] = limit(v, v_max[j])
         else:
-            s.u1[j] = s.u1_fb[j]
-            s.u1_eso[j] = s.u1_fb[j]
+            u1[j] = u1_fb[j]
+            u1_eso[j] = u1_fb[j]
     if p.aligned:                     # the u1 that acts over [t_k, t_k + h1]
         eso_predict(p.eso1, s.z1, s.e_o1, s.u1_eso, p.h1, p.beta_e1, p.alpha_e1, p.delta_e1,
                     s.live1, p.freeze)
@@ -182,30 +193,35 @@ def adrc_velocity(p, s, k, y):
     ``u = sat(u_i / b0 + u_ff)``; ESO2 step with the applied ``u_i = b0 (u - u_ff)`` (+ ``eta
     qdd_ref`` with ``add_acc``).
     """
+    u_ff, u_ff_table, u1, qdm_ref = s.u_ff, p.u_ff_table, s.u1, p.qdm_ref
+    qd_m, v_max, u1_fb, z21 = s.qd_m, p.v_max, s.u1_fb, s.z21
+    z2, z22, e2, tmp = s.z2, s.z22, s.e2, s.tmp
+    beta2, law_alpha, law_delta, inv_b0 = p.beta2, p.law_alpha, p.law_delta, p.inv_b0
+    u_i, b0, u, qddm_ref = s.u_i, p.b0, s.u, p.qddm_ref
     kr = sample_feedback(p, s, k, y)
     n = y.size
     for j in range(n):
-        s.u_ff[j] = p.u_ff_table[kr, j]
+        u_ff[j] = u_ff_table[kr, j]
         if p.vff == VFF_VELOCITY:     # u1 = sat(u1_fb + eta qd_ref(t_k))
-            qd = p.qdm_ref[kr, j] if not p.td_ref_on else s.qd_m[j]
-            s.u1[j] = limit(s.u1_fb[j] + qd, p.v_max[j])
+            qd = qdm_ref[kr, j] if not p.td_ref_on else qd_m[j]
+            u1[j] = limit(u1_fb[j] + qd, v_max[j])
     eso_correct(p.eso2, s.z2, s.y_vel, s.e_o2, p.L2, s.live2, False)
     if not p.aligned:
         eso_predict(p.eso2, s.z2, s.e_o2, s.u_i, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
                     s.live2, False)
     for j in range(n):
-        s.z21[j] = s.z2[0, j]
-        s.z22[j] = s.z2[1, j]
-        s.e2[j] = s.u1[j] - s.z21[j]
-        u_a = p.beta2[j] * fal(s.e2[j], p.law_alpha[j], p.law_delta[j])
-        s.tmp[j] = (u_a - s.z22[j]) * p.inv_b0[j] + s.u_ff[j]     # u_m + u_ff
+        z21[j] = z2[0, j]
+        z22[j] = z2[1, j]
+        e2[j] = u1[j] - z21[j]
+        u_a = beta2[j] * fal(e2[j], law_alpha[j], law_delta[j])
+        tmp[j] = (u_a - z22[j]) * inv_b0[j] + u_ff[j]     # u_m + u_ff
     limit_filter(s.tmp, p.i_max, p.c2, p.filt2, s.u, s.u_clip, p.freeze, s.sat2)
     for j in range(n):
-        s.u_i[j] = (s.u[j] - s.u_ff[j]) * p.b0[j]                 # u_i applied = b0 (u - u_ff)
+        u_i[j] = (u[j] - u_ff[j]) * b0[j]                 # u_i applied = b0 (u - u_ff)
         if p.add_acc:                 # observer input u_i + eta qdd_ref
-            s.tmp[j] = s.u_i[j] + p.qddm_ref[kr, j]
+            tmp[j] = u_i[j] + qddm_ref[kr, j]
             if not p.aligned:         # the paper order feeds it at the next sample
-                s.u_i[j] = s.tmp[j]
+                u_i[j] = tmp[j]
     if p.aligned:
         u_in = s.tmp if p.add_acc else s.u_i
         eso_predict(p.eso2, s.z2, s.e_o2, u_in, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
@@ -285,21 +301,25 @@ SecondOrderADRCParams, SecondOrderADRCState = record_types(
 @njit
 def adrc2_reset(p, s, y0):
     """Start at rest at ``y0``: ESO at ``(y0, 0, 0)``, ``u = sat(u_ff[0])``."""
+    z, e_o, live, z1 = s.z, s.e_o, s.live, s.z1
+    z2, z3, u_i, e1 = s.z2, s.z3, s.u_i, s.e1
+    e2, u_ff, u_ff_table, u = s.e2, s.u_ff, p.u_ff_table, s.u
+    i_max = p.i_max
     reset_feedback(p, s, y0)
     for j in range(y0.size):
-        s.z[0, j] = y0[j]
-        s.z[1, j] = 0.0
-        s.z[2, j] = 0.0
-        s.e_o[j] = 0.0
-        s.live[j] = 1.0
-        s.z1[j] = y0[j]
-        s.z2[j] = 0.0
-        s.z3[j] = 0.0
-        s.u_i[j] = 0.0
-        s.e1[j] = 0.0
-        s.e2[j] = 0.0
-        s.u_ff[j] = p.u_ff_table[0, j]
-        s.u[j] = limit(s.u_ff[j], p.i_max[j])
+        z[0, j] = y0[j]
+        z[1, j] = 0.0
+        z[2, j] = 0.0
+        e_o[j] = 0.0
+        live[j] = 1.0
+        z1[j] = y0[j]
+        z2[j] = 0.0
+        z3[j] = 0.0
+        u_i[j] = 0.0
+        e1[j] = 0.0
+        e2[j] = 0.0
+        u_ff[j] = u_ff_table[0, j]
+        u[j] = limit(u_ff[j], i_max[j])
 
 
 @njit
@@ -309,29 +329,35 @@ def adrc2_update(p, s, k, y):
     ``e = z1 - y_k``; ``u0 = kp fal(q_m - z1, a1, d) + kd fal(eta qd_ref - z2, a2, d)``;
     ``u_i = u0 - z3``; ``u = sat(u_i / b0 + u_ff)``; ESO step with ``u_i = b0 (u - u_ff)``.
     """
+    u_ff, u_ff_table, z1, z = s.u_ff, p.u_ff_table, s.z1, s.z
+    z2, z3, e1, e2 = s.z2, s.z3, s.e1, s.e2
+    tmp, q_m, qd_m, kp = s.tmp, s.q_m, s.qd_m, p.kp
+    kd, inv_b0, alpha1, law_delta = p.kd, p.inv_b0, p.alpha1, p.law_delta
+    alpha2, u_i, b0, u = p.alpha2, s.u_i, p.b0, s.u
+    qddm_ref = p.qddm_ref
     kr = position_inputs(p, s, k, y)
     n = y.size
     for j in range(n):
-        s.u_ff[j] = p.u_ff_table[kr, j]
+        u_ff[j] = u_ff_table[kr, j]
     eso_correct(p.eso, s.z, s.y_pos, s.e_o, p.L, s.live, False)
     if not p.aligned:
         eso_predict(p.eso, s.z, s.e_o, s.u_i, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)
     for j in range(n):
-        s.z1[j] = s.z[0, j]
-        s.z2[j] = s.z[1, j]
-        s.z3[j] = s.z[2, j]
-        s.e1[j] = s.q_m[j] - s.z1[j]
-        s.e2[j] = s.qd_m[j] - s.z2[j]
-        u0 = (p.kp[j] * fal(s.e1[j], p.alpha1[j], p.law_delta[j])
-              + p.kd[j] * fal(s.e2[j], p.alpha2[j], p.law_delta[j]))
-        s.tmp[j] = (u0 - s.z3[j]) * p.inv_b0[j] + s.u_ff[j]
+        z1[j] = z[0, j]
+        z2[j] = z[1, j]
+        z3[j] = z[2, j]
+        e1[j] = q_m[j] - z1[j]
+        e2[j] = qd_m[j] - z2[j]
+        u0 = (kp[j] * fal(e1[j], alpha1[j], law_delta[j])
+              + kd[j] * fal(e2[j], alpha2[j], law_delta[j]))
+        tmp[j] = (u0 - z3[j]) * inv_b0[j] + u_ff[j]
     limit_filter(s.tmp, p.i_max, p.c, p.filt, s.u, s.u_clip, False, s.sat)
     for j in range(n):
-        s.u_i[j] = (s.u[j] - s.u_ff[j]) * p.b0[j]
+        u_i[j] = (u[j] - u_ff[j]) * b0[j]
         if p.add_acc:
-            s.tmp[j] = s.u_i[j] + p.qddm_ref[kr, j]
+            tmp[j] = u_i[j] + qddm_ref[kr, j]
             if not p.aligned:
-                s.u_i[j] = s.tmp[j]
+                u_i[j] = tmp[j]
     if p.aligned:
         u_in = s.tmp if p.add_acc else s.u_i
         eso_predict(p.eso, s.z, s.e_o, u_in, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)

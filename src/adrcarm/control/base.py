@@ -62,17 +62,20 @@ def nominal_b0(robot, zeta, inertia: str = "rotor") -> np.ndarray:
 def reset_feedback(p, s, y0):
     """Start the feedback at the encoder value ``y0``: TD at ``(y0, 0)``, the command TD (if on)
     at the first reference sample, the reference of tick 0."""
+    td, tdr, qm_ref, qdm_ref = s.td, s.tdr, p.qm_ref, p.qdm_ref
+    y_prev, y_pos, y_vel, q_m = s.y_prev, s.y_pos, s.y_vel, s.q_m
+    qd_m = s.qd_m
     n = y0.size
     for j in range(n):
-        s.td[0, j] = y0[j]
-        s.td[1, j] = 0.0
-        s.tdr[0, j] = p.qm_ref[0, j]
-        s.tdr[1, j] = p.qdm_ref[0, j]
-        s.y_prev[j] = y0[j]
-        s.y_pos[j] = y0[j]
-        s.y_vel[j] = 0.0
-        s.q_m[j] = p.qm_ref[0, j]
-        s.qd_m[j] = p.qdm_ref[0, j]
+        td[0, j] = y0[j]
+        td[1, j] = 0.0
+        tdr[0, j] = qm_ref[0, j]
+        tdr[1, j] = qdm_ref[0, j]
+        y_prev[j] = y0[j]
+        y_pos[j] = y0[j]
+        y_vel[j] = 0.0
+        q_m[j] = qm_ref[0, j]
+        qd_m[j] = qdm_ref[0, j]
     s.k_done[0] = -1
 
 
@@ -85,25 +88,27 @@ def sample_feedback(p, s, k, y):
     ``(y_k - y_{k-1}) / h`` (the velocity at ``t_{k-1/2}``). The arranged reference (command TD)
     is read at the same instant as the feedback: ``q_m = r1 + h0 r2``, ``qd_m = r2``.
     """
+    y_vel, td, q_m, qd_m = s.y_vel, s.td, s.q_m, s.qd_m
+    tdr, y_prev = s.tdr, s.y_prev
     kr = k if k < p.N else p.N - 1
     if k == s.k_done[0]:
         return kr
     s.k_done[0] = k
     n = y.size
     if p.use_td:
-        td_step(s.td[0], s.td[1], y, p.td_r, p.h0)
+        td_step(td[0], td[1], y, p.td_r, p.h0)
     if p.fb_vel == FB_VEL_TD:
         for j in range(n):
-            s.y_vel[j] = s.td[1, j]
+            y_vel[j] = td[1, j]
     elif p.fb_vel == FB_VEL_DIFFERENCE:
         for j in range(n):
-            s.y_vel[j] = (y[j] - s.y_prev[j]) * p.inv_h_fast
-            s.y_prev[j] = y[j]
+            y_vel[j] = (y[j] - y_prev[j]) * p.inv_h_fast
+            y_prev[j] = y[j]
     if p.td_ref_on:
-        td_step(s.tdr[0], s.tdr[1], p.qm_ref[kr], p.td_ref_r, p.h0)
+        td_step(tdr[0], tdr[1], p.qm_ref[kr], p.td_ref_r, p.h0)
         for j in range(n):
-            s.q_m[j] = s.tdr[1, j] * p.h0 + s.tdr[0, j]
-            s.qd_m[j] = s.tdr[1, j]
+            q_m[j] = tdr[1, j] * p.h0 + tdr[0, j]
+            qd_m[j] = tdr[1, j]
     return kr
 
 
@@ -115,16 +120,18 @@ def position_inputs(p, s, k, y):
     With TD position feedback: after Eq. 18 the TD's ``x1`` is the sample of ``t_{k-1}`` (linear
     zone of fhan); ``x1 + h0 x2`` is that of ``t_k``.
     """
+    y_pos, q_m, qm_ref, qd_m = s.y_pos, s.q_m, p.qm_ref, s.qd_m
+    qdm_ref, td = p.qdm_ref, s.td
     kr = sample_feedback(p, s, k, y)
     n = y.size
     for j in range(n):
         if p.fb_pos_td:
-            s.y_pos[j] = s.td[1, j] * p.h0 + s.td[0, j]
+            y_pos[j] = td[1, j] * p.h0 + td[0, j]
         else:
-            s.y_pos[j] = y[j]
+            y_pos[j] = y[j]
         if not p.td_ref_on:
-            s.q_m[j] = p.qm_ref[kr, j]
-            s.qd_m[j] = p.qdm_ref[kr, j]
+            q_m[j] = qm_ref[kr, j]
+            qd_m[j] = qdm_ref[kr, j]
     return kr
 
 

@@ -71,20 +71,24 @@ def integrate_clamped(e_int, e, h, raw, sat, clamp):
 def pi_reset(p, s, y0):
     """Start at rest at ``y0``: integrators zero, ``u1 = 0``, current ``sat(u_ff[0])`` (0 without
     feedforward)."""
+    x1, x2, e0, e1 = s.x1, s.x2, s.e0, s.e1
+    e2, e3, u1, u1_fb = s.e2, s.e3, s.u1, s.u1_fb
+    u_acc, v_excess, u_ff, u = s.u_acc, s.v_excess, s.u_ff, s.u
+    u_ff_table, i_max = p.u_ff_table, p.i_max
     reset_feedback(p, s, y0)
     for j in range(y0.size):
-        s.x1[j] = y0[j]
-        s.x2[j] = 0.0
-        s.e0[j] = 0.0
-        s.e1[j] = 0.0
-        s.e2[j] = 0.0
-        s.e3[j] = 0.0
-        s.u1[j] = 0.0
-        s.u1_fb[j] = 0.0
-        s.u_acc[j] = 0.0
-        s.v_excess[j] = 0.0
-        s.u_ff[j] = p.u_ff_table[0, j] if p.ff_on else 0.0
-        s.u[j] = limit(s.u_ff[j], p.i_max[j])
+        x1[j] = y0[j]
+        x2[j] = 0.0
+        e0[j] = 0.0
+        e1[j] = 0.0
+        e2[j] = 0.0
+        e3[j] = 0.0
+        u1[j] = 0.0
+        u1_fb[j] = 0.0
+        u_acc[j] = 0.0
+        v_excess[j] = 0.0
+        u_ff[j] = u_ff_table[0, j] if p.ff_on else 0.0
+        u[j] = limit(u_ff[j], i_max[j])
 
 
 @njit
@@ -94,23 +98,27 @@ def pi_position(p, s, k, y):
     ``e1 = q_m - x1``; ``u1 = sat(beta0 fal(e0, 0.25, 1) + beta1 fal(e1, 0.5, 1))`` (+ ``eta
     qd_ref`` held, ``velocity_feedforward = "position"``); ``e0 += h1 e1`` (anti-windup).
     """
+    x1, y_pos, e1, raw = s.x1, s.y_pos, s.e1, s.raw
+    q_m, beta1, prop_alpha, fal_delta = s.q_m, p.beta1, p.prop_alpha, p.fal_delta
+    qd_m, beta0, e0, int_alpha = s.qd_m, p.beta0, s.e0, p.int_alpha
+    u1, u1_fb, v_excess = s.u1, s.u1_fb, s.v_excess
     position_inputs(p, s, k, y)
     n = y.size
     for j in range(n):
-        s.x1[j] = s.y_pos[j]
-        s.e1[j] = s.q_m[j] - s.x1[j]
-        r = p.beta1[j] * fal(s.e1[j], p.prop_alpha[j], p.fal_delta[j])
+        x1[j] = y_pos[j]
+        e1[j] = q_m[j] - x1[j]
+        r = beta1[j] * fal(e1[j], prop_alpha[j], fal_delta[j])
         if p.has_i1:
-            r = r + p.beta0[j] * fal(s.e0[j], p.int_alpha[j], p.fal_delta[j])
+            r = r + beta0[j] * fal(e0[j], int_alpha[j], fal_delta[j])
         if p.vff == VFF_POSITION:
-            r = r + s.qd_m[j]
-        s.raw[j] = r
+            r = r + qd_m[j]
+        raw[j] = r
     limit_filter(s.raw, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat)
     for j in range(n):
         if p.vff != VFF_VELOCITY:
-            s.u1[j] = s.u1_fb[j]
+            u1[j] = u1_fb[j]
         elif p.has_i1:
-            s.raw[j] = s.raw[j] + s.v_excess[j]   # the total excess over the limits of u1
+            raw[j] = raw[j] + v_excess[j]   # the total excess over the limits of u1
     if p.has_i1:
         integrate_clamped(s.e0, s.e1, p.h1, s.raw, s.u1_clip, p.clamp)
 
@@ -123,27 +131,32 @@ def pi_velocity(p, s, k, y):
     ``u = beta2 fal(e2, 0.25, 1) + beta3 fal(e3, 0.5, 1)`` [motor rad/s^2];
     ``i = sat(u / b0 [+ u_ff])``; ``e2 += h2 e3`` (anti-windup).
     """
+    x2, y_vel, e3, u_acc = s.x2, s.y_vel, s.e3, s.u_acc
+    raw, s_u1, v_excess, beta3 = s.raw, s.u1, s.v_excess, p.beta3
+    inv_b0, u_ff, u_ff_table, qdm_ref = p.inv_b0, s.u_ff, p.u_ff_table, p.qdm_ref
+    qd_m, u1_fb, v_max, prop_alpha = s.qd_m, s.u1_fb, p.v_max, p.prop_alpha
+    fal_delta, beta2, e2, int_alpha = p.fal_delta, p.beta2, s.e2, p.int_alpha
     kr = sample_feedback(p, s, k, y)
     n = y.size
     for j in range(n):
-        s.x2[j] = s.y_vel[j]
+        x2[j] = y_vel[j]
         if p.vff == VFF_VELOCITY:
-            qd = p.qdm_ref[kr, j] if not p.td_ref_on else s.qd_m[j]
-            u1 = s.u1_fb[j] + qd
-            s.u1[j] = limit(u1, p.v_max[j])
+            qd = qdm_ref[kr, j] if not p.td_ref_on else qd_m[j]
+            u1 = u1_fb[j] + qd
+            s_u1[j] = limit(u1, v_max[j])
             # what the clip cut off: the position integrator must see it too, or e0 winds up
             # while u1 sits at its limit
-            s.v_excess[j] = u1 - s.u1[j]
-        s.e3[j] = s.u1[j] - s.x2[j]
-        acc = p.beta3[j] * fal(s.e3[j], p.prop_alpha[j], p.fal_delta[j])
+            v_excess[j] = u1 - s_u1[j]
+        e3[j] = s_u1[j] - x2[j]
+        acc = beta3[j] * fal(e3[j], prop_alpha[j], fal_delta[j])
         if p.has_i2:
-            acc = acc + p.beta2[j] * fal(s.e2[j], p.int_alpha[j], p.fal_delta[j])
-        s.u_acc[j] = acc
-        r = acc * p.inv_b0[j]                       # i = u / b0
+            acc = acc + beta2[j] * fal(e2[j], int_alpha[j], fal_delta[j])
+        u_acc[j] = acc
+        r = acc * inv_b0[j]                       # i = u / b0
         if p.ff_on:
-            s.u_ff[j] = p.u_ff_table[kr, j]
-            r = r + s.u_ff[j]
-        s.raw[j] = r
+            u_ff[j] = u_ff_table[kr, j]
+            r = r + u_ff[j]
+        raw[j] = r
     limit_filter(s.raw, p.i_max, p.c2, p.filt2, s.u, s.u_clip, False, s.sat)
     if p.has_i2:
         integrate_clamped(s.e2, s.e3, p.h2, s.raw, s.u_clip, p.clamp)

@@ -184,23 +184,25 @@ def _push(buf, row):
 def measure(model, state, noise_row, y_out):
     """The encoder sample of this tick: the motor angle ``eta theta`` of ``delay_ticks`` ticks
     ago, plus ``noise_row`` [motor rad], quantised. Advances the delay line (once per tick)."""
+    eta, theta, resolution = model.eta, state.theta, model.resolution
     n = model.n
     for j in range(n):
-        y_out[j] = model.eta[j] * state.theta[j]
+        y_out[j] = eta[j] * theta[j]
     if model.delay_ticks > 0:
         old = _push(state.y_buf, y_out)
         for j in range(n):
             y_out[j] = old[j]
     for j in range(n):
-        y_out[j] = encoder(y_out[j] + noise_row[j], model.resolution[j], model.quantize)
+        y_out[j] = encoder(y_out[j] + noise_row[j], resolution[j], model.quantize)
 
 
 @njit
 def peek(model, state, y_out):
     """The encoder value of the present angle, without noise and without touching the delay line
     (what a controller's ``reset`` is given)."""
+    resolution, eta, theta = model.resolution, model.eta, state.theta
     for j in range(model.n):
-        y_out[j] = encoder(model.eta[j] * state.theta[j], model.resolution[j], model.quantize)
+        y_out[j] = encoder(eta[j] * theta[j], resolution[j], model.quantize)
 
 
 # ------------------------------------------------------------------------- integration
@@ -230,17 +232,18 @@ def bias_every(model, nsub):
 @njit
 def _constants(model, state, dt):
     """Step constants of this tick length (computed again only when ``dt`` changes)."""
+    D_g, J_a, K, omega_c = model.D_g, model.J_a, model.K, model.omega_c
     c = state.consts
     if c[4, 1] == dt:
         return
     nsub = substeps_for(model, dt)
     h = dt / nsub
     for j in range(model.n):
-        c[0, j] = math.exp(-model.omega_c[j] * h) if model.current_loop else 0.0
-        C = h * model.K[j] + model.D_g[j]
+        c[0, j] = math.exp(-omega_c[j] * h) if model.current_loop else 0.0
+        C = h * K[j] + D_g[j]
         c[1, j] = C
         c[2, j] = h * C
-        c[3, j] = model.J_a[j] + h * C
+        c[3, j] = J_a[j] + h * C
     c[4, 0] = h
     c[4, 1] = dt
     c[4, 2] = nsub
@@ -346,20 +349,21 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
     motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``.
     """
+    tau_load, i_peak, state_i_c = state.tau_load, model.i_peak, state.i_c
     n = model.n
     _constants(model, state, dt)
     c = state.consts
     h = c[4, 0]
     nsub = int(c[4, 2])
     for j in range(n):
-        state.tau_load[j] = tau_load_row[j]
+        tau_load[j] = tau_load_row[j]
     src = i_cmd
     if model.command_delay_ticks > 0:
         src = _push(state.cmd_buf, i_cmd)
     for j in range(n):
         x = src[j] + current_noise_row[j]
-        lim = model.i_peak[j]
-        state.i_c[j] = min(max(x, -lim), lim)
+        lim = i_peak[j]
+        state_i_c[j] = min(max(x, -lim), lim)
     ch, wk = model.chain, state.work
     q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
     arm, tau, acc, r_m, P_m, tl = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
@@ -396,14 +400,16 @@ def record(model, state, y, i_cmd, tau_load_row, out):
     """Write this tick's :data:`SIGNALS` into ``out`` ``(len(SIGNALS), n)``: the state at ``t_k``,
     motor side ``eta theta``/``eta theta'``, the sample ``y``, the command ``i_cmd`` and the load
     ``tau_load_row`` held over ``[t_k, t_{k+1}]``."""
+    q, qd, i, eta = state.q, state.qd, state.i, model.eta
+    theta, thetad = state.theta, state.thetad
     for j in range(model.n):
-        out[0, j] = state.q[j]
-        out[1, j] = state.qd[j]
-        out[2, j] = model.eta[j] * state.theta[j]
-        out[3, j] = model.eta[j] * state.thetad[j]
+        out[0, j] = q[j]
+        out[1, j] = qd[j]
+        out[2, j] = eta[j] * theta[j]
+        out[3, j] = eta[j] * thetad[j]
         out[4, j] = y[j]
         out[5, j] = i_cmd[j]
-        out[6, j] = state.i[j]
+        out[6, j] = i[j]
         out[7, j] = tau_load_row[j]
 
 

@@ -226,6 +226,7 @@ def frame_positions(ch, wk, Q, joint, p_frame, out):
     of the frame at ``p_frame`` in body ``joint``'s frame, in the universe, for ``q = Q[r]``
     (``oMi = oMparent liMi`` from the root; ``pin.forwardKinematics`` + ``updateFramePlacement``
     of a frame whose parent joint is ``joint + 1``). ``Q`` is ``(N, nb)``, ``out`` ``(N, 3)``."""
+    parent = ch.parent
     R, P, oR, oP = wk.R, wk.P, wk.oR, wk.oP
     path = wk.path
     m = 0
@@ -233,12 +234,12 @@ def frame_positions(ch, wk, Q, joint, p_frame, out):
     while j >= 0:              # the bodies from the frame's joint down to the root
         path[m] = j
         m += 1
-        j = ch.parent[j]
+        j = parent[j]
     for row in range(Q.shape[0]):
         for i in range(m - 1, -1, -1):
             k = path[i]
             _joint_placement(ch, k, Q[row, k], R, P)
-            pk = ch.parent[k]
+            pk = parent[k]
             if pk < 0:
                 for a in range(3):
                     for b in range(3):
@@ -395,12 +396,13 @@ def rnea(ch, wk, q, qd, qdd, tau_out):
     accelerations (the universe accelerating at ``-g``) and Newton-Euler forces, a backward pass
     projecting each force on its joint and adding it to the parent's. No armature.
     """
+    parent = ch.parent
     nb = q.size
     _placements(ch, wk, q)
     X, V, A, F, S, e, I = wk.X, wk.v, wk.a, wk.f, ch.S, ch.unit_axis, ch.I
     a0 = ch.a0.reshape((1, 6))
     for k in range(nb):
-        p = ch.parent[k]
+        p = parent[k]
         if p >= 0:
             _motion_from_parent(X, k, V, p, V)
             _motion_from_parent(X, k, A, p, A)
@@ -415,7 +417,7 @@ def rnea(ch, wk, q, qd, qdd, tau_out):
         _add_inertia_times(I, k, A, F)
     for k in range(nb - 1, -1, -1):
         tau_out[k] = _project(S, e, k, F, k)
-        p = ch.parent[k]
+        p = parent[k]
         if p >= 0:
             _add_force_to_parent(X, k, F, p)
 
@@ -434,6 +436,7 @@ def crba(ch, wk, q, armature, M_out):
     the leaves, each column ``M[:, k]`` the composite inertia's force ``IC_k S_k`` carried down
     the path to the root and projected on each joint on it. Both triangles are filled.
     """
+    parent = ch.parent
     nb = q.size
     _placements(ch, wk, q)
     X, IC, S, e, I, Fc = wk.X, wk.IA, ch.S, ch.unit_axis, ch.I, wk.U
@@ -449,8 +452,8 @@ def crba(ch, wk, q, armature, M_out):
         _inertia_times_subspace(S, e, k, IC, Fc)
         M_out[k, k] = armature[k] + _project(S, e, k, Fc, k)
         j = k
-        while ch.parent[j] >= 0:
-            pj = ch.parent[j]
+        while parent[j] >= 0:
+            pj = parent[j]
             for r in range(6):
                 Fc[pj, r] = 0.0
             _add_force_to_parent(X, j, Fc, pj)
@@ -458,7 +461,7 @@ def crba(ch, wk, q, armature, M_out):
             m = _project(S, e, j, Fc, j)
             M_out[j, k] = m
             M_out[k, j] = m
-        p = ch.parent[k]
+        p = parent[k]
         if p >= 0:
             _add_inertia_to_parent(X, k, IC, p, wk.t66)
 
@@ -472,12 +475,13 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
     ``IA - U U^T / D`` (``U = IA S``, ``D = S^T U + armature``) and bias forces carried to each
     parent; a forward pass of accelerations (the universe accelerating at ``-g``).
     """
+    parent, wk_D, wk_u = ch.parent, wk.D, wk.u
     nb = q.size
     _placements(ch, wk, q)
     X, V, A, C, pA, IA, U, S, e, I = wk.X, wk.v, wk.a, wk.c, wk.f, wk.IA, wk.U, ch.S, ch.unit_axis, ch.I
     a0 = ch.a0.reshape((1, 6))
     for k in range(nb):
-        p = ch.parent[k]
+        p = parent[k]
         if p >= 0:
             _motion_from_parent(X, k, V, p, V)
         else:
@@ -494,10 +498,10 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
     for k in range(nb - 1, -1, -1):
         _inertia_times_subspace(S, e, k, IA, U)
         D = armature[k] + _project(S, e, k, U, k)
-        wk.D[k] = D
+        wk_D[k] = D
         u = tau[k] - _project(S, e, k, pA, k)
-        wk.u[k] = u
-        p = ch.parent[k]
+        wk_u[k] = u
+        p = parent[k]
         if p >= 0:
             # IA <- IA - U U^T / D ; pA <- pA + IA c + U u / D, then carried to the parent
             invD = 1.0 / D
@@ -512,7 +516,7 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
             _add_force_to_parent(X, k, pA, p)
             _add_inertia_to_parent(X, k, IA, p, wk.t66)
     for k in range(nb):
-        p = ch.parent[k]
+        p = parent[k]
         if p >= 0:
             _motion_from_parent(X, k, A, p, A)
         else:
@@ -522,6 +526,6 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
         ua = 0.0
         for r in range(6):
             ua += U[k, r] * A[k, r]
-        qdd = (wk.u[k] - ua) / wk.D[k]
+        qdd = (wk_u[k] - ua) / wk_D[k]
         qdd_out[k] = qdd
         _add_motion_subspace(S, e, k, qdd, A)
