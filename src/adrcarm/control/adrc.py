@@ -144,6 +144,8 @@ def adrc_position(p, s, k, y):
     velocity feedforward, see the module docstring); ESO1 step with the velocity command that acts
     over ``[t_k, t_k + h1]`` (``aligned``) or the previous one (``paper`` order, Eq. 19 literal).
     """
+    vff, td_ref_on, N, P = p.vff, p.td_ref_on, p.N, p.P
+    inv_h1 = p.inv_h1
     z11, z1, z12, e1 = s.z11, s.z1, s.z12, s.e1
     tmp, q_m, beta1, qd_m = s.tmp, s.q_m, p.beta1, s.qd_m
     law_alpha, law_delta, u1_eso, u1 = p.law_alpha, p.law_delta, s.u1_eso, s.u1
@@ -164,16 +166,16 @@ def adrc_position(p, s, k, y):
         z12[j] = z1[1, j]
         e1[j] = q_m[j] - z11[j]
         tmp[j] = beta1[j] * fal(e1[j], law_alpha[j], law_delta[j]) - z12[j]
-        if p.vff == VFF_POSITION:     # eta qd_ref(t_k), held over h1
+        if vff == VFF_POSITION:     # eta qd_ref(t_k), held over h1
             tmp[j] = tmp[j] + qd_m[j]
     limit_filter(s.tmp, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat2)
     for j in range(n):
-        if p.vff == VFF_VELOCITY:
+        if vff == VFF_VELOCITY:
             # feedback part here, eta qd_ref added every h2; ESO1 input: the mean velocity
             # command over [t_k, t_k + h1], exact for the reference
-            if not p.td_ref_on:
-                kn = kr + p.P if kr + p.P < p.N else p.N - 1
-                v = (qm_ref[kn, j] - qm_ref[kr, j]) * p.inv_h1 + u1_fb[j]
+            if not td_ref_on:
+                kn = kr + P if kr + P < N else N - 1
+                v = (qm_ref[kn, j] - qm_ref[kr, j]) * inv_h1 + u1_fb[j]
             else:                     # arranged command: its TD speed
                 v = qd_m[j] + u1_fb[j]
             u1_eso[j] = limit(v, v_max[j])
@@ -193,6 +195,7 @@ def adrc_velocity(p, s, k, y):
     ``u = sat(u_i / b0 + u_ff)``; ESO2 step with the applied ``u_i = b0 (u - u_ff)`` (+ ``eta
     qdd_ref`` with ``add_acc``).
     """
+    vff, td_ref_on, add_acc, aligned = p.vff, p.td_ref_on, p.add_acc, p.aligned
     u_ff, u_ff_table, u1, qdm_ref = s.u_ff, p.u_ff_table, s.u1, p.qdm_ref
     qd_m, v_max, u1_fb, z21 = s.qd_m, p.v_max, s.u1_fb, s.z21
     z2, z22, e2, tmp = s.z2, s.z22, s.e2, s.tmp
@@ -202,11 +205,11 @@ def adrc_velocity(p, s, k, y):
     n = y.size
     for j in range(n):
         u_ff[j] = u_ff_table[kr, j]
-        if p.vff == VFF_VELOCITY:     # u1 = sat(u1_fb + eta qd_ref(t_k))
-            qd = qdm_ref[kr, j] if not p.td_ref_on else qd_m[j]
+        if vff == VFF_VELOCITY:     # u1 = sat(u1_fb + eta qd_ref(t_k))
+            qd = qdm_ref[kr, j] if not td_ref_on else qd_m[j]
             u1[j] = limit(u1_fb[j] + qd, v_max[j])
     eso_correct(p.eso2, s.z2, s.y_vel, s.e_o2, p.L2, s.live2, False)
-    if not p.aligned:
+    if not aligned:
         eso_predict(p.eso2, s.z2, s.e_o2, s.u_i, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
                     s.live2, False)
     for j in range(n):
@@ -218,12 +221,12 @@ def adrc_velocity(p, s, k, y):
     limit_filter(s.tmp, p.i_max, p.c2, p.filt2, s.u, s.u_clip, p.freeze, s.sat2)
     for j in range(n):
         u_i[j] = (u[j] - u_ff[j]) * b0[j]                 # u_i applied = b0 (u - u_ff)
-        if p.add_acc:                 # observer input u_i + eta qdd_ref
+        if add_acc:                 # observer input u_i + eta qdd_ref
             tmp[j] = u_i[j] + qddm_ref[kr, j]
-            if not p.aligned:         # the paper order feeds it at the next sample
+            if not aligned:         # the paper order feeds it at the next sample
                 u_i[j] = tmp[j]
-    if p.aligned:
-        u_in = s.tmp if p.add_acc else s.u_i
+    if aligned:
+        u_in = s.tmp if add_acc else s.u_i
         eso_predict(p.eso2, s.z2, s.e_o2, u_in, p.h2, p.beta_e2, p.alpha_e2, p.delta_e2,
                     s.live2, False)
 
@@ -329,6 +332,7 @@ def adrc2_update(p, s, k, y):
     ``e = z1 - y_k``; ``u0 = kp fal(q_m - z1, a1, d) + kd fal(eta qd_ref - z2, a2, d)``;
     ``u_i = u0 - z3``; ``u = sat(u_i / b0 + u_ff)``; ESO step with ``u_i = b0 (u - u_ff)``.
     """
+    add_acc, aligned = p.add_acc, p.aligned
     u_ff, u_ff_table, z1, z = s.u_ff, p.u_ff_table, s.z1, s.z
     z2, z3, e1, e2 = s.z2, s.z3, s.e1, s.e2
     tmp, q_m, qd_m, kp = s.tmp, s.q_m, s.qd_m, p.kp
@@ -340,7 +344,7 @@ def adrc2_update(p, s, k, y):
     for j in range(n):
         u_ff[j] = u_ff_table[kr, j]
     eso_correct(p.eso, s.z, s.y_pos, s.e_o, p.L, s.live, False)
-    if not p.aligned:
+    if not aligned:
         eso_predict(p.eso, s.z, s.e_o, s.u_i, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)
     for j in range(n):
         z1[j] = z[0, j]
@@ -354,12 +358,12 @@ def adrc2_update(p, s, k, y):
     limit_filter(s.tmp, p.i_max, p.c, p.filt, s.u, s.u_clip, False, s.sat)
     for j in range(n):
         u_i[j] = (u[j] - u_ff[j]) * b0[j]
-        if p.add_acc:
+        if add_acc:
             tmp[j] = u_i[j] + qddm_ref[kr, j]
-            if not p.aligned:
+            if not aligned:
                 u_i[j] = tmp[j]
-    if p.aligned:
-        u_in = s.tmp if p.add_acc else s.u_i
+    if aligned:
+        u_in = s.tmp if add_acc else s.u_i
         eso_predict(p.eso, s.z, s.e_o, u_in, p.h, p.beta_e, p.alpha_e, p.delta_e, s.live, False)
 
 

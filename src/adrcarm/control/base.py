@@ -88,6 +88,7 @@ def sample_feedback(p, s, k, y):
     ``(y_k - y_{k-1}) / h`` (the velocity at ``t_{k-1/2}``). The arranged reference (command TD)
     is read at the same instant as the feedback: ``q_m = r1 + h0 r2``, ``qd_m = r2``.
     """
+    h0, inv_h_fast = p.h0, p.inv_h_fast
     y_vel, td, q_m, qd_m = s.y_vel, s.td, s.q_m, s.qd_m
     tdr, y_prev = s.tdr, s.y_prev
     kr = k if k < p.N else p.N - 1
@@ -96,18 +97,18 @@ def sample_feedback(p, s, k, y):
     s.k_done[0] = k
     n = y.size
     if p.use_td:
-        td_step(td[0], td[1], y, p.td_r, p.h0)
+        td_step(td[0], td[1], y, p.td_r, h0)
     if p.fb_vel == FB_VEL_TD:
         for j in range(n):
             y_vel[j] = td[1, j]
     elif p.fb_vel == FB_VEL_DIFFERENCE:
         for j in range(n):
-            y_vel[j] = (y[j] - y_prev[j]) * p.inv_h_fast
+            y_vel[j] = (y[j] - y_prev[j]) * inv_h_fast
             y_prev[j] = y[j]
     if p.td_ref_on:
-        td_step(tdr[0], tdr[1], p.qm_ref[kr], p.td_ref_r, p.h0)
+        td_step(tdr[0], tdr[1], p.qm_ref[kr], p.td_ref_r, h0)
         for j in range(n):
-            q_m[j] = tdr[1, j] * p.h0 + tdr[0, j]
+            q_m[j] = tdr[1, j] * h0 + tdr[0, j]
             qd_m[j] = tdr[1, j]
     return kr
 
@@ -120,16 +121,17 @@ def position_inputs(p, s, k, y):
     With TD position feedback: after Eq. 18 the TD's ``x1`` is the sample of ``t_{k-1}`` (linear
     zone of fhan); ``x1 + h0 x2`` is that of ``t_k``.
     """
+    fb_pos_td, td_ref_on, h0 = p.fb_pos_td, p.td_ref_on, p.h0
     y_pos, q_m, qm_ref, qd_m = s.y_pos, s.q_m, p.qm_ref, s.qd_m
     qdm_ref, td = p.qdm_ref, s.td
     kr = sample_feedback(p, s, k, y)
     n = y.size
     for j in range(n):
-        if p.fb_pos_td:
-            y_pos[j] = td[1, j] * p.h0 + td[0, j]
+        if fb_pos_td:
+            y_pos[j] = td[1, j] * h0 + td[0, j]
         else:
             y_pos[j] = y[j]
-        if not p.td_ref_on:
+        if not td_ref_on:
             q_m[j] = qm_ref[kr, j]
             qd_m[j] = qdm_ref[kr, j]
     return kr

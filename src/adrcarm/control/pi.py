@@ -71,6 +71,7 @@ def integrate_clamped(e_int, e, h, raw, sat, clamp):
 def pi_reset(p, s, y0):
     """Start at rest at ``y0``: integrators zero, ``u1 = 0``, current ``sat(u_ff[0])`` (0 without
     feedforward)."""
+    ff_on = p.ff_on
     x1, x2, e0, e1 = s.x1, s.x2, s.e0, s.e1
     e2, e3, u1, u1_fb = s.e2, s.e3, s.u1, s.u1_fb
     u_acc, v_excess, u_ff, u = s.u_acc, s.v_excess, s.u_ff, s.u
@@ -87,7 +88,7 @@ def pi_reset(p, s, y0):
         u1_fb[j] = 0.0
         u_acc[j] = 0.0
         v_excess[j] = 0.0
-        u_ff[j] = u_ff_table[0, j] if p.ff_on else 0.0
+        u_ff[j] = u_ff_table[0, j] if ff_on else 0.0
         u[j] = limit(u_ff[j], i_max[j])
 
 
@@ -98,6 +99,7 @@ def pi_position(p, s, k, y):
     ``e1 = q_m - x1``; ``u1 = sat(beta0 fal(e0, 0.25, 1) + beta1 fal(e1, 0.5, 1))`` (+ ``eta
     qd_ref`` held, ``velocity_feedforward = "position"``); ``e0 += h1 e1`` (anti-windup).
     """
+    has_i1, vff = p.has_i1, p.vff
     x1, y_pos, e1, raw = s.x1, s.y_pos, s.e1, s.raw
     q_m, beta1, prop_alpha, fal_delta = s.q_m, p.beta1, p.prop_alpha, p.fal_delta
     qd_m, beta0, e0, int_alpha = s.qd_m, p.beta0, s.e0, p.int_alpha
@@ -108,18 +110,18 @@ def pi_position(p, s, k, y):
         x1[j] = y_pos[j]
         e1[j] = q_m[j] - x1[j]
         r = beta1[j] * fal(e1[j], prop_alpha[j], fal_delta[j])
-        if p.has_i1:
+        if has_i1:
             r = r + beta0[j] * fal(e0[j], int_alpha[j], fal_delta[j])
-        if p.vff == VFF_POSITION:
+        if vff == VFF_POSITION:
             r = r + qd_m[j]
         raw[j] = r
     limit_filter(s.raw, p.v_max, p.c1, p.filt1, s.u1_fb, s.u1_clip, False, s.sat)
     for j in range(n):
-        if p.vff != VFF_VELOCITY:
+        if vff != VFF_VELOCITY:
             u1[j] = u1_fb[j]
-        elif p.has_i1:
+        elif has_i1:
             raw[j] = raw[j] + v_excess[j]   # the total excess over the limits of u1
-    if p.has_i1:
+    if has_i1:
         integrate_clamped(s.e0, s.e1, p.h1, s.raw, s.u1_clip, p.clamp)
 
 
@@ -131,6 +133,7 @@ def pi_velocity(p, s, k, y):
     ``u = beta2 fal(e2, 0.25, 1) + beta3 fal(e3, 0.5, 1)`` [motor rad/s^2];
     ``i = sat(u / b0 [+ u_ff])``; ``e2 += h2 e3`` (anti-windup).
     """
+    has_i2, ff_on, vff, td_ref_on = p.has_i2, p.ff_on, p.vff, p.td_ref_on
     x2, y_vel, e3, u_acc = s.x2, s.y_vel, s.e3, s.u_acc
     raw, s_u1, v_excess, beta3 = s.raw, s.u1, s.v_excess, p.beta3
     inv_b0, u_ff, u_ff_table, qdm_ref = p.inv_b0, s.u_ff, p.u_ff_table, p.qdm_ref
@@ -140,8 +143,8 @@ def pi_velocity(p, s, k, y):
     n = y.size
     for j in range(n):
         x2[j] = y_vel[j]
-        if p.vff == VFF_VELOCITY:
-            qd = qdm_ref[kr, j] if not p.td_ref_on else qd_m[j]
+        if vff == VFF_VELOCITY:
+            qd = qdm_ref[kr, j] if not td_ref_on else qd_m[j]
             u1 = u1_fb[j] + qd
             s_u1[j] = limit(u1, v_max[j])
             # what the clip cut off: the position integrator must see it too, or e0 winds up
@@ -149,16 +152,16 @@ def pi_velocity(p, s, k, y):
             v_excess[j] = u1 - s_u1[j]
         e3[j] = s_u1[j] - x2[j]
         acc = beta3[j] * fal(e3[j], prop_alpha[j], fal_delta[j])
-        if p.has_i2:
+        if has_i2:
             acc = acc + beta2[j] * fal(e2[j], int_alpha[j], fal_delta[j])
         u_acc[j] = acc
         r = acc * inv_b0[j]                       # i = u / b0
-        if p.ff_on:
+        if ff_on:
             u_ff[j] = u_ff_table[kr, j]
             r = r + u_ff[j]
         raw[j] = r
     limit_filter(s.raw, p.i_max, p.c2, p.filt2, s.u, s.u_clip, False, s.sat)
-    if p.has_i2:
+    if has_i2:
         integrate_clamped(s.e2, s.e3, p.h2, s.raw, s.u_clip, p.clamp)
 
 

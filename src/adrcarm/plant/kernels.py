@@ -184,6 +184,7 @@ def _push(buf, row):
 def measure(model, state, noise_row, y_out):
     """The encoder sample of this tick: the motor angle ``eta theta`` of ``delay_ticks`` ticks
     ago, plus ``noise_row`` [motor rad], quantised. Advances the delay line (once per tick)."""
+    quantize = model.quantize
     eta, theta, resolution = model.eta, state.theta, model.resolution
     n = model.n
     for j in range(n):
@@ -193,16 +194,17 @@ def measure(model, state, noise_row, y_out):
         for j in range(n):
             y_out[j] = old[j]
     for j in range(n):
-        y_out[j] = encoder(y_out[j] + noise_row[j], resolution[j], model.quantize)
+        y_out[j] = encoder(y_out[j] + noise_row[j], resolution[j], quantize)
 
 
 @njit
 def peek(model, state, y_out):
     """The encoder value of the present angle, without noise and without touching the delay line
     (what a controller's ``reset`` is given)."""
+    n, quantize = model.n, model.quantize
     resolution, eta, theta = model.resolution, model.eta, state.theta
-    for j in range(model.n):
-        y_out[j] = encoder(eta[j] * theta[j], resolution[j], model.quantize)
+    for j in range(n):
+        y_out[j] = encoder(eta[j] * theta[j], resolution[j], quantize)
 
 
 # ------------------------------------------------------------------------- integration
@@ -232,14 +234,15 @@ def bias_every(model, nsub):
 @njit
 def _constants(model, state, dt):
     """Step constants of this tick length (computed again only when ``dt`` changes)."""
-    D_g, J_a, K, omega_c = model.D_g, model.J_a, model.K, model.omega_c
     c = state.consts
     if c[4, 1] == dt:
         return
+    n, current_loop = model.n, model.current_loop
+    D_g, J_a, K, omega_c = model.D_g, model.J_a, model.K, model.omega_c
     nsub = substeps_for(model, dt)
     h = dt / nsub
-    for j in range(model.n):
-        c[0, j] = math.exp(-omega_c[j] * h) if model.current_loop else 0.0
+    for j in range(n):
+        c[0, j] = math.exp(-omega_c[j] * h) if current_loop else 0.0
         C = h * K[j] + D_g[j]
         c[1, j] = C
         c[2, j] = h * C
@@ -349,6 +352,7 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
     motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``.
     """
+    friction_on_link, K, D_g, J_a = model.friction_on_link, model.K, model.D_g, model.J_a
     tau_load, i_peak, state_i_c = state.tau_load, model.i_peak, state.i_c
     n = model.n
     _constants(model, state, dt)
@@ -377,10 +381,10 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
         if multirate and sub % every == 0:
             rbd.nonlinear_effects(ch, wk, q, qd, nle)
         if elastic:
-            _elastic_implicit_terms(h, friction, model.friction_on_link, fr, kt, model.K, model.D_g, c,
+            _elastic_implicit_terms(h, friction, friction_on_link, fr, kt, K, D_g, c,
                                     q, qd, theta, thetad, i, tl, arm, tau, r_m, P_m)
         else:
-            _rigid_implicit_terms(h, friction, fr, kt, model.J_a, qd, i, tl, arm, tau)
+            _rigid_implicit_terms(h, friction, fr, kt, J_a, qd, i, tl, arm, tau)
         if multirate:
             _solve_multirate(M, arm, tau, nle, L, acc)
         else:
@@ -400,9 +404,10 @@ def record(model, state, y, i_cmd, tau_load_row, out):
     """Write this tick's :data:`SIGNALS` into ``out`` ``(len(SIGNALS), n)``: the state at ``t_k``,
     motor side ``eta theta``/``eta theta'``, the sample ``y``, the command ``i_cmd`` and the load
     ``tau_load_row`` held over ``[t_k, t_{k+1}]``."""
+    n = model.n
     q, qd, i, eta = state.q, state.qd, state.i, model.eta
     theta, thetad = state.theta, state.thetad
-    for j in range(model.n):
+    for j in range(n):
         out[0, j] = q[j]
         out[1, j] = qd[j]
         out[2, j] = eta[j] * theta[j]

@@ -436,6 +436,7 @@ def crba(ch, wk, q, armature, M_out):
     the leaves, each column ``M[:, k]`` the composite inertia's force ``IC_k S_k`` carried down
     the path to the root and projected on each joint on it. Both triangles are filled.
     """
+    t66 = wk.t66
     parent = ch.parent
     nb = q.size
     _placements(ch, wk, q)
@@ -463,7 +464,7 @@ def crba(ch, wk, q, armature, M_out):
             M_out[k, j] = m
         p = parent[k]
         if p >= 0:
-            _add_inertia_to_parent(X, k, IC, p, wk.t66)
+            _add_inertia_to_parent(X, k, IC, p, t66)
 
 
 @njit
@@ -475,6 +476,7 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
     ``IA - U U^T / D`` (``U = IA S``, ``D = S^T U + armature``) and bias forces carried to each
     parent; a forward pass of accelerations (the universe accelerating at ``-g``).
     """
+    t66 = wk.t66
     parent, wk_D, wk_u = ch.parent, wk.D, wk.u
     nb = q.size
     _placements(ch, wk, q)
@@ -514,7 +516,7 @@ def aba(ch, wk, q, qd, tau, armature, qdd_out):
                     acc += IA[k, r, s] * C[k, s]
                 pA[k, r] = acc
             _add_force_to_parent(X, k, pA, p)
-            _add_inertia_to_parent(X, k, IA, p, wk.t66)
+            _add_inertia_to_parent(X, k, IA, p, t66)
     for k in range(nb):
         p = parent[k]
         if p >= 0:

@@ -47,6 +47,7 @@ def _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
     against the reference of ``t_{k+1}`` (``check``); a status other than 0 stops the run at tick
     ``k + 1``. ``m = 0`` marks an empty task slot.
     """
+    u, P = cstate.u, cstate.probes      # the command and the probes (arrays the tasks update)
     n = y.size
     n_ref = q_ref.shape[0]
     r = 0
@@ -58,12 +59,10 @@ def _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
             task1(cparams, cstate, k, y)
         if m2 > 0 and k % m2 == 0:
             task2(cparams, cstate, k, y)
-        u = cstate.u                                          # 3 hold
-        for j in range(n):
+        for j in range(n):                                    # 3 hold
             i_cmd[j] = u[j]
         if k % rec == 0:                                      # record the state at t_k
             record(model, pstate, y, i_cmd, load[k], out_sig[r])
-            P = cstate.probes
             for a in range(P.shape[0]):
                 for j in range(n):
                     out_probe[r, a, j] = P[a, j]
