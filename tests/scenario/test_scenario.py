@@ -44,6 +44,10 @@ def test_a_default_written_out_keeps_the_key_and_a_change_does_not(tmp_path):
     assert get_dotted(other, "plant.payload.mass") == 5.0 and "payload" not in d.get("plant", {})
     gains = set_dotted(d, "controllers.adrc.beta1", 300.0)
     assert resolve(gains, src).runs()[0].key() != key
+    # the integrator: its default written out keeps the key (earlier studies still resume)
+    assert resolve(set_dotted(d, "plant.integrator", "aba"), src).runs()[0].key() == key
+    assert resolve(set_dotted(d, "plant.integrator", "multirate"), src).runs()[0].key() != key
+    assert resolve(set_dotted(d, "plant.substeps", 8), src).runs()[0].key() != key
     # the name and the recording rate do not change what is simulated
     assert resolve(set_dotted(d, "record_every", 5), src).runs()[0].key() == key
 
@@ -94,6 +98,8 @@ BAD = {
     "unreachable path": ('[path]\npoints = [[2.0, 0.0, 0.3], [2.1, 0.1, 0.3], [2.2, 0.0, 0.3]]\n',
                          ["path", "jr605 can follow", "workspace"]),
     "unknown controller": ('[controllers.pid]\n', ["controllers.pid.kind", "'pid'"]),
+    "unknown integrator": ('[plant]\nintegrator = "rk4"\n', ["plant.integrator", "'rk4'", "'multirate'"]),
+    "zero substeps": ('[plant]\nsubsteps = 0\n', ["plant.substeps", ">= 1"]),
     "elastic rigid robot": ('[robot]\nfile = "ROBOTDATA"\ndrives = "DRIVES"\n', ["plant.elastic", "gear stiffness"]),
 }
 
@@ -175,3 +181,17 @@ def test_one_element_of_a_per_joint_list_by_index():
     assert d["plant"]["loads"][0]["torque"][1] == 0.0          # a copy: the input is untouched
     with pytest.raises(ConfigError, match="an index below 6"):
         set_dotted(d, "plant.loads.0.torque.6", 1.0)
+
+
+def test_the_integrator_and_substeps_reach_the_plant():
+    from adrcarm.plant import kernels
+    from adrcarm.scenario.run import build_run
+
+    d, src = load_scenario_dict("circle")
+    plant, *_ = build_run(resolve(d, src).runs()[0])
+    assert plant.model.scheme == kernels.SCHEME_ABA and plant.model.substeps == 0
+    d = set_dotted(set_dotted(d, "plant.integrator", "multirate"), "plant.substeps", 7)
+    spec = resolve(d, src).runs()[0]
+    plant, *_ = build_run(spec)
+    assert plant.model.scheme == kernels.SCHEME_MULTIRATE and plant.model.substeps == 7
+    assert spec.to_dict()["plant"]["integrator"] == "multirate"

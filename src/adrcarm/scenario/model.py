@@ -109,6 +109,8 @@ class PlantSpec:
     payload_mass: float
     payload_com: tuple[float, float, float]
     loads: tuple[LoadSpec, ...] = ()
+    integrator: str = "aba"
+    substeps: int | None = None            # None: automatic
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("preset", "elastic", "current_loop", "friction", "friction_scale",
@@ -117,6 +119,11 @@ class PlantSpec:
                                            "current_noise")}
         if d["encoder_bits"] is None:
             del d["encoder_bits"]
+        # written only when not the default, so the run keys of earlier studies stay valid
+        if self.integrator != "aba":
+            d["integrator"] = self.integrator
+        if self.substeps is not None:
+            d["substeps"] = self.substeps
         d["payload"] = {"mass": self.payload_mass, "com": list(self.payload_com)}
         if self.loads:
             d["loads"] = [ld.to_dict() for ld in self.loads]

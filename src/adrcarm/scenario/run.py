@@ -231,7 +231,8 @@ def plant_config(plant: PlantSpec, n: int, seed: int):
                        sensors=SensorConfig(quantize=plant.quantize, encoder_counts=counts,
                                             noise_std_motor=plant.encoder_noise,
                                             delay_ticks=plant.sensor_delay_ticks, seed=seed),
-                       command_delay_ticks=plant.command_delay_ticks, current_noise_std=plant.current_noise)
+                       command_delay_ticks=plant.command_delay_ticks, current_noise_std=plant.current_noise,
+                       integrator=plant.integrator, substeps=plant.substeps)
 
 
 def load_function(plant: PlantSpec, n: int):
