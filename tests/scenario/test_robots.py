@@ -57,3 +57,21 @@ def test_each_arm_tracks_its_circle_closed_loop(name):
     assert 0 < m.cartesian_max_error_mm < 0.05
     assert m.contour_max_error_mm <= m.cartesian_max_error_mm + 1e-9
     assert len(m.joint_max_error_rad) == spec.load_robot().n
+
+
+def test_panda_joint_friction_has_the_levels_identified_by_gaz_2019():
+    """Gaz et al. (RA-L 2019) identify tau_f = phi1 / (1 + exp(-phi2 (dq + phi3))) - const per joint;
+    its levels at large |dq| span phi1, so the drive file's symmetric law must reach +-phi1 / 2,
+    and, having no viscous term, stay there."""
+    phi1 = np.array([0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489])
+    phi2 = np.array([5.1181, 9.0657, 10.136, 5.5903, 8.3469, 17.133, 10.336])
+    phi3 = np.array([0.039533, 0.025882, -0.04607, 0.036194, 0.026226, -0.021047, 0.0035526])
+
+    def gaz(v):
+        return phi1 / (1 + np.exp(-phi2 * (v + phi3))) - phi1 / (1 + np.exp(-phi2 * phi3))
+
+    f = adrcarm.load_robot("panda").friction_joint
+    for v in (2.0, 5.0):
+        span = f.torque(np.full(7, v)) - f.torque(np.full(7, -v))
+        np.testing.assert_allclose(span, gaz(np.full(7, v)) - gaz(np.full(7, -v)), rtol=5e-4)
+    np.testing.assert_allclose(f.torque(np.zeros(7)), gaz(np.zeros(7)), atol=1e-15)   # both 0 at rest
