@@ -10,14 +10,29 @@ callee in a temporary copy of the package and sees the change in its callers).
 
 Functions from outside the package (a user's compiled controller task) are never cached by this
 decorator; the simulation loop that calls them is not cached either.
+
+Several processes may compile into one cache at once (pytest-xdist workers, a study's Dask
+workers, ``adrcarm reproduce``'s pool, all starting cold). Each of numba's files is written
+atomically, but a function's index (signature -> data file) is read, extended and written back
+without a lock: two processes saving two signatures of one function at once can lose one entry,
+or leave the index naming for one signature the data file the other process wrote. Saves here
+hold an exclusive ``flock`` of ``.adrcarm-save.lock`` in the cache folder (POSIX; elsewhere
+numba's own behaviour), so each index update sees the one before it; loads need no lock, since
+an entry is only ever added after its number was unused (tests/sim/test_jit_cache.py).
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: numba's unlocked saves
+    fcntl = None
 
 import numba
 from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserWideCacheLocator
@@ -66,6 +81,27 @@ class _PackageCacheImpl(CompileResultCacheImpl):
 
 class _PackageCache(FunctionCache):
     _impl_class = _PackageCacheImpl
+
+    def _save_overload(self, sig, data):
+        if not self._enabled:
+            return
+        self._impl.locator.ensure_cache_path()          # the lock file lives in the folder
+        with _save_lock(self._cache_path):
+            super()._save_overload(sig, data)
+
+
+@contextlib.contextmanager
+def _save_lock(folder: str):
+    """An exclusive lock of ``folder`` among processes (and threads: each call opens the file)."""
+    if fcntl is None:
+        yield
+        return
+    fd = os.open(os.path.join(folder, ".adrcarm-save.lock"), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)                                    # releases the lock
 
 
 def njit(fn=None, **options):

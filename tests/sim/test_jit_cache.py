@@ -75,3 +75,68 @@ def test_the_package_controllers_loop_is_disk_cached_across_processes():
     for o in outs:
         assert o.returncode == 0, o.stderr[-2000:]
     assert "hits 1 misses 0" in outs[1].stdout, outs[1].stdout
+
+
+def test_two_signatures_saved_at_once_keep_both_entries(tmp_path, monkeypatch):
+    """Two savers (threads here, each opening the lock as a process would) store two signatures of
+    one package function at the same moment. numba reads, extends and writes a function's index
+    without a lock; its index read and its data write are slowed down here so that the two saves
+    overlap as they can between pytest-xdist or Dask workers compiling cold: unlocked, the later
+    index write drops the first signature and the slower data write leaves the remaining entry
+    naming the other signature's file. Locked (adrcarm._jit), both load as their own signature."""
+    import threading
+    import time
+
+    import numba
+    from numba.core import caching, types
+
+    from adrcarm import _jit
+    from adrcarm.control import primitives
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    py_func = primitives._sign.py_func
+    disp = numba.njit(py_func)                          # compiled in memory only
+    sigs = [(types.float64,), (types.int64,)]
+    cres = {}
+    for s in sigs:
+        disp.compile(s)
+        cres[s] = disp.overloads[s]
+
+    slow_data = threading.local()
+    load_index, save_data = caching.IndexDataCacheFile._load_index, caching.IndexDataCacheFile._save_data
+
+    def slow_load_index(self):
+        out = load_index(self)
+        time.sleep(0.3)
+        return out
+
+    def slow_save_data(self, name, data):
+        if getattr(slow_data, "on", False):
+            time.sleep(0.4)
+        return save_data(self, name, data)
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_load_index", slow_load_index)
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_data", slow_save_data)
+
+    def save(sig, slow):
+        slow_data.on = slow
+        _jit._PackageCache(py_func).save_overload(sig, cres[sig])
+
+    first = threading.Thread(target=save, args=(sigs[0], True))
+    first.start()
+    time.sleep(0.1)                                     # the second reads the index before the first wrote it
+    save(sigs[1], False)
+    first.join()
+    monkeypatch.undo()
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+
+    cache = _jit._PackageCache(py_func)
+    assert str(tmp_path) in cache.cache_path
+    wrong = []
+    for s in sigs:
+        got = cache.load_overload(s, disp.targetctx)
+        if got is None:
+            wrong.append(f"the entry of {s} was lost")
+        elif got.signature.args != s:
+            wrong.append(f"{s} loads the overload of {got.signature.args}")
+    assert not wrong, wrong
