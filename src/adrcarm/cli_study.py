@@ -9,6 +9,7 @@ already stored; Ctrl-C keeps every complete part.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -61,10 +62,14 @@ def run(args) -> int:
     out = args.out or Path("out") / study.name
     try:
         s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print(f"adrcarm: interrupted; the runs finished so far are stored in {out / 'runs'}; "
-              f"rerun the same command to go on", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (adrcarm._process.Interrupted)
+        what = "interrupted" if getattr(exc, "signum", signal.SIGINT) == signal.SIGINT else f"stopped by {exc}"
+        if any((out / "runs").glob("part-*.parquet")):
+            print(f"adrcarm: {what}; the runs finished so far are stored in {out / 'runs'}; "
+                  f"rerun the same command to go on", file=sys.stderr)
+        else:
+            print(f"adrcarm: {what} before any run was stored; {out} is left as it was", file=sys.stderr)
+        return getattr(exc, "exit_status", 130)
     lab = {c: c for c in study.controllers}
     for c, d in s["controllers"].items():
         if d["ok"]:

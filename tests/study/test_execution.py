@@ -117,6 +117,8 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
         th.join(timeout=120)
         r = box["r"]
         assert r.done == 20 and not r.failed and r.executor.startswith("the Dask cluster at tcp://")
+        # the study leaves the signal handling of workers that are not its own alone
+        assert not any(client.run(lambda: signal.getsignal(signal.SIGINT) is signal.SIG_IGN).values())
     _same_rows(study, pd.read_parquet(tmp_path / "runs"), ref)
 
 
@@ -135,3 +137,94 @@ def test_ctrl_c_in_a_terminal_stops_the_study_and_keeps_complete_parts(study_fil
     assert "Traceback" not in err, err
     rows = pd.read_parquet(tmp_path / "runs")
     assert 0 < len(rows) < 120 and rows["key"].is_unique
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal masks, /proc")
+def test_the_workers_of_the_studys_own_cluster_ignore_sigint():
+    """Blocked from their start (inherited), ignored once they run (the worker plugin): a SIGINT
+    sent to a worker leaves it serving."""
+    from adrcarm.study.engine import DaskExecutor
+
+    ex = DaskExecutor(workers=1)
+    try:
+        (pid,) = ex.client.run(os.getpid).values()
+        assert list(ex.client.run(signal.getsignal, signal.SIGINT).values()) == [signal.Handlers.SIG_IGN]
+        assert signal.SIGINT in next(iter(ex.client.run(signal.pthread_sigmask, signal.SIG_BLOCK, []).values()))
+        os.kill(pid, signal.SIGINT)
+        time.sleep(0.5)
+        assert list(ex.client.run(os.getpid).values()) == [pid]
+    finally:
+        ex.close()
+
+
+#: a worker preload that holds the cluster's start: it records the worker's SIGINT state, then sleeps
+SLOW_START = """
+import os, pathlib, signal, time
+
+def dask_setup(worker):
+    state = f"{signal.getsignal(signal.SIGINT) is signal.SIG_IGN} {signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])}"
+    pathlib.Path(MARKS, str(os.getpid())).write_text(state)
+    time.sleep(60)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal masks, /proc")
+@pytest.mark.parametrize("folder", ["new", "a user's"])
+def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(study_file, tmp_path, folder):
+    """Ctrl-C to the process group while the LocalCluster's workers start (held up by a slow
+    preload): the study stops within 2 s with one line (it used to ignore SIGINT until the cluster
+    was up, then run the whole study), the starting workers go with it, --out is as it was."""
+    import json
+
+    marks, pre = tmp_path / "marks", tmp_path / "slow_start.py"
+    marks.mkdir()
+    pre.write_text(f"MARKS = {str(marks)!r}\n" + SLOW_START)
+    out = tmp_path / "out"
+    if folder != "new":
+        out.mkdir()
+        (out / "notes.txt").write_text("the user's own file\n")
+    before = _tree(tmp_path, pre, marks)
+    env = {**ENV, "DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(pre)])}
+    p = subprocess.Popen([sys.executable, "-m", "adrcarm", "study", str(study_file), "--out", str(out),
+                          "--workers", "2", "--no-progress"], env=env, start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 90
+    while not list(marks.iterdir()) and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.02)
+    assert list(marks.iterdir()), f"no worker started: {p.poll()} {p.stderr.read() if p.poll() is not None else ''}"
+    t0 = time.monotonic()
+    os.killpg(p.pid, signal.SIGINT)
+    try:
+        _, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        pytest.fail("the study did not answer Ctrl-C while its cluster started")
+    dt = time.monotonic() - t0
+    assert p.returncode == 130, err
+    assert dt < 2.0, f"{dt:.2f} s"
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "interrupted before any run was stored" in lines[0] and "Traceback" not in err, err
+    for m in marks.iterdir():                      # what the starting workers saw of SIGINT
+        ignored, blocked = m.read_text().split()
+        assert "True" in (ignored, blocked), f"worker {m.name}: SIGINT neither ignored nor blocked"
+    workers = [int(m.name) for m in marks.iterdir()]
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not [w for w in workers if _alive(w)], "starting workers outlived the study"
+    assert _tree(tmp_path, pre, marks) == before
+
+
+def _tree(root, *leave_out):
+    return sorted((str(q.relative_to(root)), q.read_bytes() if q.is_file() else None) for q in root.rglob("*")
+                  if not any(x in (q, *q.parents) for x in leave_out))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -11,6 +11,11 @@ an interrupted study keeps every part already written and the next one skips tho
 them to an existing cluster (``tcp://host:8786``: dask-jobqueue, Kubernetes, ``dask scheduler``),
 whose workers must have adrcarm installed; otherwise a ``LocalCluster`` of one single-threaded
 process per core is started and closed at the end.
+
+Ctrl-C reaches the whole process group of a terminal. The study process alone answers it, also
+while its LocalCluster starts (:func:`_start_local_cluster`: the start runs in a thread of its
+own, so this one stays interruptible, and is stopped at once); the worker processes start with
+SIGINT blocked and then ignore it (:class:`~adrcarm.study._dask_worker.IgnoreSigint`).
 """
 
 from __future__ import annotations
@@ -138,10 +143,16 @@ class DaskExecutor:
             # scheduler's HTTP server on any free port (another cluster may hold 8787)
             env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                    "MKL_NUM_THREADS": "1"}
-            with _workers_ignore_sigint():
-                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address=":0", env=env, silence_logs=logging.ERROR)
-            self.client = Client(self.cluster)
+            self.cluster = _start_local_cluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                dashboard_address=":0", env=env, silence_logs=logging.ERROR)
+            try:
+                self.client = Client(self.cluster)
+                from ._dask_worker import IgnoreSigint
+
+                self.client.register_plugin(IgnoreSigint())
+            except BaseException:
+                self.close()
+                raise
             self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
         self.workers = len(self.client.nthreads()) if not self.cluster else n
 
@@ -166,24 +177,100 @@ class DaskExecutor:
 
     def close(self):
         try:
-            self.client.close()
+            if getattr(self, "client", None) is not None:
+                self.client.close()
         finally:
             if self.cluster is not None:
                 self.cluster.close()
 
 
-@contextlib.contextmanager
-def _workers_ignore_sigint():
-    """Worker processes started inside inherit an ignored SIGINT: Ctrl-C in a terminal reaches the
-    whole process group, and this process alone should answer it (by closing the cluster)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+#: how long an interrupted cluster start may take to stop before this process goes on without it [s]
+_ABANDON_WAIT_S = 10.0
+
+
+def _start_local_cluster(**kwargs):
+    """``LocalCluster(**kwargs)``, started so that Ctrl-C and SIGTERM stop the start itself.
+
+    The cluster starts in a thread of its own whose SIGINT is blocked: its event loop thread, and
+    through it every worker process its nannies spawn (also one restarted later), inherit the
+    blocked SIGINT, so a terminal's Ctrl-C never reaches a worker, not even in the second it
+    imports. This thread keeps its handler and waits interruptibly (not ``Thread.join``, which an
+    interrupt leaves believing the thread has ended). On an interrupt the start is abandoned: the
+    worker processes it started are killed, so it fails at once (Dask's logging is silenced
+    meanwhile: the failure is ours), or a cluster that came up in that instant is closed; then
+    the interrupt goes on up, within a fraction of a second.
+
+    multiprocessing starts its resource tracker with SIGINT blocked and *unblocks* it afterwards in
+    the thread that started it; it is started here, before the mask, so that does not happen in
+    the start thread (and the tracker's own start-up cannot be interrupted either).
+    """
+    import multiprocessing as mp
+    from multiprocessing import resource_tracker
+
+    from dask.distributed import LocalCluster
+
+    state = {"cluster": None, "error": None, "abandoned": False}
+    done, lock = threading.Event(), threading.Lock()
+    ours_before = set(mp.active_children())
+
+    def start():
+        try:
+            cluster = LocalCluster(**kwargs)
+        except BaseException as exc:  # noqa: BLE001 -- handed to the waiting thread
+            state["error"] = exc
+        else:
+            with lock:
+                keep = not state["abandoned"]
+                if keep:
+                    state["cluster"] = cluster
+            if not keep:
+                with contextlib.suppress(Exception):
+                    cluster.close()
+        finally:
+            done.set()
+
+    resource_tracker.ensure_running()
+    mask = hasattr(signal, "pthread_sigmask")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if mask else None
     try:
-        yield
+        threading.Thread(target=start, name="adrcarm LocalCluster start", daemon=True).start()
     finally:
-        signal.signal(signal.SIGINT, old)
+        if mask:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    try:
+        while not done.wait(0.1):
+            pass
+    except BaseException:
+        _abandon_start(state, lock, done, ours_before)
+        raise
+    if state["error"] is not None:
+        raise state["error"]
+    return state["cluster"]
+
+
+def _abandon_start(state, lock, done, ours_before) -> None:
+    """Stop a cluster start nobody waits for any more (see :func:`_start_local_cluster`)."""
+    import multiprocessing as mp
+
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        with lock:
+            state["abandoned"] = True
+            cluster, state["cluster"] = state["cluster"], None
+        if cluster is not None:          # it came up just now
+            with contextlib.suppress(Exception):
+                cluster.close()
+            return
+        deadline = time.monotonic() + _ABANDON_WAIT_S
+        while not done.is_set() and time.monotonic() < deadline:
+            for p in set(mp.active_children()) - ours_before:
+                with contextlib.suppress(Exception):
+                    p.kill()
+            done.wait(0.05)
+    finally:
+        log.setLevel(level)
 
 
 def make_executor(workers: int | None, scheduler: str | None):
@@ -297,5 +384,8 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
                 ex.close()
         res.wall_time_s = time.perf_counter() - t_start
         return res
+    except BaseException:
+        store.close(discard_if_empty=True)  # stopped before any run was stored: leave no new folder
+        raise
     finally:
         store.close()

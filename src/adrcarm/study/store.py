@@ -6,14 +6,17 @@ part is written to a hidden temporary file in the same folder and moved into pla
 (pyarrow skips names starting with ``.`` or ``_``). Every part has the schema the store was
 opened with, kept in ``DIR/runs/_common_metadata``; reopening a folder with another schema (a
 study with other factors or metrics) is refused rather than mixed. A lock file keeps two study
-processes from writing into one folder at once, so a run key is written once.
+processes from writing into one folder at once, so a run key is written once. A study stopped
+before its first part (Ctrl-C while its cluster starts) removes what opening the store created
+(:meth:`RunStore.close` with ``discard_if_empty``): a new folder is not left behind.
 """
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
-import os
 import hashlib
+import os
 from pathlib import Path
 
 import pyarrow as pa
@@ -29,11 +32,17 @@ class RunStore:
         self.root = Path(root)
         self.dir = self.root / "runs"
         self.schema = schema
+        #: what opening the store created, outermost first (removed again by a discarding close)
+        self._created = [p for p in (*reversed(self.dir.parents), self.dir) if not os.path.lexists(p)]
+        self._written = 0
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ConfigError(None, "--out", str(root), f"a folder adrcarm can write ({exc.strerror})") from None
-        self._lock = open(self.root / ".study.lock", "w")
+        lock_path = self.root / ".study.lock"
+        if not os.path.lexists(lock_path):
+            self._created.append(lock_path)
+        self._lock = open(lock_path, "w")
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -53,9 +62,19 @@ class RunStore:
                                   f"with other columns ({', '.join(diff[:6])})")
         else:
             _atomic(meta, lambda tmp: pq.write_metadata(schema, tmp))
+            self._created.append(meta)
 
-    def close(self) -> None:
-        if not self._lock.closed:
+    def close(self, discard_if_empty: bool = False) -> None:
+        """Release the lock. With ``discard_if_empty``, when no part was ever stored in the folder,
+        first remove what opening it created (folders only if nothing else was put in them)."""
+        if self._lock.closed:
+            return
+        try:
+            if discard_if_empty and not self._written and not any(self.dir.glob("part-*.parquet")):
+                for p in reversed(self._created):   # the lock file goes while it is still held
+                    with contextlib.suppress(OSError):
+                        p.rmdir() if p.is_dir() and not p.is_symlink() else p.unlink()
+        finally:
             fcntl.flock(self._lock, fcntl.LOCK_UN)
             self._lock.close()
 
@@ -84,6 +103,7 @@ class RunStore:
         keys = "\n".join(sorted(str(r.get("key")) for r in rows))
         final = self.dir / f"part-{hashlib.sha256(keys.encode()).hexdigest()[:16]}.parquet"
         _atomic(final, lambda tmp: pq.write_table(table, tmp))
+        self._written += 1
         return final
 
     def read(self):
