@@ -53,6 +53,25 @@ def test_bad_config_key_names_file_key_and_fix(tmp_path, capsys):
     assert not list(tmp_path.glob(".out.partial-*"))
 
 
+def test_a_gains_file_whose_td_is_too_slow_for_the_speed_is_refused_in_that_file(tmp_path, capsys):
+    """adrcarm run checks every run's controller against its robot and reference before it
+    simulates (check_config_for_robot): here the TD's r h0 = 20 motor rad/s against the circle's
+    31 motor rad/s at 8 rad/s. The gain came from --config, so the message names that file."""
+    cfg = tmp_path / "gains.toml"
+    cfg.write_text("[adrc]\ntd_r = 1.0e5\n")
+    out = tmp_path / "out"
+    for argv in (["run", "circle", "--w", "8"], ["run", "fig12", "--quick"], ["reproduce", "--quick"]):
+        assert main([*argv, "--config", str(cfg), "--out", str(out), "--no-progress"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+        assert f"{cfg}: adrc.td_r = " in err and "r >= max |eta qd_ref| / h0" in err, err
+        assert not out.exists(), "nothing may be written for a refused run"
+    from adrcarm.experiments.scenario import Scenario
+    from adrcarm.scenario.run import check_run
+
+    check_run(Scenario(w=2.0, controller_config=str(cfg)).spec())   # fast enough for 2 rad/s
+
+
 def test_bad_config_value_is_refused(tmp_path, capsys):
     cfg = tmp_path / "gains.toml"
     cfg.write_text("[pi]\nbeta1 = -5.0\n")

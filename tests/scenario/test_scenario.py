@@ -95,6 +95,9 @@ BAD = {
                          ["path", "jr605 can follow", "workspace"]),
     "unknown controller": ('[controllers.pid]\n', ["controllers.pid.kind", "'pid'"]),
     "elastic rigid robot": ('[robot]\nfile = "ROBOTDATA"\ndrives = "DRIVES"\n', ["plant.elastic", "gear stiffness"]),
+    # r h0 = 20 motor rad/s: slower than the fastest motor speed of the circle at 8 rad/s (31 rad/s)
+    "TD too slow for the path": ('[path]\nw = 8.0\n[controllers.adrc]\ntd_r = 1.0e5\n',
+                                 ["controllers.adrc.td_r", "r >= max |eta qd_ref| / h0", "path.w = 8"]),
 }
 
 
@@ -175,3 +178,45 @@ def test_one_element_of_a_per_joint_list_by_index():
     assert d["plant"]["loads"][0]["torque"][1] == 0.0          # a copy: the input is untouched
     with pytest.raises(ConfigError, match="an index below 6"):
         set_dotted(d, "plant.loads.0.torque.6", 1.0)
+
+
+def test_build_run_refuses_a_controller_whose_td_cannot_follow_the_reference():
+    """check_config_for_robot on every run built from a scenario: the feedback TD must follow the
+    reference's fastest motor speed in its linear zone, r h0 >= max |eta qd_ref|."""
+    import numpy as np
+
+    from adrcarm.scenario.run import build_run, check_run, reference, _path_json
+
+    d, src = load_scenario_dict("circle")
+    fast = resolve(set_dotted(d, "path.w", 8.0), src).runs()[0]
+    robot = fast.load_robot()
+    _, ref, _ = reference(fast.robot, _path_json(fast))
+    vmax = float(np.max(robot.drives.eta * np.max(np.abs(ref.qd), axis=0)))   # the rule by hand
+    h0 = 2e-4
+    too_slow = 0.9 * vmax / h0
+    slow_td = resolve(set_dotted(set_dotted(d, "path.w", 8.0), "controllers.adrc.td_r", too_slow), src).runs()[0]
+    for fn in (build_run, check_run):
+        with pytest.raises(ConfigError, match=r"controllers\.adrc\.td_r = .*r >= max \|eta qd_ref\| / h0") as exc:
+            fn(slow_td)
+        assert exc.value.file == src
+    # just fast enough, and the same slow TD on the circle at 2 rad/s: built
+    check_run(resolve(set_dotted(set_dotted(d, "path.w", 8.0), "controllers.adrc.td_r", 1.01 * vmax / h0), src).runs()[0])
+    build_run(resolve(set_dotted(d, "controllers.adrc.td_r", too_slow), src).runs()[0])
+
+
+def test_every_shipped_scenario_and_paper_run_passes_the_controller_checks():
+    """The rule refuses nothing the project ships: every run of every shipped scenario, every run
+    of `adrcarm reproduce` (full and --quick) and the circle at the fastest --w for every controller."""
+    from adrcarm.cli import W_MAX
+    from adrcarm.experiments import paper as P
+    from adrcarm.experiments.scenario import CONTROLLERS, Scenario
+    from adrcarm.scenario.run import check_run
+
+    for name in SHIPPED:
+        for spec in load_scenario(name).runs():
+            check_run(spec)
+    for quick in (False, True):
+        for s in P.unique(P.reproduce_scenarios(P.Plan(quick=quick))):
+            check_run(s.spec())
+    for c in CONTROLLERS:
+        check_run(Scenario(controller=c, w=W_MAX).spec())

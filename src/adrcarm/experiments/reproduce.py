@@ -63,6 +63,25 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
 _Staging = OutputFolder
 
 
+def _check_runs(specs, controller_config: str | None = None) -> None:
+    """Refuse a run whose controller does not fit its robot or reference before anything is
+    simulated (one ConfigError; --out is left as it was). A gain that the gains file
+    ``controller_config`` (``--config``) set is reported in that file. The references built here
+    are cached, and the forked workers inherit them."""
+    from ..scenario.run import check_run
+    from ..tomlfile import read_toml
+
+    for spec in specs:
+        try:
+            check_run(spec)
+        except ConfigError as exc:
+            table, key = spec.controller.table, exc.key.rsplit(".", 1)[-1]
+            if controller_config and exc.key == f"controllers.{spec.controller.name}.{key}" \
+                    and key in read_toml(controller_config).get(table, {}):
+                raise ConfigError(controller_config, f"{table}.{key}", exc.value, exc.expected) from None
+            raise
+
+
 def _save_figs(figs: dict, folder: Path) -> list[str]:
     from .. import plots
 
@@ -109,6 +128,7 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
     _validate_config(controller_config)
     t0 = time.perf_counter()
     with _Staging(out) as st:
+        _check_runs((s.spec() for s in P.unique(P.reproduce_scenarios(plan))), controller_config)
         renderer = _Renderer(plan, st.tmp)
         runs = execute(P.reproduce_scenarios(plan), workers=workers, progress=progress, on_run=renderer)
         t1 = time.perf_counter()
@@ -199,6 +219,7 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
     _validate_config(controller_config)
     scens = P.scenarios(experiment, plan, controller=controller, w=w, plant=plant)
     with _Staging(out) as st:
+        _check_runs((s.spec() for s in P.unique(scens)), controller_config)
         runs = execute(scens, workers=workers, progress=progress)
         lst = [runs[s.key()] for s in scens]
         if experiment == "fig9":
@@ -240,6 +261,7 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
 
     specs = scenario.runs()
     with _Staging(out) as st:
+        _check_runs(specs)
         outcomes = []
         bar = None
         if progress:

@@ -251,18 +251,55 @@ def load_function(plant: PlantSpec, n: int):
     return fns[0] if len(fns) == 1 else loads.combine(*fns)
 
 
-def make_controller(spec: RunSpec, nominal, ref):
-    """The run's controller on the nominal model, gains from the defaults and its table."""
-    from ..control import CascadeADRC, CascadePI, SecondOrderADRC, load_controller_config
+def controller_config(spec: RunSpec, nominal, ref):
+    """The run's controller configuration (defaults, then its table), checked against the nominal
+    robot and the reference (``check_config_for_robot``: joints, tick, a feedback TD that keeps up
+    with the reference's fastest motor speed). Raises ConfigError naming the scenario file and the
+    controller's key (``controllers.NAME.td_r``)."""
+    from ..control import load_controller_config
+    from ..control.config import check_config_for_robot
 
     c = spec.controller
-    cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI,
-           "pi+ff": CascadePI}[c.kind]
     cfg = load_controller_config(spec.source, c.table, tick=spec.tick, n=nominal.n, table=c.gains_dict())
     if c.kind == "pi+ff":
         cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
     elif c.kind == "adrc-leso":
         cfg = dataclasses.replace(cfg, eso="linear_exact")
+    try:
+        check_config_for_robot(cfg, nominal, ref, tick=spec.tick)
+    except ConfigError as exc:
+        if exc.file != str(getattr(cfg, "source", None)):
+            raise
+        p = spec.path_dict()
+        speed = next((f"; this run's path.{k} = {p[k]:g}" for k in ("w", "speed") if k in p), "")
+        raise ConfigError(spec.source, f"controllers.{c.name}.{exc.key}", exc.value,
+                          f"{exc.expected}{speed}") from None
+    return cfg
+
+
+def check_run(spec: RunSpec) -> None:
+    """Refuse, before anything is simulated, a run whose controller does not fit its robot and
+    reference (:func:`controller_config`); what it builds is cached for the run itself."""
+    _, ref, _ = _checked_reference(spec)
+    controller_config(spec, nominal_robot(spec.robot, spec.nominal), ref)
+
+
+def _checked_reference(spec: RunSpec):
+    try:
+        return reference(spec.robot, _path_json(spec))
+    except (TrajectoryError, KinematicsError) as exc:
+        raise ConfigError(spec.source, "path", spec.path_dict().get("points", spec.path_dict().get("kind")),
+                          f"a path {spec.robot.label()} can follow: {exc}") from None
+
+
+def make_controller(spec: RunSpec, nominal, ref):
+    """The run's controller on the nominal model, gains from the defaults and its table."""
+    from ..control import CascadeADRC, CascadePI, SecondOrderADRC
+
+    c = spec.controller
+    cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI,
+           "pi+ff": CascadePI}[c.kind]
+    cfg = controller_config(spec, nominal, ref)
     u_ff = None
     if cfg.feedforward != "off":
         u_ff = feedforward_table(FeedforwardKey(spec.robot, spec.nominal, _path_json(spec), cfg.feedforward))
@@ -285,11 +322,7 @@ def build_run(spec: RunSpec):
     :func:`adrcarm.sim.simulate` (what :func:`execute_run` simulates)."""
     from ..plant import Plant
 
-    try:
-        cart, ref, path = reference(spec.robot, _path_json(spec))
-    except (TrajectoryError, KinematicsError) as exc:
-        raise ConfigError(spec.source, "path", spec.path_dict().get("points", spec.path_dict().get("kind")),
-                          f"a path {spec.robot.label()} can follow: {exc}") from None
+    cart, ref, path = _checked_reference(spec)
     robot = true_robot(spec)
     plant = Plant(robot, plant_config(spec.plant, robot.n, spec.seed), tau_load=load_function(spec.plant, robot.n))
     ctrl = make_controller(spec, nominal_robot(spec.robot, spec.nominal), ref)
