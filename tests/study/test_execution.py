@@ -142,7 +142,7 @@ def test_ctrl_c_in_a_terminal_stops_the_study_and_keeps_complete_parts(study_fil
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal masks, /proc")
 def test_the_workers_of_the_studys_own_cluster_ignore_sigint():
     """Blocked from their start (inherited), ignored once they run (the worker plugin): a SIGINT
-    sent to a worker leaves it serving."""
+    sent to a worker leaves it serving. The same plugin keeps Dask's shutdown noise off stderr."""
     from adrcarm.study.engine import DaskExecutor
 
     ex = DaskExecutor(workers=1)
@@ -153,6 +153,17 @@ def test_the_workers_of_the_studys_own_cluster_ignore_sigint():
         os.kill(pid, signal.SIGINT)
         time.sleep(0.5)
         assert list(ex.client.run(os.getpid).values()) == [pid]
+        # and Dask's close-time heartbeat failure (a logged traceback) does not reach stderr
+        import logging
+
+        from adrcarm.study._dask_worker import HEARTBEAT_FAILURE
+
+        def passes(msg):
+            return logging.getLogger("distributed.worker").filter(
+                logging.LogRecord("distributed.worker", logging.ERROR, __file__, 1, msg, None, None))
+
+        assert list(ex.client.run(passes, HEARTBEAT_FAILURE + ".").values()) == [False]
+        assert list(ex.client.run(passes, "Compute Failed").values()) == [True]
     finally:
         ex.close()
 

@@ -15,7 +15,7 @@ process per core is started and closed at the end.
 Ctrl-C reaches the whole process group of a terminal. The study process alone answers it, also
 while its LocalCluster starts (:func:`_start_local_cluster`: the start runs in a thread of its
 own, so this one stays interruptible, and is stopped at once); the worker processes start with
-SIGINT blocked and then ignore it (:class:`~adrcarm.study._dask_worker.IgnoreSigint`).
+SIGINT blocked and then ignore it (:class:`~adrcarm.study._dask_worker.StudyWorker`).
 """
 
 from __future__ import annotations
@@ -147,9 +147,9 @@ class DaskExecutor:
                                                 dashboard_address=":0", env=env, silence_logs=logging.ERROR)
             try:
                 self.client = Client(self.cluster)
-                from ._dask_worker import IgnoreSigint
+                from ._dask_worker import StudyWorker
 
-                self.client.register_plugin(IgnoreSigint())
+                self.client.register_plugin(StudyWorker())
             except BaseException:
                 self.close()
                 raise
