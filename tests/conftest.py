@@ -9,12 +9,23 @@ from adrcarm.cli import main
 SHARED_SESSION_FIXTURES = ("quick_out",)
 
 
-@pytest.hookimpl(tryfirst=True)   # before xdist reads the groups (older xdist: in this same hook)
+@pytest.hookimpl(tryfirst=True)   # before xdist reads the groups
 def pytest_collection_modifyitems(config, items):
+    """Mark the tests of each shared session fixture as one xdist group, and (under xdist) move
+    them to the middle of the run. The quick reproduce forks worker processes that need every
+    compiled kernel: first in a run with a cold numba cache, each of them compiled them all again
+    while the xdist workers compiled them too (110 s instead of 25 s); by mid-run they are on disk
+    or already compiled in the forking process. Every worker reorders alike, as xdist requires."""
+    shared = []
     for item in items:
-        for name in SHARED_SESSION_FIXTURES:
-            if name in getattr(item, "fixturenames", ()):
-                item.add_marker(pytest.mark.xdist_group(name))
+        names = [n for n in SHARED_SESSION_FIXTURES if n in getattr(item, "fixturenames", ())]
+        for name in names:
+            item.add_marker(pytest.mark.xdist_group(name))
+        if names:
+            shared.append(item)
+    if shared and hasattr(config, "workerinput"):
+        rest = [item for item in items if item not in shared]
+        items[:] = rest[:len(rest) // 2] + shared + rest[len(rest) // 2:]
 
 
 @pytest.fixture(scope="session")
