@@ -12,14 +12,14 @@ def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "adrcarm", *args], capture_output=True, text=True, timeout=120)
 
 
-def test_help_says_what_each_command_does():
-    p = run_cli("--help")
+def test_help_says_what_each_command_does(capsys):
+    p = run_cli("--help")             # the command as installed: one interpreter start
     assert p.returncode == 0
     for cmd in ("reproduce", "run", "plot", "robot"):
         assert cmd in p.stdout
-    for cmd in ("reproduce", "run", "plot", "robot"):
-        h = run_cli(cmd, "--help")
-        assert h.returncode == 0 and "usage: adrcarm " + cmd in h.stdout
+    for cmd in ("reproduce", "run", "plot", "robot"):   # the same parser, without 2 s of start-up each
+        assert main([cmd, "--help"]) == 0
+        assert "usage: adrcarm " + cmd in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args, needle", [
