@@ -180,11 +180,12 @@ def dask_setup(worker):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signal masks, /proc")
-@pytest.mark.parametrize("folder", ["new", "a user's"])
-def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(study_file, tmp_path, folder):
-    """Ctrl-C to the process group while the LocalCluster's workers start (held up by a slow
-    preload): the study stops within 2 s with one line (it used to ignore SIGINT until the cluster
-    was up, then run the whole study), the starting workers go with it, --out is as it was."""
+@pytest.mark.parametrize("folder, how", [("new", "Ctrl-C"), ("a user's", "Ctrl-C"), ("new", "SIGTERM")])
+def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(study_file, tmp_path, folder, how):
+    """Ctrl-C to the process group (or SIGTERM to the study process alone) while the LocalCluster's
+    workers start (held up by a slow preload): the study stops within 2 s with one line (it used
+    to ignore SIGINT until the cluster was up, then run the whole study; SIGTERM exited 130), the
+    starting workers go with it, --out is as it was."""
     import json
 
     marks, pre = tmp_path / "marks", tmp_path / "slow_start.py"
@@ -205,18 +206,22 @@ def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(
         time.sleep(0.02)
     assert list(marks.iterdir()), f"no worker started: {p.poll()} {p.stderr.read() if p.poll() is not None else ''}"
     t0 = time.monotonic()
-    os.killpg(p.pid, signal.SIGINT)
+    if how == "Ctrl-C":
+        os.killpg(p.pid, signal.SIGINT)               # what a terminal does
+    else:
+        os.kill(p.pid, signal.SIGTERM)
     try:
         _, err = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:
         os.killpg(p.pid, signal.SIGKILL)
         p.communicate()
-        pytest.fail("the study did not answer Ctrl-C while its cluster started")
+        pytest.fail(f"the study did not answer {how} while its cluster started")
     dt = time.monotonic() - t0
-    assert p.returncode == 130, err
+    status, said = (130, "interrupted") if how == "Ctrl-C" else (143, "stopped by SIGTERM")
+    assert p.returncode == status, err
     assert dt < 2.0, f"{dt:.2f} s"
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "interrupted before any run was stored" in lines[0] and "Traceback" not in err, err
+    assert len(lines) == 1 and f"{said} before any run was stored" in lines[0] and "Traceback" not in err, err
     for m in marks.iterdir():                      # what the starting workers saw of SIGINT
         ignored, blocked = m.read_text().split()
         assert "True" in (ignored, blocked), f"worker {m.name}: SIGINT neither ignored nor blocked"
