@@ -113,3 +113,27 @@ def test_metrics_to_keep_fix_the_columns(write_study):
     assert {"key", "sample", "controller", "seed", "status", "diagnosis", "wall_time_s",
             "plant.payload.mass", "plant.friction_scale"} <= set(names)
     assert "real_time_factor" not in row_schema(load_study(write_study(name="all"))).names
+
+
+def test_a_study_with_runs_that_would_be_refused_stops_before_running(write_study, tmp_path, capsys):
+    # a factor making the feedback TD too slow for the path (check_config_for_robot): refused up
+    # front with one line, not stored as failed rows that every resume would run again
+    from adrcarm.cli import main
+    from adrcarm.study import run_study
+
+    p = write_study(samples=2, factors='"controllers.adrc.td_r" = [1.0e6, 1.0e4]')
+    study = load_study(p)
+    out = tmp_path / "out"
+    with pytest.raises(ConfigError) as e:
+        run_study(study, out, workers=0, progress=False)
+    assert e.value.file == str(p) and e.value.key == "controllers.adrc.td_r", str(e.value)
+    assert "sample" in str(e.value) and "controllers.adrc.td_r = 10000.0" in str(e.value)
+    assert not out.exists()
+    assert main(["study", str(p), "--out", str(out), "--workers", "0", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(p) in err and "td_r" in err, err
+    assert not out.exists()
+    # the same study at the default r runs
+    ok = write_study(name="ok", samples=2, factors='"controllers.adrc.td_r" = [1.0e6]')
+    res = run_study(load_study(ok), tmp_path / "ok", workers=0, progress=False)
+    assert res.done == 2 * 2 and not res.failed

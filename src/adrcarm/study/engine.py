@@ -320,6 +320,31 @@ def batch_size(n_runs: int, workers: int) -> int:
     return max(1, min(16, math.ceil(n_runs / max(1, 8 * max(1, workers)))))
 
 
+def check_runs(study: Study, runs) -> None:
+    """Refuse the study before anything runs if one of its runs would be refused: a path its
+    robot cannot follow, or a controller that does not fit the robot and the path
+    (``check_config_for_robot``: a feedback TD too slow for the path's fastest motor speed). Such
+    a refusal does not depend on a seed, so as a failed row it would be retried by every resume.
+    One check per controller, robot, path and tick (the nominal model's scales do not enter it).
+    Raises ConfigError naming the study file, the key and the first sample that hits it."""
+    from ..scenario.run import _path_json, check_run
+
+    seen = set()
+    for r in runs:
+        s = r.spec
+        k = (s.controller, s.robot, _path_json(s), s.tick)
+        if k in seen:
+            continue
+        seen.add(k)
+        try:
+            check_run(s)
+        except ConfigError as exc:
+            varied = ", ".join(f"{f} = {v!r}" for f, v in r.factors.items())
+            raise ConfigError(study.source, exc.key, exc.value,
+                              f"{exc.expected} (sample {r.sample}, controller {r.controller}"
+                              + (f"; its factors: {varied}" if varied else "") + ")") from None
+
+
 def run_study(study: Study, out, *, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, executor=None) -> StudyRun:
     """Run every run of ``study`` not yet stored in ``out/runs``; each batch's rows become one part
@@ -343,6 +368,7 @@ def run_study(study: Study, out, *, workers: int | None = None, scheduler: str |
         if not todo:
             res.wall_time_s = time.perf_counter() - t_start
             return res
+        check_runs(study, todo)
         ex = executor or make_executor(workers, scheduler)
         res.executor = ex.description
         planned = {r.key: r for r in todo}
