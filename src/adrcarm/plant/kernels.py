@@ -352,13 +352,17 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
     motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``.
     """
-    friction_on_link, K, D_g, J_a = model.friction_on_link, model.K, model.D_g, model.J_a
-    tau_load, i_peak, state_i_c = state.tau_load, model.i_peak, state.i_c
     n = model.n
     _constants(model, state, dt)
     c = state.consts
     h = c[4, 0]
     nsub = int(c[4, 2])
+    q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
+    arm, tau, acc, r_m, P_m, tau_load = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
+    M, L, nle, decay = state.M, state.L, state.nle, c[0]
+    elastic, friction, on_link, fr = model.elastic, model.friction, model.friction_on_link, model.fr
+    kt, K, D_g, J_a, i_peak = model.kt, model.K, model.D_g, model.J_a, model.i_peak
+    ch, wk = model.chain, state.work
     for j in range(n):
         tau_load[j] = tau_load_row[j]
     src = i_cmd
@@ -367,12 +371,7 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     for j in range(n):
         x = src[j] + current_noise_row[j]
         lim = i_peak[j]
-        state_i_c[j] = min(max(x, -lim), lim)
-    ch, wk = model.chain, state.work
-    q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
-    arm, tau, acc, r_m, P_m, tl = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
-    M, L, nle, decay = state.M, state.L, state.nle, c[0]
-    elastic, friction, fr, kt = model.elastic, model.friction, model.fr, model.kt
+        i_c[j] = min(max(x, -lim), lim)
     multirate = model.scheme == SCHEME_MULTIRATE
     every = bias_every(model, nsub)
     if multirate:
@@ -381,10 +380,10 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
         if multirate and sub % every == 0:
             rbd.nonlinear_effects(ch, wk, q, qd, nle)
         if elastic:
-            _elastic_implicit_terms(h, friction, friction_on_link, fr, kt, K, D_g, c,
-                                    q, qd, theta, thetad, i, tl, arm, tau, r_m, P_m)
+            _elastic_implicit_terms(h, friction, on_link, fr, kt, K, D_g, c,
+                                    q, qd, theta, thetad, i, tau_load, arm, tau, r_m, P_m)
         else:
-            _rigid_implicit_terms(h, friction, fr, kt, J_a, qd, i, tl, arm, tau)
+            _rigid_implicit_terms(h, friction, fr, kt, J_a, qd, i, tau_load, arm, tau)
         if multirate:
             _solve_multirate(M, arm, tau, nle, L, acc)
         else:
