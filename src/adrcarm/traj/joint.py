@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import ConfigError, KinematicsError, TrajectoryError
 from .profiles import SpeedProfile
-from .reference import JointReference
+from .reference import JointReference, _finite
 from .trajectory import DT_DEFAULT, MAX_SAMPLES, CartesianTrajectory
 
 #: Default bound on the condition number of the scaled Jacobian ``diag(1/L, 1/L, 1/L, 1, 1, 1) J``
@@ -35,15 +35,6 @@ COND_MAX = 100.0
 LENGTH_SCALE = 0.3
 #: Default IK knot spacing [s].
 KNOT_DT = 2e-3
-
-
-def _finite(x) -> bool:
-    """``math.isfinite`` that is False (not an exception) for what is no real number: text,
-    None, or an integer too large for a float."""
-    try:
-        return math.isfinite(x)
-    except (TypeError, ValueError, OverflowError):
-        return False
 
 
 def _where(t: float, x) -> str:
