@@ -203,8 +203,6 @@ class _JointTuner:
             self.plants.insert(0, self.plants.pop(i))
 
     def _velocity(self, cfg):
-        ms, why = [], "margins met"
-        t = self.t
         ok, why, ms, i = self._velocity_at(cfg)
         if not ok:
             self._first(i)
@@ -269,55 +267,43 @@ class _JointTuner:
                 return False, f"peak |S| {ml.peak_sensitivity_db:.1f} > {t.s_max_db:g} dB", ms_p, ms_l, i
         return True, "margins met", ms_p, ms_l, 0
 
+    def _fastest(self, loop: str, key: str, observer_key: str, h_name: str, ratios, cfg0, evaluate):
+        """The largest gain ``key`` of joint ``j`` (with the observer at ``ratio x`` it, for each
+        ADRC observer ratio) that ``evaluate`` accepts, over the ratios the one whose loop crosses
+        over fastest: ``(gain, why it stops there, ratio, config, evaluate's margins...)``.
+        ``evaluate(cfg)`` is :meth:`_velocity` or :meth:`_position`; ``h_name`` the loop's period
+        (``h2``, ``h1``). Raises TuningError naming the loop when no gain is accepted at any ratio."""
+        t, j, adrc = self.t, self.j, self.kind != "pi"
+        h = getattr(cfg0, h_name)
+        best = None
+        for r in (ratios if adrc else (None,)):
+            def cfg_of(w, r=r):
+                c = _set(cfg0, j, **{key: w})
+                return _set(c, j, **{observer_key: r * w}) if adrc else c
+            hi = t.h_omega_max / h
+            if adrc:
+                hi = min(hi, t.h_omega_o_max / (r * h))
+            x, why = _search(lambda w: evaluate(cfg_of(w))[:2], t.omega_min, hi, t.grid, t.bisection_steps)
+            if x is None:
+                if best is None:
+                    best = (None, why, r)
+                continue
+            margins = evaluate(cfg_of(x))[2:]
+            wc = _worst(margins[0]).crossover_rad_s
+            if best is None or best[0] is None or wc > best[3]:
+                best = (x, why if x < hi * 0.999 else f"sampling limit {h_name} beta", r, wc, cfg_of(x), *margins)
+        if best[0] is None:
+            raise TuningError(j + 1, loop, best[1], f"searched {key} from {t.omega_min:g} 1/s up to the "
+                             f"sampling limit")
+        return best[:3] + best[4:]
+
     def run(self) -> JointTuning:
-        t, j, h2 = self.t, self.j, self.cfg.h2
+        t, j = self.t, self.j
         adrc = self.kind != "pi"
-        vkey = "beta2" if adrc else "beta3"
-        ratios = t.velocity_observer_ratios if adrc else (None,)
-        best = None
-        for r in ratios:
-            def cfg_v(w, r=r):
-                c = _set(self.cfg, j, **{vkey: w})
-                return _set(c, j, omega_o2=r * w) if adrc else c
-            hi = t.h_omega_max / h2
-            if adrc:
-                hi = min(hi, t.h_omega_o_max / (r * h2))
-            x, why = _search(lambda w: self._velocity(cfg_v(w))[:2], t.omega_min, hi, t.grid, t.bisection_steps)
-            if x is None:
-                if best is None:
-                    best = (None, why, r)
-                continue
-            ok, _, ms = self._velocity(cfg_v(x))
-            wc = _worst(ms).crossover_rad_s
-            if best is None or best[0] is None or wc > best[3]:
-                best = (x, why if x < hi * 0.999 else "sampling limit h2 beta", r, wc, cfg_v(x), ms)
-        if best[0] is None:
-            raise TuningError(j + 1, "velocity", best[1], f"searched {vkey} from {t.omega_min:g} 1/s up to the "
-                             f"sampling limit")
-        beta2, why_v, r2, _, cfg, ms_v = best
-        h1 = cfg.h1
-        ratios = t.position_observer_ratios if adrc else (None,)
-        best = None
-        for r in ratios:
-            def cfg_p(w, r=r, cfg=cfg):
-                c = _set(cfg, j, beta1=w)
-                return _set(c, j, omega_o1=r * w) if adrc else c
-            hi = t.h_omega_max / h1
-            if adrc:
-                hi = min(hi, t.h_omega_o_max / (r * h1))
-            x, why = _search(lambda w: self._position(cfg_p(w))[:2], t.omega_min, hi, t.grid, t.bisection_steps)
-            if x is None:
-                if best is None:
-                    best = (None, why, r)
-                continue
-            _, _, mp, ml = self._position(cfg_p(x))
-            wc = _worst(mp).crossover_rad_s
-            if best is None or best[0] is None or wc > best[3]:
-                best = (x, why if x < hi * 0.999 else "sampling limit h1 beta", r, wc, cfg_p(x), mp, ml)
-        if best[0] is None:
-            raise TuningError(j + 1, "position", best[1], f"searched beta1 from {t.omega_min:g} 1/s up to the "
-                             f"sampling limit")
-        beta1, why_p, r1, _, cfg, mp, ml = best
+        beta2, why_v, r2, cfg, ms_v = self._fastest("velocity", "beta2" if adrc else "beta3", "omega_o2", "h2",
+                                                    t.velocity_observer_ratios, self.cfg, self._velocity)
+        beta1, why_p, r1, cfg, mp, ml = self._fastest("position", "beta1", "omega_o1", "h1",
+                                                      t.position_observer_ratios, cfg, self._position)
         mv, mpw, mlw = _worst(ms_v), _worst(mp), _worst(ml)
         worst = int(np.argmin([m.phase_margin_deg for m in ml]))
         return JointTuning(j + 1, "adrc" if adrc else "pi", beta2, r2 * beta2 if adrc else None, beta1,
