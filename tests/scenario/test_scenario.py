@@ -48,8 +48,12 @@ def test_a_default_written_out_keeps_the_key_and_a_change_does_not(tmp_path):
     assert resolve(set_dotted(d, "plant.integrator", "aba"), src).runs()[0].key() == key
     assert resolve(set_dotted(d, "plant.integrator", "multirate"), src).runs()[0].key() != key
     assert resolve(set_dotted(d, "plant.substeps", 8), src).runs()[0].key() != key
-    # the name and the recording rate do not change what is simulated
-    assert resolve(set_dotted(d, "record_every", 5), src).runs()[0].key() == key
+    # the recording rate changes the metrics (computed on the recorded ticks), so the key;
+    # written out at its default it keeps the key
+    assert resolve(set_dotted(d, "record_every", 1), src).runs()[0].key() == key
+    assert resolve(set_dotted(d, "record_every", 5), src).runs()[0].key() != key
+    # the name does not change what is simulated
+    assert resolve(set_dotted(d, "name", "another"), src).runs()[0].key() == key
 
 
 @pytest.mark.parametrize("key, hint", [

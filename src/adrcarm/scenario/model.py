@@ -221,12 +221,18 @@ class RunSpec(_Common):
         return d
 
     def key_dict(self) -> dict:
-        """What decides the simulation (not its name, recording rate or where the files are)."""
+        """What decides a run's results (not its name or where the files are).
+
+        The recording rate is part of it when it is not 1: the metrics are computed on the
+        recorded ticks (left out at 1, so that keys of studies stored before it counted stay)."""
         gains = json.loads(_full_gains(self.source, self.controller.table, self.controller.gains, self.tick,
                                        self.load_robot().n))
-        return {"robot": self.robot.identity(), "path": self.path_dict(), "plant": self.plant.to_dict(),
-                "nominal": self.nominal.to_dict(), "duration": self.duration, "seed": self.seed,
-                "tick": self.tick, "controller": {"kind": self.controller.kind, "gains": gains}}
+        d = {"robot": self.robot.identity(), "path": self.path_dict(), "plant": self.plant.to_dict(),
+             "nominal": self.nominal.to_dict(), "duration": self.duration, "seed": self.seed,
+             "tick": self.tick, "controller": {"kind": self.controller.kind, "gains": gains}}
+        if self.record_every != 1:
+            d["record_every"] = self.record_every
+        return d
 
     def key(self) -> str:
         """sha256 of the canonical JSON of :meth:`key_dict` (hex)."""
