@@ -29,6 +29,32 @@ def test_controllers_share_samples_and_noise_seeds(write_study):
     assert len({runs[0].seed for runs in by_sample.values()}) == 6   # each sample its own noise
 
 
+def test_a_sampled_point_has_the_same_noise_seed_at_every_grid_point(write_study):
+    # a grid factor crossed with sampled ones: the grid points differ by that factor alone
+    s = load_study(write_study(samples=4, controllers=("adrc",), factors='"plant.encoder_bits" = [15, 17]'))
+    assert len(s.runs) == 8
+    by_point = {}
+    for r in s.runs:
+        point = (r.factors["plant.payload.mass"], r.factors["plant.friction_scale"])
+        by_point.setdefault(point, []).append(r)
+    assert len(by_point) == 4
+    for runs in by_point.values():
+        assert sorted(r.factors["plant.encoder_bits"] for r in runs) == [15, 17]
+        assert len({r.seed for r in runs}) == 1
+    assert sorted({runs[0].seed for runs in by_point.values()}) == [0, 1, 2, 3]   # scenario seed 0 + row
+    # a repeated grid: each repeat its own noise, the same at every grid point
+    f = write_study(samples=3, controllers=("adrc",))
+    text = f.read_text().replace('sampler = "lhs"', 'sampler = "grid"')
+    text = text.split("[factors]")[0] + '[factors]\n"plant.encoder_bits" = [15, 16, 17]\n'
+    f.write_text(text)
+    g = load_study(f)
+    assert len(g.runs) == 9
+    seeds = {}
+    for r in g.runs:
+        seeds.setdefault(r.seed, []).append(r.factors["plant.encoder_bits"])
+    assert {k: sorted(v) for k, v in seeds.items()} == {0: [15, 16, 17], 1: [15, 16, 17], 2: [15, 16, 17]}
+
+
 def test_same_file_plans_the_same_keys(write_study):
     p = write_study()
     assert [r.key for r in load_study(p).runs] == [r.key for r in load_study(p).runs]

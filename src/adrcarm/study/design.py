@@ -176,8 +176,10 @@ class Design:
 
     ``values[i]`` maps factor key -> value of sample ``i``; ``unit`` is the sampled design in the
     unit cube (one column per sampled factor, ``None`` for a pure grid); ``grid_index[i]`` the
-    grid point of sample ``i``; ``sampler`` and ``base_samples`` say how it was drawn (for the
-    Saltelli scheme ``len(values) = base_samples * (D + 2)``).
+    grid point of sample ``i`` and ``row[i]`` its sampled point (or, for a repeated grid, its
+    repeat): samples with the same ``row`` share the sampled factors' values and the noise seed
+    at every grid point; ``sampler`` and ``base_samples`` say how it was drawn (for the Saltelli
+    scheme ``len(values) = base_samples * (D + 2)``).
     """
 
     factors: tuple[Factor, ...]
@@ -186,6 +188,7 @@ class Design:
     values: tuple[dict, ...]
     unit: np.ndarray | None
     grid_index: tuple[int, ...]
+    row: tuple[int, ...]
 
     def __len__(self) -> int:
         return len(self.values)
@@ -230,12 +233,14 @@ def build_design(factors: tuple[Factor, ...], sampler: str, samples: int, seed: 
     else:
         unit, rows = None, [{}]
     points = list(itertools.product(*(f.params for f in grid))) if grid else [()]
-    values, gidx, units = [], [], []
+    values, gidx, rix, units = [], [], [], []
     for g, point in enumerate(points):
         for i, row in enumerate(rows):
             values.append({**{f.key: v for f, v in zip(grid, point)}, **row})
             gidx.append(g)
+            rix.append(i)
             if unit is not None:
                 units.append(unit[i])
     return Design(factors=tuple(factors), sampler=sampler, base_samples=samples, values=tuple(values),
-                  unit=np.array(units) if unit is not None else None, grid_index=tuple(gidx))
+                  unit=np.array(units) if unit is not None else None, grid_index=tuple(gidx),
+                  row=tuple(rix))

@@ -255,7 +255,9 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
     _check_values(file, base_dict, scen_source, factors)
     design = build_design(factors, sampler, n, seed)
     if sampler == "grid" and n > 1:  # repeats of a grid differ by their noise seed only
-        design = Design(factors, sampler, n, design.values * n, None, design.grid_index * n)
+        g = len(design.values)
+        design = Design(factors, sampler, n, design.values * n, None, design.grid_index * n,
+                        tuple(r for r in range(n) for _ in range(g)))
     runs = _plan(file, base_dict, scen_source, design, ctrls, engine)
     _check_metrics(file, metrics, metric, runs[0].spec)
     name = d.get("name", Path(file).stem)
@@ -303,7 +305,8 @@ def _plan(file, base: dict, source: str, design: Design, ctrls, engine) -> list[
         d = base
         for key, v in values.items():
             d = set_dotted(d, key, v)
-        seed = values.get("seed", base_seed + i)  # the same noise for every controller of a sample
+        # the same noise for every controller of a sample, and for a sampled point at every grid point
+        seed = values.get("seed", base_seed + design.row[i])
         if "seed" not in values:
             d = set_dotted(d, "seed", seed)
         try:
