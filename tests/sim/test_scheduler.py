@@ -124,6 +124,41 @@ def test_tasks_in_one_tick_see_the_same_sample_and_command_is_held():
     np.testing.assert_allclose(res.time, np.arange(25) * 2e-4)
 
 
+def test_a_task_may_keep_the_sample_it_was_given():
+    # a Python controller that stores the arrays it is handed (as JointPD keeps y as its
+    # previous sample) must find each tick's sample there afterwards, not the last one
+    log = []
+    ctrl = LoggingController(log)
+    kept = []
+    ctrl.tasks = lambda: [Task("velocity", 2e-4, lambda k, t, y: kept.append(y))]
+    ref = JointReference.hold(np.zeros(2), 24 * 2e-4, 2e-4)
+    res = simulate(ScriptedPlant(log), ctrl, ref)
+    np.testing.assert_array_equal(np.array(kept)[:, 0], np.arange(25.0))
+    np.testing.assert_array_equal(res["y_motor"][:, 0], np.arange(25.0))
+
+
+def test_joint_pd_damps_with_its_backward_difference_velocity():
+    # JointPD's D term on the real plant: u = kp (r - y) - kd (y_k - y_{k-1}) / h; checked
+    # against the recorded encoder and command (the D term lost, u would be kp (r - y) alone)
+    import adrcarm
+    from adrcarm.plant import Plant, PlantConfig
+    from adrcarm.sim import JointPD
+
+    robot = adrcarm.load_robot("jr605")
+    eta = robot.drives.eta
+    ref = JointReference.hold(robot.q_home, 0.05, 2e-4)
+    ref.q[1:, 0] += 0.002
+    g = robot.gravity(robot.q_home) / (eta * robot.drives.k_m)
+    kp, kd = np.full(6, 20.0), np.full(6, 0.05)
+    res = simulate(Plant(robot, PlantConfig(elastic=False)), JointPD(ref, eta, kp=kp, kd=kd, i_bias=g), ref,
+                   engine="python")
+    y, u = res["y_motor"], res["i_cmd"]
+    v = np.diff(y, axis=0) / 2e-4
+    assert np.abs(v[:, 0]).max() > 1.0                     # the joint moved: the D term matters
+    expect = kp * (ref.q[1:len(y)] * eta - y[1:]) - kd * v + g
+    np.testing.assert_allclose(u[1:], np.clip(expect, -robot.drives.i_peak, robot.drives.i_peak), rtol=0, atol=1e-9)
+
+
 def test_period_not_multiple_of_tick_is_refused():
     log = []
     ctrl = LoggingController(log)

@@ -13,7 +13,8 @@ class Task:
     """A periodic discrete update of a controller.
 
     ``update(k, t, y_motor)`` is called at every tick ``k`` with ``k % (period / dt) == 0``;
-    ``y_motor`` is the encoder sample of that tick (motor rad, shape ``(n,)``).
+    ``y_motor`` is the encoder sample of that tick (motor rad, shape ``(n,)``), an array of its
+    own: the task may keep it (e.g. as the previous sample of a difference) or change it.
     """
 
     name: str

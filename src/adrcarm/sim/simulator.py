@@ -226,9 +226,10 @@ def _python_loop(run: _Run, progress, config) -> SimResult:
     for k in range(N):
         t = k * dt
         K.measure(model, state, run.noise_y[k], y)            # 1 sample
+        y_k = y.copy()        # the tasks' own array: a controller may keep it (a previous sample)
         for m, update in schedule:                            # 2 update, in list order
             if k % m == 0:
-                update(k, t, y)
+                update(k, t, y_k)
         i_cmd[:] = ctrl.command                               # 3 hold
         if k % rec == 0:                                      # record the state at t_k
             K.record(model, state, y, i_cmd, run.load[k], run.out_sig[r])
