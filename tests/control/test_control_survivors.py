@@ -34,8 +34,11 @@ def test_eso2_runs_eq20_with_its_own_alpha_and_delta(engine):
     beta03, beta04, eso2_alpha, eso2_delta = h2 (not ESO1's delta = h1)."""
     N = 1500
     ref = ramp(N)
-    c = dataclasses.replace(load_controller_config(None, "adrc", n=1), feedback_velocity="difference")
-    assert c.eso2_delta[0] != c.eso1_delta[0]
+    c = load_controller_config(None, "adrc", n=1)
+    # ESO2 given an exponent of its own (the defaults share 0.5 with ESO1, which would let ESO1's
+    # alpha pass for ESO2's)
+    c = dataclasses.replace(c, feedback_velocity="difference", eso2_alpha=np.array([0.7]))
+    assert c.eso2_delta[0] != c.eso1_delta[0] and c.eso2_alpha[0] != c.eso1_alpha[0]
     load = lambda t: np.array([0.2 if t > 0.15 else 0.0])
     # the recorded encoder samples give the ESO2 input x2 = (y_k - y_{k-1}) / h2
     Q, V, U, P = run(CascadeADRC(c, FakeRobot(1, eta=ETA), ref, DT), MotorPlant(1, wc=6283.0), N,
