@@ -51,8 +51,9 @@ def _kind(cfg) -> str | None:
 
 
 def _slope(beta, alpha, delta):
-    beta, alpha, delta = (np.asarray(x, float) for x in (beta, alpha, delta))
-    return np.where(alpha >= 1.0, beta, beta * np.power(np.maximum(delta, 1e-300), alpha - 1.0))
+    from .control.primitives import fal_slope
+
+    return np.asarray(beta, float) * fal_slope(alpha, delta)
 
 
 def _euler_radius(h, betas, alphas, deltas, j) -> float:

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from adrcarm.control import TrackingDifferentiator, fal, fhan
+from adrcarm.control.primitives import fal_slope
 
 
 def fhan_han_piecewise(x1, x2, r, h):
@@ -169,3 +170,13 @@ def test_td_steps_equal_eq18_with_han_piecewise_fhan_per_channel_r():
         a, b = a + h * b, b + h * fh
     np.testing.assert_allclose(td.x1, a, rtol=1e-12, atol=1e-15)
     assert np.all(np.abs(td.x2 - b) <= 1e-9 * (np.abs(b) + r * h))
+
+
+@given(e_frac=st.floats(-1.0, 1.0).filter(lambda x: abs(x) > 1e-6), alpha=st.floats(0.05, 1.0),
+       delta=st.floats(1e-6, 10.0))
+def test_fal_slope_is_fal_over_e_in_the_linear_zone(e_frac, alpha, delta):
+    """The slope the stability rules and the analysis models use is fal's own in |e| <= delta
+    (Eq. 16's lower branch e / delta^(1 - alpha)), and 1 for the linear fal."""
+    e = e_frac * delta
+    assert fal_slope(alpha, delta) == pytest.approx(float(fal(e, alpha, delta)) / e, rel=1e-12)
+    assert fal_slope(1.0, delta) == 1.0

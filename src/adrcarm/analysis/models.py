@@ -297,7 +297,11 @@ def _td_velocity(cfg, h: float):
 
 
 def _slope(beta, alpha, delta, linear: bool):
-    return np.asarray(beta, float) if linear else np.asarray(beta, float) * np.asarray(delta, float) ** (np.asarray(alpha, float) - 1.0)
+    """The gain of ``beta fal(e, alpha, delta)`` linearised (:func:`fal_slope`), or ``beta`` for
+    a law configured linear."""
+    from ..control.primitives import fal_slope
+
+    return np.asarray(beta, float) if linear else np.asarray(beta, float) * fal_slope(alpha, delta)
 
 
 def b0_of(cfg, robot) -> np.ndarray:

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..tomlfile import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
+from .primitives import fal_slope
 
 __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK",
            "check_config_kind", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
@@ -386,7 +387,8 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
 
 
 def _slope(beta, alpha, delta):
-    return beta * np.power(delta, alpha - 1.0)
+    """``beta fal(e, alpha, delta)``'s gain in its linear zone (:func:`fal_slope`)."""
+    return np.asarray(beta, float) * fal_slope(alpha, delta)
 
 
 def _first_bad(mask):

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._jit import njit
-from .primitives import fal
+from .primitives import fal, fal_slope
 
 __all__ = [
     "eso_error",
@@ -80,11 +80,7 @@ def bandwidth_gains(omega_o: ArrayLike, order: int) -> list[np.ndarray]:
 
 def _linear_slopes(betas, alphas, deltas):
     """Largest slope of each ``beta fal(e, alpha, delta)``: ``beta delta^(alpha-1)`` (linear zone)."""
-    out = []
-    for b, a, d in zip(betas, alphas, deltas):
-        b, a, d = (np.asarray(v, dtype=float) for v in (b, a, d))
-        out.append(np.where(a >= 1.0, b, b * np.power(np.maximum(d, 1e-300), a - 1.0)))
-    return out
+    return [np.asarray(b, dtype=float) * fal_slope(a, d) for b, a, d in zip(betas, alphas, deltas)]
 
 
 def euler_error_matrix(h: float, betas, alphas=None, deltas=None) -> np.ndarray:

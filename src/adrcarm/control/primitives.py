@@ -19,7 +19,7 @@ from numba import vectorize
 
 from .._jit import njit
 
-__all__ = ["fal", "fsg", "fhan", "td_step", "TrackingDifferentiator"]
+__all__ = ["fal", "fal_slope", "fsg", "fhan", "td_step", "TrackingDifferentiator"]
 
 
 @vectorize(["float64(float64, float64, float64)"], nopython=True)
@@ -38,6 +38,17 @@ def fal(e, alpha, delta):
     if m > 0.0:
         return e * m ** (alpha - 1.0)
     return 0.0
+
+
+def fal_slope(alpha, delta):
+    """The slope of fal's linear zone, ``delta^(alpha-1)`` (Eq. 16): the largest slope of
+    ``fal(., alpha, delta)``, the gain of ``beta fal(e, alpha, delta)`` in a linearisation about
+    ``e = 0`` being ``beta fal_slope(alpha, delta)``. 1 for ``alpha >= 1`` (``fal(e) = e``); a
+    ``delta`` of 0 is taken as 1e-300 (a pure power law's slope at 0 is unbounded). NumPy, for
+    the stability rules and the analysis models (arrays broadcast)."""
+    a = np.asarray(alpha, dtype=float)
+    d = np.asarray(delta, dtype=float)
+    return np.where(a >= 1.0, 1.0, np.power(np.maximum(d, 1e-300), a - 1.0))
 
 
 @njit
