@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adrcarm.control import TrackingDifferentiator, fal, fhan
+from adrcarm.control import TrackingDifferentiator, fal, fhan, fsg
 from adrcarm.control.primitives import fal_slope
 
 
@@ -180,3 +180,10 @@ def test_fal_slope_is_fal_over_e_in_the_linear_zone(e_frac, alpha, delta):
     e = e_frac * delta
     assert fal_slope(alpha, delta) == pytest.approx(float(fal(e, alpha, delta)) / e, rel=1e-12)
     assert fal_slope(1.0, delta) == 1.0
+
+
+def test_fsg_is_one_inside_zero_outside_and_half_on_the_border():
+    """Eq. 17's switch [sign(x + d) - sign(x - d)] / 2, which fhan evaluates."""
+    x = np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0])
+    np.testing.assert_array_equal(fsg(x, 1.0), [0.0, 0.5, 1.0, 1.0, 1.0, 0.5, 0.0])
+    assert fsg(0.3, 0.0) == 0.0

@@ -60,11 +60,15 @@ def _sign(x):
     return 0.0
 
 
-@vectorize(["float64(float64, float64)"], nopython=True)
-def fsg(x, d):
+@njit
+def _fsg(x, d):
     """``fsg(x, d) = [sign(x + d) - sign(x - d)] / 2`` (Eq. 17): 1 inside ``|x| < d``, 0 outside,
     1/2 on the border."""
     return 0.5 * (_sign(x + d) - _sign(x - d))
+
+
+fsg = vectorize(["float64(float64, float64)"], nopython=True)(_fsg)
+fsg.__doc__ = _fsg.__doc__
 
 
 @vectorize(["float64(float64, float64, float64, float64)"], nopython=True)
@@ -80,22 +84,26 @@ def fhan(x1, x2, r, h0):
         a = (a0 + y) fsg(y, d) + a2 (1 - fsg(y, d))
         fhan = -r (a / d) fsg(a, d) - r sign(a) (1 - fsg(a, d))
 
-    ``fsg`` is 1 inside ``|x| < d``, 0 outside and 1/2 on the border, where both branches agree
-    (``a`` and ``fhan`` are continuous there); so each line is evaluated as its branch:
-    ``a = a0 + y`` for ``|y| <= d`` else ``a2``; ``fhan = -r a / d`` for ``|a| <= d`` else
-    ``-r sign(a)``.
+    Each line is evaluated with :func:`fsg` as written, except that the branch ``fsg`` switches
+    off is not computed (``a2`` needs a square root): with ``fsg = 1`` the line is its first
+    term, with ``fsg = 0`` its second, and on the border (``fsg = 1/2``, where both agree) the
+    mean of the two.
     """
     d = r * h0 * h0
     a0 = h0 * x2
     y = x1 + a0
-    if abs(y) <= d:
-        a = a0 + y
-    else:
+    sy = _fsg(y, d)
+    a = a0 + y
+    if sy != 1.0:
         a1 = math.sqrt(d * (d + 8.0 * abs(y)))
-        a = a0 + math.copysign(0.5 * (a1 - d), y)
-    if abs(a) <= d:
+        a2 = a0 + math.copysign(0.5 * (a1 - d), y)
+        a = a2 if sy == 0.0 else a * sy + a2 * (1.0 - sy)
+    sa = _fsg(a, d)
+    if sa == 1.0:
         return -r * a / d
-    return -r * math.copysign(1.0, a)
+    if sa == 0.0:
+        return -r * math.copysign(1.0, a)
+    return (-r * a / d) * sa - r * math.copysign(1.0, a) * (1.0 - sa)
 
 
 @njit
