@@ -1,6 +1,8 @@
 """A whole study end to end in this process: rows, the worst runs' series, study.md, summary.json, figures."""
 
 import json
+import os
+import stat
 
 import numpy as np
 import pandas as pd
@@ -31,6 +33,13 @@ def test_study_writes_report_and_the_worst_series_redraws_the_metric(write_study
     assert "## Worst runs" in md and w["series"] in md
     for name in ("study_distribution", "study_factors", "study_worst_pi"):
         assert (out / f"{name}.png").stat().st_size > 0 and (out / f"{name}.svg").stat().st_size > 0
+    # every file has the mode of the user's umask (not a temporary file's 0600)
+    umask = os.umask(0)
+    os.umask(umask)
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert {p.name for p in files} >= {"summary.json", "study.md", "study_distribution.png"}
+    for p in files:
+        assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask, p
 
 
 def test_a_diverged_run_is_a_row_with_its_diagnosis_not_a_crash(write_study, tmp_path):

@@ -13,12 +13,12 @@ import contextlib
 import io
 import json
 import math
-import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from .._files import write_text
 
 QUANTILES = {"p50": 0.50, "p95": 0.95, "p99": 0.99}
 LABELS = {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
@@ -155,17 +155,6 @@ def sensitivity(study, df, controller: str) -> dict:
 
 
 # ---------------------------------------------------------------------- writing
-def _atomic_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _json_default(o):
     if isinstance(o, (np.floating,)):
         return float(o) if math.isfinite(o) else None
@@ -269,8 +258,8 @@ def analyse(study, out: Path, df, worst: dict, run, timings: dict) -> dict:
                       **timings},
         "files": files,
     })
-    _atomic_text(out / "summary.json", json.dumps(summary, indent=1, default=_json_default) + "\n")
-    _atomic_text(out / "study.md", markdown(study, summary))
+    write_text(out / "summary.json", json.dumps(summary, indent=1, default=_json_default) + "\n")
+    write_text(out / "study.md", markdown(study, summary))
     return summary
 
 
