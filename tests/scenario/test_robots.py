@@ -75,3 +75,50 @@ def test_panda_joint_friction_has_the_levels_identified_by_gaz_2019():
         span = f.torque(np.full(7, v)) - f.torque(np.full(7, -v))
         np.testing.assert_allclose(span, gaz(np.full(7, v)) - gaz(np.full(7, -v)), rtol=5e-4)
     np.testing.assert_allclose(f.torque(np.zeros(7)), gaz(np.zeros(7)), atol=1e-15)   # both 0 at rest
+
+
+def test_the_sequence_example_means_what_its_comment_says():
+    """jr605-sequence: the robot read from its file, the plant's payload unknown to the model,
+    two load torques; its reference starts at `start`, stops at the line's end and ends at the
+    arc's end (FK of the IK'd joint reference, a round trip), and the first 0.6 s run."""
+    from adrcarm.scenario.run import build_run
+
+    d, src = load_scenario_dict("jr605-sequence")
+    s = resolve(d, src)
+    assert [c.kind for c in s.controllers] == ["adrc", "pi+ff"]
+    spec = s.runs()[0]
+    robot = spec.load_robot()
+    assert str(robot.source).endswith("data/jr605.toml")
+    assert spec.plant.payload_mass == 5.0 and spec.nominal.payload_mass == 3.6
+    plant, ctrl, ref, _ = build_run(spec)
+    tool = lambda q: robot.fk(q)[:3, 3]
+    seg = d["path"]["segments"]
+    np.testing.assert_allclose(tool(ref.q[0]), d["path"]["start"], atol=1e-7)
+    np.testing.assert_allclose(tool(ref.q[-1]), seg[1]["end"], atol=1e-7)
+    at_rest = np.flatnonzero(np.all(np.abs(ref.qd) < 1e-12, axis=1))
+    assert min(np.linalg.norm(tool(ref.q[k]) - seg[0]["end"]) for k in at_rest[::25]) < 1e-7   # the dwell
+    out = execute_run(set_dotted_spec(d, src, 0.6))
+    assert out.status == "ok", out.diagnosis
+    assert 0 < out.metrics.cartesian_max_error_mm < 0.2
+
+
+def test_the_joint_example_visits_its_waypoints():
+    """ur5-joint: the reference passes through every waypoint at the end of each move, moves
+    at most the robot's speed limits, and the first 0.6 s run."""
+    from adrcarm.scenario.run import build_run
+
+    d, src = load_scenario_dict("ur5-joint")
+    spec = resolve(d, src).runs()[0]
+    _, _, ref, _ = build_run(spec)
+    wp, dur = np.array(d["path"]["waypoints"]), d["path"]["durations"]
+    t_stop = d["path"]["hold_before"] + np.cumsum([0.0, *dur])
+    for t, q in zip(t_stop, wp):
+        np.testing.assert_allclose(ref.q[int(round(t / ref.dt))], q, atol=1e-9)
+    assert (np.abs(ref.qd) <= spec.load_robot().qd_max + 1e-9).all()
+    out = execute_run(set_dotted_spec(d, src, 0.6))
+    assert out.status == "ok", out.diagnosis
+
+
+def set_dotted_spec(d, src, duration):
+    """The scenario's first run, cut to ``duration`` s."""
+    return resolve(set_dotted(d, "duration", duration), src).runs()[0]
