@@ -85,3 +85,23 @@ def test_reproduce_reports_the_monte_carlo_beside_the_fixed_cases(quick_out):
     assert (quick_out / "robustness-mc" / "study.md").is_file()
     md = (quick_out / "summary.md").read_text()
     assert "Monte Carlo: 2 random cases per controller" in md and "robustness-mc/study.md" in md
+
+
+def test_the_monte_carlo_runs_the_gains_file_of_the_fixed_cases(tmp_path):
+    """reproduce --config: the Monte Carlo's controllers get the user's gains as the fixed cases
+    do (without it, the study is the shipped one cut to its first samples)."""
+    from adrcarm.experiments.paper import Plan
+    from adrcarm.experiments.reproduce import mc_study
+    from adrcarm.study import load_study
+
+    plain = mc_study(Plan(quick=True))
+    shipped = load_study("robustness-mc", samples=plain.samples, worst=1)
+    assert [r.key for r in plain.runs] == [r.key for r in shipped.runs]
+    gains = tmp_path / "gains.toml"
+    gains.write_text("[adrc]\nbeta1 = 260.0\n[pi]\nbeta1 = 45.0\n")
+    mine = mc_study(Plan(quick=True, controller_config=str(gains)))
+    assert len(mine.runs) == len(plain.runs) and {r.controller for r in mine.runs} == {"adrc", "pi", "pi+ff", "adrc-leso"}
+    for r in mine.runs:
+        g = r.spec.controller.to_dict()
+        assert g["beta1"] == (45.0 if r.controller.startswith("pi") else 260.0), (r.controller, g)
+    assert not {r.key for r in mine.runs} & {r.key for r in plain.runs}

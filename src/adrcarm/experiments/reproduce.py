@@ -158,15 +158,31 @@ def mc_samples(quick: bool) -> int:
     return 2 if quick else 64
 
 
+def mc_study(plan: P.Plan):
+    """The shipped study ``robustness-mc`` cut to :func:`mc_samples`, with one redraw of the worst
+    run per controller (the study's default three would re-run 12), and the plan's gains file
+    (``--config``) given to every controller, as the fixed cases get it."""
+    from ..study import shipped_studies
+    from ..study.spec import parse_study
+    from ..tomlfile import read_toml
+
+    file = shipped_studies()["robustness-mc"]
+    d = read_toml(file)
+    if plan.controller_config is not None:
+        cfg = str(Path(plan.controller_config).resolve())
+        d["set"] = {**d.get("set", {}), **{f"controllers.{c}.config": cfg for c in d["controllers"]}}
+    return parse_study(d, str(file), samples=mc_samples(plan.quick), worst=1)
+
+
 def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
     """The small version of the shipped study ``robustness-mc`` (docs/studies.md): the first points
     of its Sobol' sequence, every controller on the same samples. Its files go to ``folder``; the
     numbers beside the five fixed cases are returned for summary.json."""
-    from ..study import robustness_mc
+    from ..study import run
 
-    n = mc_samples(plan.quick)
-    # one redraw of the worst run per controller: the study's default three would re-run 12
-    s = robustness_mc(folder, samples=n, workers=workers, progress=progress, worst=1)
+    study = mc_study(plan)
+    n = study.samples
+    s = run(study, folder, workers=workers, progress=progress)
     keep = ("planned", "ok", "diverged", "p50", "p95", "p99", "max", "mean", "within_tolerance")
     return {"study": "robustness-mc", "samples": n, "metric": s["metric"], "tolerance_mm": s["tolerance"],
             "controllers": {c: {k: v.get(k) for k in keep} for c, v in s["controllers"].items()},

@@ -357,7 +357,7 @@ def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:
             if kind not in CONTROLLER_KINDS:
                 raise ConfigError(source, f"controllers.{part}.kind", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
             specs = _specs(_KINDS[CONTROLLER_KINDS[kind]])
-            if rest[0] not in specs:
+            if rest[0] not in specs and rest[0] != "config":    # config: a gains file, read by resolve
                 raise unknown_key(source, f"controllers.{part}", rest[0], value, ["kind", "config", *specs])
             return None
         if not isinstance(node, dict) or part not in node:
