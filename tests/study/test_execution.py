@@ -122,6 +122,30 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
     _same_rows(study, pd.read_parquet(tmp_path / "runs"), ref)
 
 
+def test_the_scheduler_option_of_the_command_line(study_file, reference, tmp_path):
+    """``adrcarm study FILE --scheduler ADDRESS`` (the command a cluster user types) on a cluster
+    started here: every row once with the serial run's numbers, the cluster named in the output,
+    a rerun that finds every run stored, and --workers refused beside --scheduler."""
+    from dask.distributed import LocalCluster
+
+    study, ref = reference
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        addr = cluster.scheduler_address
+        p = _cli(study_file, "--out", tmp_path, "--scheduler", addr)
+        out, err = p.communicate(timeout=180)
+        assert p.returncode == 0, err
+        assert "20 runs now, 0 already stored" in out
+        _same_rows(study, pd.read_parquet(tmp_path / "runs"), ref)
+        again = _cli(study_file, "--out", tmp_path, "--scheduler", addr)
+        out, err = again.communicate(timeout=180)
+        assert again.returncode == 0, err
+        assert "0 runs now, 20 already stored" in out
+        both = _cli(study_file, "--out", tmp_path / "x", "--scheduler", addr, "--workers", 2)
+        out, err = both.communicate(timeout=60)
+        assert both.returncode == 2 and err.count("\n") == 1 and "--workers" in err and "--scheduler" in err
+        assert not (tmp_path / "x").exists()
+
+
 def test_ctrl_c_in_a_terminal_stops_the_study_and_keeps_complete_parts(study_file, tmp_path):
     """SIGINT to the whole process group (what Ctrl-C does): the study answers, its workers do not."""
     p = subprocess.Popen([sys.executable, "-m", "adrcarm", "study", str(study_file), "--samples", "60", "--out",
