@@ -129,8 +129,7 @@ class MotorPlant:
         v = lambda x: np.full(n, float(x))
         self.model = MotorModel(v(J), v(k_m), v(eta), v(0.0 if wc is None else wc), int(substeps),
                                 float(quantum))
-        self.robot = SimpleNamespace(qd_max=v(qd_max), name="motor", source="",
-                                     drives=SimpleNamespace(eta=v(eta)))
+        self.speed_limit = v(qd_max)
         self.load = load
         self.state = MotorState(np.zeros(n), np.zeros(n), np.zeros(n))
 
@@ -149,6 +148,9 @@ class MotorPlant:
 
     def resolved_config(self):
         return {"plant": "motor"}
+
+    def describe(self):
+        return {"name": "motor", "source": "", "eta": self.model.eta.tolist()}
 
 
 def run(ctrl, plant, N, dt=2e-4, tau_motor=None, engine="compiled"):

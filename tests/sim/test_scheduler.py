@@ -19,7 +19,7 @@ class ScriptedPlant:
     def __init__(self, log, n=2):
         self.n = n
         self.log = log
-        self.robot = SimpleNamespace(qd_max=np.full(n, 1.0))
+        self.speed_limit = np.full(n, 1.0)
         self.blow_up_at = None
         self.model = SimpleNamespace(n=n)
         self.kernels = SimpleNamespace(measure=self._measure, peek=self._peek, step=self._step,
@@ -205,3 +205,27 @@ def test_an_unstable_loop_on_the_real_plant_stops_with_a_diagnosis():
     assert exc.value.joint == 2
     assert 0 < exc.value.time < 2.0
     assert "joint 3" in str(exc.value) and "lost the reference" in str(exc.value)
+
+
+def test_the_simulator_reads_only_what_the_plant_declares():
+    """The speed check scales plant.speed_limit (none declared: no speed check, the others stay)
+    and the result names the arm by plant.describe(); nothing else of the plant is read."""
+    import adrcarm
+    from adrcarm.plant import Plant, PlantConfig
+    from adrcarm.sim.simulator import _Run
+
+    log = []
+    plant = ScriptedPlant(log)
+    ref = JointReference.hold(np.zeros(2), 0.002, 2e-4)
+    run = _Run(plant, LoggingController(log), ref, None, SimOptions(max_speed_factor=3.0))
+    np.testing.assert_array_equal(run.speed_limit, [3.0, 3.0])
+    del plant.speed_limit
+    run = _Run(plant, LoggingController(log), ref, None, SimOptions())
+    assert np.isinf(run.speed_limit).all()
+    robot = adrcarm.load_robot("jr605")
+    real = Plant(robot, PlantConfig(elastic=False))
+    np.testing.assert_array_equal(real.speed_limit, robot.qd_max)
+    ref6 = JointReference.hold(robot.q_home, 0.002, 2e-4)
+    from adrcarm.sim import JointPD
+    res = simulate(real, JointPD(ref6, robot.drives.eta, kp=0.0, kd=0.0), ref6)
+    assert res.config["robot"] == {"name": "jr605", "source": str(robot.source), "eta": robot.drives.eta.tolist()}

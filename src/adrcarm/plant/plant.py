@@ -342,6 +342,18 @@ class Plant:
             current = self.config.current_noise_std * np.random.default_rng(seed + 1).standard_normal((n_ticks, n))
         return np.ascontiguousarray(sensor), np.ascontiguousarray(current)
 
+    # ------------------------------------------------------------------ what the simulator reads
+    @property
+    def speed_limit(self) -> np.ndarray:
+        """The joint speed limits [rad/s] (the robot's ``qd_max``): the simulator stops a run
+        whose joint exceeds ``SimOptions.max_speed_factor`` times its limit."""
+        return np.asarray(self.robot.qd_max, dtype=float)
+
+    def describe(self) -> dict:
+        """The arm this plant simulates, for every result's config: its name, file and gear ratios."""
+        return {"name": self.robot.name, "source": str(self.robot.source),
+                "eta": np.asarray(self.robot.drives.eta, float).tolist()}
+
     # ------------------------------------------------------------------ sensing
     @property
     def q_motor(self) -> np.ndarray:

@@ -21,7 +21,10 @@ controller (``probes()``) declare.
 The plant protocol (docs/plant.md): ``plant.reset(q0)`` fills ``plant.state``; ``plant.model`` is
 frozen; ``plant.kernels`` (default :mod:`adrcarm.plant.kernels`) has ``measure, peek, step,
 record, check``; ``plant.draw_noise(N)``, ``plant.load_table(times)``, ``plant.SIGNALS``,
-``plant.resolved_config()``, ``plant.n`` and ``plant.robot`` (for its ``qd_max``, ``name``).
+``plant.resolved_config()``, ``plant.n``, and optionally ``plant.speed_limit`` (joint speed limits
+[rad/s]; without it no speed check, the other checks stay), ``plant.describe()`` (the arm's name,
+file and gear ratios for the result's config) and ``plant.robot`` (a physical diagnosis of a
+divergence).
 """
 
 from __future__ import annotations
@@ -105,8 +108,8 @@ class _Run:
         self.K = plant_kernels(plant)
         self.signals = tuple(plant.SIGNALS)
         self.q_ref = np.ascontiguousarray(reference.q, dtype=float)
-        qd_max = getattr(getattr(plant, "robot", None), "qd_max", None)
-        qd_max = np.full(n, 10.0) if qd_max is None else np.asarray(qd_max, dtype=float)
+        qd_max = getattr(plant, "speed_limit", None)
+        qd_max = np.full(n, np.inf) if qd_max is None else np.broadcast_to(np.asarray(qd_max, dtype=float), (n,))
         self.speed_limit = np.ascontiguousarray(opt.max_speed_factor * qd_max)
         # before the run: the plant at rest at the first reference sample, the noise of every
         # tick from the run's seeded generator, the load of every tick
@@ -176,13 +179,11 @@ class _Run:
         for name, arr in probes.items():
             store[f"ctrl.{name}"] = arr[:r]
         plant = self.plant
-        robot = getattr(plant, "robot", None)
-        eta = getattr(getattr(robot, "drives", None), "eta", None)
+        arm = plant.describe() if hasattr(plant, "describe") else {}
         cfg = {"simulator": {"dt": dt, "duration": self.T, "record_every": rec, "engine": engine,
                              "tasks": [{"name": tk.name, "period": tk.period} for tk in self.task_list]},
                "plant": plant.resolved_config(),
-               "robot": {"name": getattr(robot, "name", "?"), "source": str(getattr(robot, "source", "")),
-                         "eta": None if eta is None else np.asarray(eta).tolist()}}
+               "robot": {"name": arm.get("name", "?"), "source": arm.get("source", ""), "eta": arm.get("eta")}}
         if config:
             cfg.update(config)
         return SimResult(time=ticks * dt, signals=store, config=cfg,
