@@ -115,6 +115,7 @@ def _measure(args, a) -> list:
     from .analysis.models import b0_of, joint_plant
     from .control import CascadeADRC, CascadePI, SecondOrderADRC
     from .plant import PlantConfig, SensorConfig
+    from .tick import TICK
 
     j = args.measure - 1
     true, nominal, opts = arm_models(args.robot, args.plant)
@@ -131,7 +132,7 @@ def _measure(args, a) -> list:
             cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
         m = measure_loop(true, lambda ref, cfg=cfg, cls=cls: cls(cfg, nominal, ref), j, omega,
                          amplitude=0.02, plant_config=pc, q0=q)
-        p = joint_plant(true, j, q, h=2e-4, elastic=opts["elastic"], current_loop=opts["current_loop"],
+        p = joint_plant(true, j, q, h=TICK, elastic=opts["elastic"], current_loop=opts["current_loop"],
                         friction=False, delay_ticks=opts["delay_ticks"])
         r = analyze_joint(kind, cfg, float(b0_of(cfg, nominal)[j]), p)
         with warnings.catch_warnings():

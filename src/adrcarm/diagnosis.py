@@ -25,6 +25,8 @@ import math
 
 import numpy as np
 
+from .tick import TICK
+
 __all__ = ["likely_cause", "loop_findings", "signal_findings", "velocity_loop_radius",
            "SATURATED_TICKS"]
 
@@ -294,7 +296,7 @@ def signal_findings(cfg, robot, plant_config: dict | None, joint: int, signals: 
         return []
     j = int(joint)
     out = []
-    dt = float(dt if dt is not None else getattr(cfg, "tick", 2e-4))
+    dt = float(dt if dt is not None else getattr(cfg, "tick", TICK))
     # the first controller state to blow up
     first, who = None, None
     for name, arr in signals.items():

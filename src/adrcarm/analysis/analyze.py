@@ -21,13 +21,13 @@ import numpy as np
 
 from ..control import load_controller_config
 from ..errors import ConfigError
+from ..tick import TICK
 from .margins import frequency_grid, margins_of
 from .models import JointPlant, b0_of, joint_loops, joint_plant
 
 __all__ = ["analyze_joint", "analyze", "Analysis", "stability_statements", "write_analysis",
            "controller_config", "arm_models", "summary_markdown"]
 
-TICK = 2e-4
 _BASE = {"adrc": "adrc", "adrc-leso": "adrc", "adrc2": "adrc2", "pi": "pi", "pi+ff": "pi"}
 LABELS = {"adrc": "ADRC (Table 2, fal ESO linearised)", "adrc-leso": "ADRC, linear ESO",
           "adrc2": "second-order ADRC", "pi": "PI (paper)", "pi+ff": "PI + feedforward"}

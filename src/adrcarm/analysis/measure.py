@@ -21,6 +21,7 @@ import numpy as np
 from ..plant import Plant, PlantConfig, SensorConfig
 from ..sim import SimOptions, simulate
 from ..sim.controller import Task
+from ..tick import TICK
 from ..traj import JointReference
 
 __all__ = ["Excitation", "SteppedSine", "stepped_sine", "measure_loop", "MeasuredResponse"]
@@ -84,7 +85,7 @@ class SteppedSine:
     tick: float
 
 
-def stepped_sine(omega, amplitude: float, tick: float = 2e-4, periods: int = 4, settle: float = 0.06,
+def stepped_sine(omega, amplitude: float, tick: float = TICK, periods: int = 4, settle: float = 0.06,
                  settle_periods: int = 2, lead: float = 0.02, frame: int = 10) -> SteppedSine:
     """Frequencies rounded to a whole number of ticks per period; each held ``max(settle,
     settle_periods periods)`` before the measured periods; ``lead`` s of rest first.
@@ -136,7 +137,7 @@ class MeasuredResponse:
 
 
 def measure_loop(robot, controller_factory, joint: int, omega, *, amplitude: float = 0.2,
-                 plant_config: PlantConfig | None = None, q0=None, tick: float = 2e-4,
+                 plant_config: PlantConfig | None = None, q0=None, tick: float = TICK,
                  periods: int = 4, settle: float = 0.06) -> MeasuredResponse:
     """Measure joint ``joint``'s loop at the current command on the nonlinear simulated arm.
 

@@ -67,6 +67,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..control.config import ADRC2Config, ADRCConfig, PIConfig
+from ..tick import TICK
 
 __all__ = ["JointPlant", "joint_plant", "plant_ss", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
            "joint_loops", "lift", "KINDS"]
@@ -121,7 +122,7 @@ class JointPlant:
 
 def joint_plant(robot, joint: int, q, *, elastic: bool | None = None, current_loop: bool = True,
                 friction: bool = True, gravity: bool = True, delay_ticks: int = 1,
-                h: float = 2e-4) -> JointPlant:
+                h: float = TICK) -> JointPlant:
     """The channel of ``joint`` (0-based) at the pose ``q``, the other joints held.
 
     ``elastic=None``: elastic when the robot gives a finite stiffness (as :class:`~adrcarm.plant.

@@ -1,6 +1,6 @@
 """Controller configuration: frozen dataclasses, TOML loading, validation at the edge.
 
-``load_controller_config(path_or_None, kind, tick=2e-4, n=6)`` reads the defaults (Table 2 in
+``load_controller_config(path_or_None, kind, tick=TICK, n=6)`` reads the defaults (Table 2 in
 motor units, with the documented interpretations) from ``adrcarm/data/controllers.toml`` and
 overlays the ``[kind]`` table of ``path`` if given. ``kind`` is ``"adrc"`` (cascade ADRC, Eq.
 19-20), ``"adrc2"`` (second-order ADRC, Fig. 4) or ``"pi"`` (Fig. 8, Eq. 36-38).
@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..tick import TICK
 from ..tomlfile import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
 
@@ -42,7 +43,8 @@ __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "D
            "check_config_kind", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
            "RHO_MAX"]
 
-DEFAULT_TICK = 2e-4
+#: the simulator tick (:data:`adrcarm.tick.TICK`), every config's default
+DEFAULT_TICK = TICK
 #: b0 = zeta b: the loops' true gain is beta / zeta, which the h beta rules below do not see. With
 #: the Table 2 gains zeta = 0.45 already gives a sustained 4 A oscillation on an exact motor
 #: (0.6 decays), so smaller values are refused rather than checked loop by loop.
@@ -327,7 +329,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         tick_ok = False
     if not tick_ok:
         raise ConfigError(path, "tick", tick, "the simulator tick, a time in [1e-9, 1] s "
-                          "(e.g. 2e-4)")
+                          f"(e.g. {TICK:g})")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= 64:
         raise ConfigError(path, "n", n, "the number of joints, an integer 1..64")
     if path is not None and not isinstance(path, (str, Path)):

@@ -16,14 +16,13 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from ..control.config import DEFAULT_TICK
 from ..errors import ConfigError
+from ..tick import TICK
 from .schema import (CONTROLLER_KINDS, LOAD_SCHEMA, Leaf, PATH_SCHEMA, PRESETS, SCHEMA, SEGMENT_SCHEMA,
                      check_keys, check_leaf)
 
-#: The simulator tick [s] (the paper's 200 us): every loop period, delay and reference step is a
-#: whole number of these. The one definition the experiments, scenarios and reports use.
-TICK = DEFAULT_TICK
+#: :data:`TICK` (imported from :mod:`adrcarm.tick`, the one definition) is the simulator tick [s]:
+#: every loop period, delay and reference step is a whole number of these.
 
 
 def _frozen(v):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tick import TICK
 from .controller import Task
 
 
@@ -14,7 +15,7 @@ class JointPD:
     A per motor rad (``kp``) and A per motor rad/s (``kd``); ``i_bias`` [A] is added (e.g. gravity).
     """
 
-    def __init__(self, reference, eta, kp, kd, period: float = 2e-4, i_bias=0.0, name: str = "pd"):
+    def __init__(self, reference, eta, kp, kd, period: float = TICK, i_bias=0.0, name: str = "pd"):
         self.n = reference.n
         self.ref_motor = reference.q * np.asarray(eta)
         self.kp = np.broadcast_to(np.asarray(kp, float), (self.n,))

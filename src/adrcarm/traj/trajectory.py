@@ -19,10 +19,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import ConfigError, TrajectoryError
+from ..tick import TICK
 from .paths import Arc, Circle, Line, Path
 from .profiles import SpeedProfile
 
-DT_DEFAULT = 200e-6  # s, the simulator tick
+#: the default sample period [s]: the simulator tick (:data:`adrcarm.tick.TICK`)
+DT_DEFAULT = TICK
 
 #: The paper's points A, B, C (Sec. 4) in m, and the true circle centre (NOTES: O = B is a typo).
 PAPER_A = np.array([376.5, 0.0, 331.0]) * 1e-3
