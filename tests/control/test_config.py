@@ -198,3 +198,17 @@ def test_bad_arguments(args, key):
     kw.update(args)
     with pytest.raises(ConfigError, match=f": {key} = "):
         load_controller_config(None, **kw)
+
+
+def test_config_keys_are_the_fields_a_gains_file_may_set(tmp_path):
+    import dataclasses
+
+    from adrcarm.control.config import config_keys
+
+    for kind, cls in (("adrc", ADRCConfig), ("pi", PIConfig)):
+        keys = config_keys(kind)
+        assert set(keys) == {f.name for f in dataclasses.fields(cls)} - {"n", "tick", "source"}
+        assert keys["zeta"]["kind"] == "joint"
+        assert load_controller_config(write(tmp_path, f"[{kind}]\nzeta = 0.9\n"), kind).zeta[0] == 0.9
+    with pytest.raises(ConfigError, match="one of adrc"):
+        config_keys("pid")

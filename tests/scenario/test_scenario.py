@@ -209,12 +209,12 @@ def test_build_run_refuses_a_controller_whose_td_cannot_follow_the_reference():
     reference's fastest motor speed in its linear zone, r h0 >= max |eta qd_ref|."""
     import numpy as np
 
-    from adrcarm.scenario.run import build_run, check_run, reference, _path_json
+    from adrcarm.scenario.run import build_run, check_run, path_key, reference
 
     d, src = load_scenario_dict("circle")
     fast = resolve(set_dotted(d, "path.w", 8.0), src).runs()[0]
     robot = fast.load_robot()
-    _, ref, _ = reference(fast.robot, _path_json(fast))
+    _, ref, _ = reference(fast.robot, path_key(fast))
     vmax = float(np.max(robot.drives.eta * np.max(np.abs(ref.qd), axis=0)))   # the rule by hand
     h0 = 2e-4
     too_slow = 0.9 * vmax / h0
@@ -244,3 +244,10 @@ def test_every_shipped_scenario_and_paper_run_passes_the_controller_checks():
             check_run(s.spec())
     for c in CONTROLLERS:
         check_run(Scenario(controller=c, w=W_MAX).spec())
+
+
+def test_every_controller_kind_has_a_label():
+    from adrcarm.scenario import CONTROLLER_KINDS, CONTROLLER_LABELS
+
+    assert set(CONTROLLER_LABELS) == set(CONTROLLER_KINDS)
+    assert len(set(CONTROLLER_LABELS.values())) == len(CONTROLLER_LABELS)

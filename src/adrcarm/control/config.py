@@ -40,7 +40,7 @@ from ..tomlfile import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
 
 __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK",
-           "check_config_kind", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
+           "config_keys", "check_config_kind", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
            "RHO_MAX"]
 
 #: the simulator tick (:data:`adrcarm.tick.TICK`), every config's default
@@ -223,6 +223,15 @@ def vff_mode(value) -> str:
 
 def _specs(cls):
     return {f.name: f.metadata["spec"] for f in dataclasses.fields(cls) if "spec" in f.metadata}
+
+
+def config_keys(kind: str) -> dict[str, dict]:
+    """The keys the ``[kind]`` table of a gains file may set (``kind``: ``"adrc"``, ``"adrc2"`` or
+    ``"pi"``), each with its specification (``{"kind": "float" | "period" | "joint" | ...}`` and
+    its range); the scenario layer checks a controller table's keys against these."""
+    if kind not in _KINDS:
+        raise ConfigError(None, "kind", kind, f"one of {', '.join(_KINDS)}")
+    return _specs(_KINDS[kind])
 
 
 def _defaults_path():

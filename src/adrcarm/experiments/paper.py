@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import metrics as M
 from ..errors import ConfigError
-from ..scenario import load_scenario_dict
+from ..scenario import CONTROLLER_LABELS, load_scenario_dict
 from ..scenario.run import trajectory
 from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario
 
@@ -233,7 +233,7 @@ def render_robustness(runs: list[Run], plan: Plan):
     values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics.cartesian_max_error_mm
                   if (_slug(cs) if cs != "nominal" else "nominal", c) in by else float("nan") for cs in cases]
               for c in ctrls}
-    labels = {c: _label_kind(c) for c in ctrls}
+    labels = {c: CONTROLLER_LABELS[c] for c in ctrls}
     fig = plots.robustness_figure(cases, {labels[c]: v for c, v in values.items()},
                                   f"Robustness at w = {w:g} rad/s ({plant} plant)")
     rows = [{"case": cs, "controller": c, "cartesian_max_error_mm": values[c][i],
@@ -255,10 +255,5 @@ def _eta(run: Run):
     return run.spec.load_robot().drives.eta
 
 
-def _label_kind(kind: str) -> str:
-    return {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
-            "adrc2": "ADRC (2nd order)"}[kind]
-
-
 def _label(run: Run) -> str:
-    return _label_kind(run.scenario.controller)
+    return CONTROLLER_LABELS[run.scenario.controller]

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .. import metrics as M
-from ..scenario import TICK, RunSpec
+from ..scenario import CONTROLLER_LABELS, TICK, RunSpec
 from . import paper as P
 from .scenario import Run
 
@@ -286,7 +286,7 @@ def _robust_sentence(val, cases, ctrl) -> str:
 
 
 def _lbl(c):
-    return P._label_kind(c)
+    return CONTROLLER_LABELS[c]
 
 
 def _findings(summary, plan) -> list[str]:

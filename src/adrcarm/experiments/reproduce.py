@@ -16,6 +16,7 @@ import numpy as np
 from .._outdir import OutputFolder
 from .._process import map_unordered
 from ..errors import AdrcarmError, ConfigError
+from ..scenario import CONTROLLER_LABELS
 from ..sim import SimResult
 from ..sim.result import json_default
 from . import paper as P
@@ -286,8 +287,9 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
         if bar:
             bar.close()
         done = [o for o in outcomes if o.ok]
-        label = {o.key: (P._label_kind(o.spec.controller.kind) if o.controller == o.spec.controller.kind
-                         else f"{o.controller} ({P._label_kind(o.spec.controller.kind)})") for o in done}
+        kind_label = {o.key: CONTROLLER_LABELS[o.spec.controller.kind] for o in done}
+        label = {o.key: (kind_label[o.key] if o.controller == o.spec.controller.kind
+                         else f"{o.controller} ({kind_label[o.key]})") for o in done}
         files = []
         if done:
             t = done[0].result.time

@@ -12,11 +12,11 @@ from .model import (TICK, ControllerSpec, LoadSpec, NominalSpec, PlantSpec, Robo
 from .robots import builtin as builtin_robot
 from .robots import robot as cached_robot
 from .run import FeedforwardKey, Metrics, RunOutcome, execute_run
-from .schema import (CONTROLLER_KINDS, PATH_KINDS, PLANT_PRESETS, get_dotted, load_scenario_dict,
-                     set_dotted, shipped_scenarios)
+from .schema import (CONTROLLER_KINDS, CONTROLLER_LABELS, PATH_KINDS, PLANT_PRESETS, get_dotted,
+                     load_scenario_dict, set_dotted, shipped_scenarios)
 from .toml import dumps_scenario, load_scenario
 
-__all__ = ["CONTROLLER_KINDS", "ControllerSpec", "FeedforwardKey", "LoadSpec", "Metrics", "NominalSpec",
-           "PATH_KINDS", "PLANT_PRESETS", "PlantSpec", "RobotRef", "RunOutcome", "RunSpec", "Scenario", "TICK",
+__all__ = ["CONTROLLER_KINDS", "CONTROLLER_LABELS", "ControllerSpec", "FeedforwardKey", "LoadSpec", "Metrics",
+           "NominalSpec", "PATH_KINDS", "PLANT_PRESETS", "PlantSpec", "RobotRef", "RunOutcome", "RunSpec", "Scenario", "TICK",
            "builtin_robot", "cached_robot", "dumps_scenario", "execute_run", "get_dotted", "load_scenario",
            "load_scenario_dict", "resolve", "set_dotted", "shipped_scenarios"]

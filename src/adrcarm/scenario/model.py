@@ -482,9 +482,9 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
             sub = exc.key.split(".", 1)[1] if "." in exc.key else exc.key
             if exc.expected.startswith("a known key"):
                 from .schema import unknown_key
-                from ..control.config import _KINDS, _specs
+                from ..control.config import config_keys
 
-                raise unknown_key(src, key, sub, exc.value, ["kind", "config", *_specs(_KINDS[CONTROLLER_KINDS[kind]])]) from None
+                raise unknown_key(src, key, sub, exc.value, ["kind", "config", *config_keys(CONTROLLER_KINDS[kind])]) from None
             raise ConfigError(src, f"{key}.{sub}", exc.value, exc.expected) from None
         out.append(ControllerSpec(name=name, kind=kind, gains=tuple((k, _frozen(v)) for k, v in gains.items())))
     return tuple(out)

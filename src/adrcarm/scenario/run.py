@@ -119,8 +119,14 @@ class RunOutcome:
 
 
 # ---------------------------------------------------------------------- building blocks
-def _path_json(spec) -> str:
+def path_key(spec) -> str:
+    """A run's resolved path as canonical JSON (sorted keys): what :func:`reference` is cached by,
+    and what tells two runs' references apart (the same key, the same reference)."""
     return json.dumps(spec.path_dict(), sort_keys=True)
+
+
+#: the former private name of :func:`path_key`, kept for callers that still use it
+_path_json = path_key
 
 
 @lru_cache(maxsize=16)
@@ -165,7 +171,7 @@ def reference(robot_ref: RobotRef, path_json: str):
 
 def trajectory(spec: RunSpec):
     """``(cartesian trajectory or None, joint reference, path or None)`` of a run (cached)."""
-    return reference(spec.robot, _path_json(spec))
+    return reference(spec.robot, path_key(spec))
 
 
 def true_robot(spec: RunSpec):
@@ -287,7 +293,7 @@ def check_run(spec: RunSpec) -> None:
 
 def _checked_reference(spec: RunSpec):
     try:
-        return reference(spec.robot, _path_json(spec))
+        return reference(spec.robot, path_key(spec))
     except (TrajectoryError, KinematicsError) as exc:
         raise ConfigError(spec.source, "path", spec.path_dict().get("points", spec.path_dict().get("kind")),
                           f"a path {spec.robot.label()} can follow: {exc}") from None
@@ -303,7 +309,7 @@ def make_controller(spec: RunSpec, nominal, ref):
     cfg = controller_config(spec, nominal, ref)
     u_ff = None
     if cfg.feedforward != "off":
-        u_ff = feedforward_table(FeedforwardKey(spec.robot, spec.nominal, _path_json(spec), cfg.feedforward))
+        u_ff = feedforward_table(FeedforwardKey(spec.robot, spec.nominal, path_key(spec), cfg.feedforward))
     return cls(cfg, nominal, ref, u_ff=u_ff)
 
 

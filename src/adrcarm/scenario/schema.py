@@ -25,6 +25,9 @@ from ..tomlfile import read_toml
 #: control/config.py) each one reads. "pi+ff" is the paper's PI given the ADRC's velocity and
 #: current feedforward; "adrc-leso" the cascade ADRC with linear, exactly discretised observers.
 CONTROLLER_KINDS = {"adrc": "adrc", "pi": "pi", "pi+ff": "pi", "adrc-leso": "adrc", "adrc2": "adrc2"}
+#: the name of each controller kind in figures, tables and reports (summary.md, study.md)
+CONTROLLER_LABELS = {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
+                     "adrc2": "ADRC (2nd order)"}
 PLANT_PRESETS = ("paper", "rigid")
 PATH_KINDS = ("circle", "line", "arc", "sequence", "joint")
 LOAD_KINDS = ("pulse", "step", "sine")
@@ -352,11 +355,11 @@ def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:
             kind = ctrls[part].get("kind", part)
             if rest[0] == "kind":
                 return SCHEMA["controllers"]
-            from ..control.config import _KINDS, _specs
+            from ..control.config import config_keys
 
             if kind not in CONTROLLER_KINDS:
                 raise ConfigError(source, f"controllers.{part}.kind", kind, f"one of {', '.join(CONTROLLER_KINDS)}")
-            specs = _specs(_KINDS[CONTROLLER_KINDS[kind]])
+            specs = config_keys(CONTROLLER_KINDS[kind])
             if rest[0] not in specs:
                 raise unknown_key(source, f"controllers.{part}", rest[0], value, ["kind", "config", *specs])
             return None

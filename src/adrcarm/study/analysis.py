@@ -20,14 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scenario.schema import CONTROLLER_LABELS
+
 QUANTILES = {"p50": 0.50, "p95": 0.95, "p99": 0.99}
-LABELS = {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
-          "adrc2": "ADRC (2nd order)"}
 
 
 def controller_label(study, name: str) -> str:
     """A readable label of a study's controller (its kind's name when the name is a kind)."""
-    return LABELS.get(name, name)
+    return CONTROLLER_LABELS.get(name, name)
 
 
 def _finite(x) -> list:
