@@ -5,8 +5,10 @@ a :class:`matplotlib.figure.Figure` built directly (no global figure manager, no
 safe to use from several threads), and all styling is passed explicitly instead of through the
 global ``rcParams``.
 
-Every function takes plain numpy arrays and dicts (no adrcarm objects) and returns a ``Figure``
-whose ``suptitle`` is the ``title`` passed in. Units follow the names: ``*_mm`` in millimetres,
+Every function takes plain numpy arrays, dicts and the small frozen input records defined here
+(:class:`JointTrace`, :class:`PathTrace`, :class:`ErrorTrace`, :class:`FactorValues`,
+:class:`SensitivityIndices`; no other adrcarm objects) and returns a ``Figure`` whose ``suptitle``
+is the ``title`` passed in. Units follow the names: ``*_mm`` in millimetres,
 ``*_rad`` in radians, time in seconds.
 
 Conventions
@@ -41,6 +43,8 @@ __all__ = [
     "JointTrace",
     "PathTrace",
     "ErrorTrace",
+    "FactorValues",
+    "SensitivityIndices",
     "auto_magnification",
     "save_figure",
     "joint_tracking_figure",
@@ -80,6 +84,33 @@ class ErrorTrace:
     t: np.ndarray | None = None
     joint_max_error_rad: np.ndarray | None = None
     panel: str | None = None          # runs with the same panel share one (default: from the label)
+
+
+@dataclass(frozen=True)
+class FactorValues:
+    """One factor of a study's factor figure: its name, its value in every finished run per
+    controller label (in the order of that controller's metric), and for a categorical factor its
+    categories in the order they are drawn (``None``: a numeric factor)."""
+
+    label: str
+    x: Mapping[str, Sequence]
+    categories: Sequence[str] | None = None
+
+
+@dataclass(frozen=True)
+class SensitivityIndices:
+    """One controller of a sensitivity figure: per factor in ``names``, the first-order index
+    ``S1`` and either Sobol's total index ``ST`` or SALib's ``delta``, each with the half-width of
+    its 95 % confidence interval (``*_conf``); ``None`` where an index was not computed."""
+
+    label: str
+    names: Sequence[str]
+    S1: Sequence[float | None]
+    S1_conf: Sequence[float | None]
+    ST: Sequence[float | None] | None = None
+    ST_conf: Sequence[float | None] | None = None
+    delta: Sequence[float | None] | None = None
+    delta_conf: Sequence[float | None] | None = None
 
 
 def _run_maps(runs, cls) -> list[dict]:
@@ -1019,15 +1050,15 @@ def study_distribution_figure(values: Mapping[str, Sequence[float]], tolerance: 
     return fig
 
 
-def study_factors_figure(factors: Sequence[Mapping], y: Mapping[str, Sequence[float]], ylabel: str,
+def study_factors_figure(factors: Sequence[FactorValues], y: Mapping[str, Sequence[float]], ylabel: str,
                          title: str) -> Figure:
     """One scatter panel per factor: the metric of every finished run against the factor's value.
 
-    ``factors``: ``{"label": str, "x": {controller label: values}, "categories": None | [str]}``
-    (categorical factors are drawn at their category's position, spread a little);
-    ``y``: controller label -> the metric, in the same order as each factor's ``x``.
+    ``factors``: :class:`FactorValues` (categorical factors are drawn at their category's
+    position, spread a little); ``y``: controller label -> the metric, in the same order as each
+    factor's ``x``.
     """
-    factors = list(factors)
+    factors = _run_maps(factors, FactorValues)
     if not factors:
         raise ValueError("study_factors_figure: no factors")
     names = list(y)
@@ -1062,12 +1093,13 @@ def study_factors_figure(factors: Sequence[Mapping], y: Mapping[str, Sequence[fl
     return fig
 
 
-def study_sensitivity_figure(indices: Mapping[str, Mapping], method: str, title: str) -> Figure:
+def study_sensitivity_figure(indices: Sequence[SensitivityIndices], method: str, title: str) -> Figure:
     """Global sensitivity indices per factor, grouped by controller, with confidence intervals.
 
-    ``indices``: controller label -> ``{"names": [...], "S1": [...], "S1_conf": [...]`` and either
-    ``"ST", "ST_conf"`` (``method="sobol"``) or ``"delta", "delta_conf"`` (``method="delta"``)}.
+    ``indices``: one :class:`SensitivityIndices` per controller, all over the same factors; the
+    second panel shows ``ST`` (``method="sobol"``) or ``delta`` (``method="delta"``).
     """
+    indices = {r["label"]: r for r in _run_maps(indices, SensitivityIndices)}
     names = list(indices)
     if not names:
         raise ValueError("study_sensitivity_figure: no controllers")

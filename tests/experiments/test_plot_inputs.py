@@ -26,3 +26,22 @@ def test_dataclass_and_dict_inputs_draw_the_same_figure():
 def test_a_misspelt_field_is_refused():
     with pytest.raises(ValueError, match="ErrorTrace"):
         plots.cartesian_error_figure(T, [{"label": "x", "error": T}], "t")
+
+
+def test_study_figures_take_typed_inputs_and_refuse_a_misspelt_field():
+    y = {"ADRC": [0.01, 0.02, 0.04]}
+    typed = plots.study_factors_figure([plots.FactorValues("plant.payload.mass", {"ADRC": [0.0, 3.0, 6.0]})], y,
+                                       "error [mm]", "f")
+    plain = plots.study_factors_figure([{"label": "plant.payload.mass", "x": {"ADRC": [0.0, 3.0, 6.0]}}], y,
+                                       "error [mm]", "f")
+    for fig in (typed, plain):
+        np.testing.assert_array_equal(fig.axes[0].lines[0].get_xdata(), [0.0, 3.0, 6.0])
+        assert fig.axes[0].get_xlabel() == "plant.payload.mass"
+    cat = plots.study_factors_figure([plots.FactorValues("plant.encoder_bits", {"ADRC": [15, 17, 17]},
+                                                         categories=("15", "17"))], y, "error [mm]", "c")
+    assert [t.get_text() for t in cat.axes[0].get_xticklabels()] == ["15", "17"]
+    with pytest.raises(ValueError, match="FactorValues"):
+        plots.study_factors_figure([{"label": "a", "values": {"ADRC": [1.0, 2.0, 3.0]}}], y, "e", "t")
+    with pytest.raises(ValueError, match="SensitivityIndices"):
+        plots.study_sensitivity_figure([{"label": "ADRC", "names": ["a"], "S1": [0.5], "S1_conf": [0.1],
+                                         "total": [0.6]}], "sobol", "t")

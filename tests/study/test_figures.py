@@ -19,8 +19,8 @@ def test_ecdf_steps_and_tops_out_at_the_share_that_finished():
 
 
 def test_sensitivity_bars_carry_the_indices_and_their_intervals():
-    ind = {"ADRC": {"names": ["a", "b"], "S1": [0.6, 0.1], "S1_conf": [0.05, 0.02], "ST": [0.7, 0.2],
-                    "ST_conf": [0.06, 0.03]}}
+    ind = [plots.SensitivityIndices("ADRC", ["a", "b"], S1=[0.6, 0.1], S1_conf=[0.05, 0.02], ST=[0.7, 0.2],
+                                    ST_conf=[0.06, 0.03])]
     fig = plots.study_sensitivity_figure(ind, "sobol", "t")
     widths = [p.get_width() for p in fig.axes[0].patches]
     np.testing.assert_allclose(widths, [0.6, 0.1])

@@ -214,13 +214,16 @@ def figures(study, out: Path, df, worst: dict, series: dict, sens: dict) -> list
     for f in study.factors:
         x = {labels[c]: df.loc[(df["controller"] == c) & (df["status"] == "ok"), f.key].to_numpy()
              for c in study.controllers}
-        factor_data.append({"label": f.key, "x": x, "categories": None if f.numeric else [str(v) for v in f.params]})
+        factor_data.append(plots.FactorValues(f.key, x, None if f.numeric else tuple(str(v) for v in f.params)))
     y = {labels[c]: values[labels[c]] for c in study.controllers}
     save(plots.study_factors_figure(factor_data, y, mlabel, f"{study.name}: each factor against the {mlabel}"),
          "study_factors")
-    ind = {labels[c]: s for c, s in sens.items() if s.get("names")}
-    if ind:
-        method = next(iter(ind.values()))["method"]
+    with_names = {c: s for c, s in sens.items() if s.get("names")}
+    if with_names:
+        method = next(iter(with_names.values()))["method"]
+        ind = [plots.SensitivityIndices(labels[c], s["names"], s["S1"], s["S1_conf"], ST=s.get("ST"),
+                                        ST_conf=s.get("ST_conf"), delta=s.get("delta"), delta_conf=s.get("delta_conf"))
+               for c, s in with_names.items()]
         save(plots.study_sensitivity_figure(ind, method, f"{study.name}: global sensitivity of the {mlabel} "
                                             f"({'Sobol, Saltelli design' if method == 'sobol' else 'SALib delta and S1 from the given samples'})"),
              "study_sensitivity")
