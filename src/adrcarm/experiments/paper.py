@@ -3,7 +3,8 @@
 Every experiment starts from its shipped scenario file (``src/adrcarm/data/scenarios/<name>.toml``,
 ``adrcarm show <name>``) and is a list of :class:`~adrcarm.experiments.scenario.Scenario` made from
 it (so runs shared by several figures are simulated once), with a renderer that turns the finished
-runs into figures and a small dictionary of numbers for ``summary.json`` / ``summary.md``.
+runs into figures and the record of its numbers (:mod:`adrcarm.experiments.numbers`) that
+``summary.json`` / ``summary.md`` report.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from .. import metrics as M
 from ..errors import ConfigError
 from ..scenario import CONTROLLER_LABELS, load_scenario_dict
 from ..scenario.run import trajectory
+from .numbers import (Fig9Numbers, PaperTable3Numbers, PathNumbers, RobustnessNumbers, SpeedNumbers,
+                      Table3Numbers)
 from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario
 
 #: The paper's numbers, as printed (Sec. 4 text and Table 3).
@@ -173,13 +176,14 @@ def render_fig9(runs: list[Run], joint: int = 1):
             for r in runs]
     title = f"Fig. 9: joint {joint + 1} tracking, w = {runs[0].scenario.w:g} rad/s ({runs[0].scenario.plant} plant)"
     fig = plots.joint_tracking_figure(runs[0].result.time, data, joint + 1, title)
-    nums = {_label(r): r.metrics.joint_max_error_rad[joint] for r in runs}
-    out = {"joint": joint + 1, "max_error_rad": nums,
-           "peak_speed_rad_s": float(np.abs(runs[0].result["qd_ref"][:, joint]).max())}
+    beta1 = None
     for r in runs:
         if r.scenario.controller == "pi":
-            out["pi_beta1"] = float(np.asarray(r.result.config["controller"]["beta1"])[joint])
-    return {"fig9": fig}, out
+            beta1 = float(np.asarray(r.result.config["controller"]["beta1"])[joint])
+    nums = Fig9Numbers(joint=joint + 1,
+                       max_error_rad={r.scenario.controller: r.metrics.joint_max_error_rad[joint] for r in runs},
+                       peak_speed_rad_s=float(np.abs(runs[0].result["qd_ref"][:, joint]).max()), pi_beta1=beta1)
+    return {"fig9": fig}, nums
 
 
 def render_path(run: Run, name: str):
@@ -189,8 +193,8 @@ def render_path(run: Run, name: str):
     what = f"Fig. {name[3:]}" if name.startswith("fig") else "Circle"
     title = f"{what}: end-point path with {_label(run)}, w = {s.w:g} rad/s ({s.plant} plant)"
     fig = plots.cartesian_path_figure(_mm(run.result["x_ref"]), [plots.PathTrace(_label(run), _mm(run.result["x_meas"]))], title)
-    return {name: fig}, {"controller": s.controller, "cartesian_max_error_mm": run.metrics.cartesian_max_error_mm,
-                         "magnification": getattr(fig, "adrcarm_magnification", 1.0)}
+    return {name: fig}, PathNumbers(s.controller, run.metrics.cartesian_max_error_mm,
+                                    getattr(fig, "adrcarm_magnification", 1.0))
 
 
 def render_fig12(runs: list[Run]):
@@ -201,7 +205,8 @@ def render_fig12(runs: list[Run]):
             for r in runs]
     title = f"Fig. 12: end-point path with {_label(runs[0])} at several speeds ({runs[0].scenario.plant} plant)"
     fig = plots.speeds_figure(_mm(runs[0].result["x_ref"]), data, title)
-    return {"fig12": fig}, {f"{r.scenario.w:g}": r.metrics.cartesian_max_error_mm for r in runs}
+    return {"fig12": fig}, SpeedNumbers(tuple(float(r.scenario.w) for r in runs),
+                                        tuple(r.metrics.cartesian_max_error_mm for r in runs))
 
 
 def render_table3(run: Run):
@@ -214,13 +219,12 @@ def render_table3(run: Run):
     fig = plots.repeatability_figure(pts, target, np.asarray(rep.t_i), rep.delta, title)
     paper = M.TABLE3
     paper_rep = M.repeatability(paper.points_mm, paper.commanded_mm)
-    return {"table3": fig}, {
-        "controller": run.scenario.controller, "cycles": run.scenario.cycles,
-        "t_mm": np.asarray(rep.t_i).tolist(), "t_mean_mm": float(rep.t_mean), "delta_eq40_mm": float(rep.delta),
-        "rp_iso9283_mm": float(rep.rp_iso), "points_mm": pts.tolist(),
-        "paper": {"delta_printed_mm": paper.delta_mm, "delta_eq40_of_table_mm": paper_rep.delta,
-                  "t_mean_of_table_mm": paper_rep.t_mean, "rp_iso9283_of_table_mm": paper_rep.rp_iso},
-    }
+    return {"table3": fig}, Table3Numbers(
+        controller=run.scenario.controller, cycles=run.scenario.cycles,
+        t_mm=tuple(np.asarray(rep.t_i).tolist()), t_mean_mm=float(rep.t_mean), delta_eq40_mm=float(rep.delta),
+        rp_iso9283_mm=float(rep.rp_iso), points_mm=tuple(tuple(p) for p in pts.tolist()),
+        paper=PaperTable3Numbers(delta_printed_mm=paper.delta_mm, delta_eq40_of_table_mm=paper_rep.delta,
+                                 t_mean_of_table_mm=paper_rep.t_mean, rp_iso9283_of_table_mm=paper_rep.rp_iso))
 
 
 def render_robustness(runs: list[Run], plan: Plan):
@@ -228,18 +232,16 @@ def render_robustness(runs: list[Run], plan: Plan):
 
     w, plant = runs[0].scenario.w, runs[0].scenario.plant
     cases = [label for label, _ in robustness_cases(plan, w)]
-    by = {(r.scenario.label or "nominal", r.scenario.controller): r for r in runs}
+    by = {(r.scenario.label or "nominal", r.scenario.controller): r.metrics for r in runs}
     ctrls = [c for c in ROBUST_CONTROLLERS if any(k[1] == c for k in by)]
-    values = {c: [by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics.cartesian_max_error_mm
-                  if (_slug(cs) if cs != "nominal" else "nominal", c) in by else float("nan") for cs in cases]
-              for c in ctrls}
-    labels = {c: CONTROLLER_LABELS[c] for c in ctrls}
-    fig = plots.robustness_figure(cases, {labels[c]: v for c, v in values.items()},
+    nan = float("nan")
+    found = {c: [by.get((_slug(cs) if cs != "nominal" else "nominal", c)) for cs in cases] for c in ctrls}
+    values = {c: [nan if m is None else m.cartesian_max_error_mm for m in ms] for c, ms in found.items()}
+    fig = plots.robustness_figure(cases, {CONTROLLER_LABELS[c]: v for c, v in values.items()},
                                   f"Robustness at w = {w:g} rad/s ({plant} plant)")
-    rows = [{"case": cs, "controller": c, "cartesian_max_error_mm": values[c][i],
-             "cartesian_rms_error_mm": by[(_slug(cs) if cs != "nominal" else "nominal", c)].metrics.cartesian_rms_error_mm}
-            for i, cs in enumerate(cases) for c in ctrls]
-    return {"robustness": fig}, rows
+    return {"robustness": fig}, RobustnessNumbers(
+        cases=tuple(cases), controllers=tuple(ctrls), max_error_mm={c: tuple(v) for c, v in values.items()},
+        rms_error_mm={c: tuple(nan if m is None else m.cartesian_rms_error_mm for m in ms) for c, ms in found.items()})
 
 
 def render_errors(runs: list[Run], title: str, name: str):

@@ -1,4 +1,8 @@
-"""``summary.json`` and ``summary.md``: our numbers beside the paper's, with a sentence on each."""
+"""``summary.json`` and ``summary.md``: our numbers beside the paper's, with a sentence on each.
+
+Both read one :class:`~adrcarm.experiments.numbers.ReproduceNumbers` (the records the renderers
+and the Monte Carlo built), never a dictionary key.
+"""
 
 from __future__ import annotations
 
@@ -7,33 +11,27 @@ import math
 import numpy as np
 
 from .. import metrics as M
-from ..scenario import CONTROLLER_LABELS, TICK, RunSpec
+from ..scenario import CONTROLLER_LABELS, RunSpec
+from ..tick import TICK
 from . import paper as P
-from .scenario import Run
+from .numbers import MonteCarloNumbers, ReproduceNumbers, RobustnessNumbers
 
-#: Table 2's printed velocity gain of joints 1-2 (the defaults lower it, see _departures)
+#: Table 2's printed velocity gain of joints 1-2 (the defaults lower it, see _beta2_sentence)
 TABLE2_BETA2_J12 = 5000.0
 
-_RUN_KEYS = ("experiment", "plant", "controller", "w", "joint_max_error_rad", "joint_rms_error_rad",
-             "cartesian_max_error_mm", "cartesian_rms_error_mm", "contour_max_error_mm",
-             "contour_rms_error_mm", "link_cartesian_max_error_mm", "startup_max_error_mm",
-             "settling_time_10um_s", "peak_current_A")
 
-
-def summary_json(runs: dict[str, Run], sections: dict, plan: P.Plan) -> dict:
+def summary_json(numbers: ReproduceNumbers, plan: P.Plan) -> dict:
     """The machine-readable summary (schema in the README and docs/experiments.md)."""
-    circle = [r for r in runs.values() if r.scenario.cycles == 1 and not r.scenario.label]
-    circle.sort(key=lambda r: (r.scenario.plant != "paper", r.scenario.w, r.scenario.controller))
-    t3 = sections["table3"]
+    mc = numbers.monte_carlo
     return {
         "paper": P.PAPER,
         "quick": plan.quick,
-        "runs": [{k: _clean(r.summary()[k]) for k in _RUN_KEYS} for r in circle],
-        "repeatability": {"controller": t3["controller"], "cycles": t3["cycles"], "t_mm": t3["t_mm"],
-                          "t_mean_mm": t3["t_mean_mm"], "delta_eq40_mm": t3["delta_eq40_mm"],
-                          "rp_iso9283_mm": t3["rp_iso9283_mm"], "paper": t3["paper"]},
-        "robustness": [{k: _clean(v) for k, v in row.items()} for row in sections["robustness"]],
-        "files": sections["files"],
+        "runs": [{k: _clean(v) for k, v in row.items()} for row in numbers.circle.to_json()],
+        "repeatability": numbers.table3.to_json(points=False),
+        "robustness": [{k: _clean(v) for k, v in row.items()} for row in numbers.robustness.to_json()],
+        "files": list(numbers.files),
+        "robustness_mc": None if mc is None else mc.to_json(),
+        "wall_time_s": numbers.wall_time_s,
     }
 
 
@@ -43,13 +41,6 @@ def _clean(v):
     if isinstance(v, list):
         return [_clean(x) for x in v]
     return v
-
-
-def _find(summary, plant, controller, w):
-    for r in summary["runs"]:
-        if r["plant"] == plant and r["controller"] == controller and abs(r["w"] - w) < 1e-9:
-            return r
-    return None
 
 
 def _ratio_sentence(ours: float, paper: float, what: str) -> str:
@@ -62,11 +53,14 @@ def _ratio_sentence(ours: float, paper: float, what: str) -> str:
     return f"Our {what} ({ours:.4g}) is {max(r, 1 / r):.1f} times {word} than the paper's ({paper:g})."
 
 
-def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
+def _cmax(run) -> float:
+    return run.metrics.cartesian_max_error_mm
+
+
+def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     w = plan.w_main
-    adrc = _find(summary, "paper", "adrc", w)
-    pi = _find(summary, "paper", "pi", w)
-    piff = _find(summary, "paper", "pi+ff", w)
+    circle = numbers.circle
+    adrc, pi, piff, leso = (circle.get("paper", c, w) for c in ("adrc", "pi", "pi+ff", "adrc-leso"))
     L = []
     a = L.append
     a("# adrcarm reproduction of Cheng et al., ADRC based on dynamic feedforward")
@@ -80,7 +74,7 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
       f"prints one resolved). Plant `paper`: {plant_sentence(paper_run)}; {model_sentence(paper_run)} "
       f"(docs/plant.md). Plant `rigid`: the ideal contrast ({plant_sentence(rigid_run)}; "
       f"{model_sentence(rigid_run)}). Errors are measured as the paper measures them: encoders through "
-      f"forward kinematics. Wall time {summary.get('wall_time_s', float('nan')):.1f} s.")
+      f"forward kinematics. Wall time {numbers.wall_time_s:.1f} s.")
     a("")
     a("Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, Table 2 gains); "
       "**PI** = the paper's cascade PI baseline (Eq. 36-38) at the same loop bandwidths as the ADRC "
@@ -92,32 +86,30 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
 
     a("## Findings")
     a("")
-    for line in _findings(summary, plan):
+    for line in _findings(numbers, plan):
         a(f"- {line}")
     a("")
 
     # Fig. 9
-    f9 = sections["fig9"]
-    a(f"## Fig. 9: joint {f9['joint']} tracking (w = {w:g} rad/s)")
+    f9 = numbers.fig9
+    p9 = P.PAPER["fig9_pi_joint2_error_rad"]
+    a(f"## Fig. 9: joint {f9.joint} tracking (w = {w:g} rad/s)")
     a("")
     a("![Fig. 9](fig9.png)")
     a("")
-    a("| controller | max joint 2 error, ours [rad] | paper [rad] |")
+    a(f"| controller | max joint {f9.joint} error, ours [rad] | paper [rad] |")
     a("|---|---|---|")
-    for label, v in f9["max_error_rad"].items():
-        paper = f"about {P.PAPER['fig9_pi_joint2_error_rad']:g}" if label == "PI" else "smaller than PI (no number)"
-        a(f"| {label} | {v:.3g} | {paper} |")
+    for kind, v in f9.max_error_rad.items():
+        paper = f"about {p9:g}" if kind == "pi" else "smaller than PI (no number)"
+        a(f"| {_lbl(kind)} | {v:.3g} | {paper} |")
     a("")
-    if "PI" in f9["max_error_rad"]:
-        b1 = f9.get("pi_beta1")
-        speed = f9.get("peak_speed_rad_s")
+    if "pi" in f9.max_error_rad:
+        b1, speed = f9.pi_beta1, f9.peak_speed_rad_s
         lag = f"{speed / b1:.1e} rad" if b1 and speed else "small"
-        a(_ratio_sentence(f9["max_error_rad"]["PI"], P.PAPER["fig9_pi_joint2_error_rad"],
-                          "PI joint-2 error [rad]") +
-          f" A proportional position loop lags a ramp by speed / beta1; at joint {f9['joint']}'s peak speed "
-          f"of {speed:.3f} rad/s and beta1 = {b1:g} 1/s that is {lag}, so the paper's 0.005 rad would need a "
-          f"position gain near {speed / P.PAPER['fig9_pi_joint2_error_rad']:.0f} 1/s or a much slower inner "
-          f"loop than Table 2 gives.")
+        a(_ratio_sentence(f9.max_error_rad["pi"], p9, f"PI joint-{f9.joint} error [rad]") +
+          f" A proportional position loop lags a ramp by speed / beta1; at joint {f9.joint}'s peak speed "
+          f"of {speed:.3f} rad/s and beta1 = {b1:g} 1/s that is {lag}, so the paper's {p9:g} rad would need a "
+          f"position gain near {speed / p9:.0f} 1/s or a much slower inner loop than Table 2 gives.")
     a("")
 
     # Figs. 10-11
@@ -129,24 +121,25 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("")
     a("| controller | plant | max Cartesian error [mm] | RMS [mm] | max contour error [mm] | paper [mm] |")
     a("|---|---|---|---|---|---|")
-    leso = _find(summary, "paper", "adrc-leso", w)
     for run, paper in ((adrc, P.PAPER["fig10_adrc_cartesian_mm"]), (pi, P.PAPER["fig11_pi_cartesian_mm"]), (piff, None),
                        (leso, None)):
         if run is None:
             continue
-        a(f"| {_lbl(run['controller'])} | {run['plant']} | {run['cartesian_max_error_mm']:.4f} | "
-          f"{run['cartesian_rms_error_mm']:.4f} | {run['contour_max_error_mm']:.4f} | "
+        m = run.metrics
+        a(f"| {_lbl(run.scenario.controller)} | {run.scenario.plant} | {m.cartesian_max_error_mm:.4f} | "
+          f"{m.cartesian_rms_error_mm:.4f} | {m.contour_max_error_mm:.4f} | "
           f"{'' if paper is None else paper} |")
-    for c in P.COMPARED:
-        run = _find(summary, "rigid", c, w)
+    rig = {c: circle.get("rigid", c, w) for c in P.COMPARED}
+    for c, run in rig.items():
         if run:
-            a(f"| {_lbl(c)} | rigid (ideal) | {run['cartesian_max_error_mm']:.4f} | "
-              f"{run['cartesian_rms_error_mm']:.4f} | {run['contour_max_error_mm']:.4f} | |")
+            m = run.metrics
+            a(f"| {_lbl(c)} | rigid (ideal) | {m.cartesian_max_error_mm:.4f} | "
+              f"{m.cartesian_rms_error_mm:.4f} | {m.contour_max_error_mm:.4f} | |")
     a("")
     if adrc:
-        a(_ratio_sentence(adrc["cartesian_max_error_mm"], P.PAPER["fig10_adrc_cartesian_mm"], "ADRC error [mm]"))
+        a(_ratio_sentence(_cmax(adrc), P.PAPER["fig10_adrc_cartesian_mm"], "ADRC error [mm]"))
     if pi:
-        a(_ratio_sentence(pi["cartesian_max_error_mm"], P.PAPER["fig11_pi_cartesian_mm"], "PI error [mm]") +
+        a(_ratio_sentence(_cmax(pi), P.PAPER["fig11_pi_cartesian_mm"], "PI error [mm]") +
           " The PI's error is its position-loop lag (no velocity feedforward), which no plant parameter "
           "within reason changes; we did not detune the baseline to reach the paper's number.")
     if adrc and pi and piff:
@@ -154,9 +147,8 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
         a(_ranking_sentence(adrc, pi) + " " + _feedforward_sentence(adrc, piff) +
           " The robustness study below is where the observers show (or not).")
     a("")
-    rig = {c: _find(summary, "rigid", c, w) for c in P.COMPARED}
-    if rig["adrc"] and rig["pi+ff"]:
-        ra, rp = rig["adrc"]["cartesian_max_error_mm"], rig["pi+ff"]["cartesian_max_error_mm"]
+    if rig.get("adrc") and rig.get("pi+ff"):
+        ra, rp = _cmax(rig["adrc"]), _cmax(rig["pi+ff"])
         if ra > 1.5 * rp:
             text = (f"On the ideal rigid plant (exact model, exact sensing) the PI with feedforward has almost "
                     f"nothing left to correct ({rp:.4f} mm), while the ADRC's observers add their own "
@@ -165,17 +157,17 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
         else:
             text = (f"On the ideal rigid plant (exact model, exact sensing) the ADRC ({ra:.4f} mm) and the PI "
                     f"with feedforward ({rp:.4f} mm) end up close: the ideal plant hides the difference.")
-        if adrc and ra > adrc["cartesian_max_error_mm"]:
+        if adrc and ra > _cmax(adrc):
             text += (f" The Table 2 ADRC does worse there than on the realistic plant "
-                     f"({adrc['cartesian_max_error_mm']:.4f} mm): its fal observers (delta = h) are much "
+                     f"({_cmax(adrc):.4f} mm): its fal observers (delta = h) are much "
                      f"stiffer near zero error than away from it, and a noiseless plant keeps them near zero.")
-        if rig["adrc-leso"]:
-            text += f" The linear observer reaches {rig['adrc-leso']['cartesian_max_error_mm']:.4f} mm there."
+        if rig.get("adrc-leso"):
+            text += f" The linear observer reaches {_cmax(rig['adrc-leso']):.4f} mm there."
         a(text)
         a("")
     if adrc:
         a(f"The true tool point (link angles, not encoders) is off by up to "
-          f"{adrc['link_cartesian_max_error_mm']:.3f} mm with ADRC: the gears' elastic deflection under "
+          f"{adrc.metrics.link_cartesian_max_error_mm:.3f} mm with ADRC: the gears' elastic deflection under "
           f"gravity, which motor encoders cannot see (the paper's \"semi-closed loop\").")
         a("")
 
@@ -187,8 +179,8 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("| w [rad/s] | tool speed [mm/s] | " + " | ".join(f"{_lbl(c)} max [mm]" for c in P.COMPARED) + " |")
     a("|---|---|" + "---|" * len(P.COMPARED))
     for x in plan.speeds:
-        row = [_find(summary, "paper", c, x) for c in P.COMPARED]
-        a(f"| {x:g} | {20 * x:g} | " + " | ".join(f"{r['cartesian_max_error_mm']:.4f}" if r else "-" for r in row) + " |")
+        row = [circle.get("paper", c, x) for c in P.COMPARED]
+        a(f"| {x:g} | {20 * x:g} | " + " | ".join(f"{_cmax(r):.4f}" if r else "-" for r in row) + " |")
     a("")
     a("The paper shows Fig. 12 without numbers (\"high-quality trajectory follow-up and robustness\" at "
       "8 rad/s); the table gives ours.")
@@ -197,57 +189,53 @@ def summary_markdown(summary: dict, sections: dict, plan: P.Plan) -> str:
     a("")
 
     # Table 3
-    t3 = summary["repeatability"]
-    a(f"## Table 3: repeatability ({t3['cycles']} cycles stopping at A, w = {w:g} rad/s, {_lbl(t3['controller'])})")
+    t3 = numbers.table3
+    a(f"## Table 3: repeatability ({t3.cycles} cycles stopping at A, w = {w:g} rad/s, {_lbl(t3.controller)})")
     a("")
     a("![Table 3](table3.png)")
     a("")
     a("| cycle | t_i ours [mm] | t_i paper [mm] |")
     a("|---|---|---|")
-    for i, t in enumerate(t3["t_mm"]):
+    for i, t in enumerate(t3.t_mm):
         pt = M.TABLE3.t_mm[i] if i < len(M.TABLE3.t_mm) else None
         a(f"| {i + 1} | {t:.5f} | {'' if pt is None else f'{pt:.3f}'} |")
-    tp = t3["paper"]
+    tp = t3.paper
     a("")
     a("| quantity | ours [mm] | paper as printed [mm] | Eq. 40 on the paper's own Table 3 [mm] |")
     a("|---|---|---|---|")
-    a(f"| mean t_i | {t3['t_mean_mm']:.5f} | | {tp['t_mean_of_table_mm']:.5f} |")
-    a(f"| delta (Eq. 40) | {t3['delta_eq40_mm']:.5f} | {tp['delta_printed_mm']} | {tp['delta_eq40_of_table_mm']:.5f} |")
-    a(f"| 3 delta | {3 * t3['delta_eq40_mm']:.5f} | {P.PAPER['table3_three_delta_mm']} | {3 * tp['delta_eq40_of_table_mm']:.5f} |")
-    a(f"| ISO 9283 RP | {t3['rp_iso9283_mm']:.5f} | | {tp['rp_iso9283_of_table_mm']:.5f} |")
+    a(f"| mean t_i | {t3.t_mean_mm:.5f} | | {tp.t_mean_of_table_mm:.5f} |")
+    a(f"| delta (Eq. 40) | {t3.delta_eq40_mm:.5f} | {tp.delta_printed_mm} | {tp.delta_eq40_of_table_mm:.5f} |")
+    a(f"| 3 delta | {3 * t3.delta_eq40_mm:.5f} | {P.PAPER['table3_three_delta_mm']} | {3 * tp.delta_eq40_of_table_mm:.5f} |")
+    a(f"| ISO 9283 RP | {t3.rp_iso9283_mm:.5f} | | {tp.rp_iso9283_of_table_mm:.5f} |")
     a("")
-    a(f"Eq. 40 applied to the paper's own t_i column gives {tp['delta_eq40_of_table_mm']:.4f} mm, not the "
-      f"printed {tp['delta_printed_mm']} mm; the printed value equals the mean of t_i "
-      f"({tp['t_mean_of_table_mm']:.4f} mm), so the paper's delta row appears to report the mean. "
+    a(f"Eq. 40 applied to the paper's own t_i column gives {tp.delta_eq40_of_table_mm:.4f} mm, not the "
+      f"printed {tp.delta_printed_mm} mm; the printed value equals the mean of t_i "
+      f"({tp.t_mean_of_table_mm:.4f} mm), so the paper's delta row appears to report the mean. "
       f"ISO 9283 pose repeatability (about the barycentre) of the paper's points is "
-      f"{tp['rp_iso9283_of_table_mm']:.4f} mm.")
+      f"{tp.rp_iso9283_of_table_mm:.4f} mm.")
     a("")
 
     # Robustness
+    rb = numbers.robustness
     a(f"## Robustness (w = {w:g} rad/s, paper plant)")
     a("")
     a("![Robustness](robustness.png)")
     a("")
-    rows = summary["robustness"]
-    cases = list(dict.fromkeys(r["case"] for r in rows))
-    ctrls = list(dict.fromkeys(r["controller"] for r in rows))
-    a("| case | " + " | ".join(f"{_lbl(c)} max [mm]" for c in ctrls) + " |")
-    a("|---|" + "---|" * len(ctrls))
-    val = {(r["case"], r["controller"]): r["cartesian_max_error_mm"] for r in rows}
-    for cs in cases:
-        a(f"| {cs} | " + " | ".join(_fmt(val.get((cs, c))) for c in ctrls) + " |")
+    a("| case | " + " | ".join(f"{_lbl(c)} max [mm]" for c in rb.controllers) + " |")
+    a("|---|" + "---|" * len(rb.controllers))
+    for cs in rb.cases:
+        a(f"| {cs} | " + " | ".join(_fmt(rb.max_error(cs, c)) for c in rb.controllers) + " |")
     a("")
     a("Each case changes the plant or the controller's model, never the gains: " + "; ".join(
         f"{label}: {case_sentence(change, paper_run)}" for label, change in P.robustness_cases(plan, w)) + ".")
     a("")
-    a(_robust_sentence(val, cases, "adrc"))
-    if any(c == "adrc-leso" for c in ctrls):
+    a(_robust_sentence(rb, "adrc"))
+    if "adrc-leso" in rb.controllers:
         a("")
-        a(_robust_sentence(val, cases, "adrc-leso"))
+        a(_robust_sentence(rb, "adrc-leso"))
     a("")
-    mc = summary.get("robustness_mc")
-    if mc:
-        for line in _monte_carlo_lines(mc):
+    if numbers.monte_carlo:
+        for line in _monte_carlo_lines(numbers.monte_carlo):
             a(line)
         a("")
     a("## What differs from the paper, and why")
@@ -267,17 +255,21 @@ def _fmt(v):
     return "diverged" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.4f}"
 
 
-def _robust_sentence(val, cases, ctrl) -> str:
+def _robust_sentence(rb: RobustnessNumbers, ctrl: str) -> str:
     wins = []
-    for cs in cases:
-        a, p = val.get((cs, ctrl)), val.get((cs, "pi+ff"))
+    for cs in rb.cases:
+        a, p = rb.max_error(cs, ctrl), rb.max_error(cs, "pi+ff")
         if a is not None and p is not None:
             wins.append((cs, a, p))
     if not wins:
         return ""
     better = [cs for cs, a, p in wins if a < 0.9 * p]
     worse = [cs for cs, a, p in wins if a > 1.1 * p]
-    beats_pi = all(val.get((cs, ctrl), np.inf) < val.get((cs, "pi"), -np.inf) for cs in cases)
+
+    def _or(v, default):
+        return default if v is None else v
+
+    beats_pi = all(_or(rb.max_error(cs, ctrl), np.inf) < _or(rb.max_error(cs, "pi"), -np.inf) for cs in rb.cases)
     s = (f"{_lbl(ctrl)} beats the paper's PI in {'every case' if beats_pi else 'some cases only'}. "
          f"Against the PI with the same feedforward it is clearly better (by more than 10 %) in: "
          + (", ".join(better) if better else "no case"))
@@ -289,45 +281,41 @@ def _lbl(c):
     return CONTROLLER_LABELS[c]
 
 
-def _findings(summary, plan) -> list[str]:
+def _findings(numbers: ReproduceNumbers, plan) -> list[str]:
     w = plan.w_main
-    g = lambda p, c, x=w: _find(summary, p, c, x)
+    adrc, pi, piff, leso = (numbers.circle.get("paper", c, w) for c in ("adrc", "pi", "pi+ff", "adrc-leso"))
     out = []
-    adrc, pi, piff, leso = g("paper", "adrc"), g("paper", "pi"), g("paper", "pi+ff"), g("paper", "adrc-leso")
     if adrc and pi:
         out.append(f"ADRC with dynamic feedforward tracks the circle at w = {w:g} rad/s to "
-                   f"{adrc['cartesian_max_error_mm']:.4f} mm (paper: {P.PAPER['fig10_adrc_cartesian_mm']} mm), "
-                   f"the paper's PI to {pi['cartesian_max_error_mm']:.3f} mm (paper: "
+                   f"{_cmax(adrc):.4f} mm (paper: {P.PAPER['fig10_adrc_cartesian_mm']} mm), "
+                   f"the paper's PI to {_cmax(pi):.3f} mm (paper: "
                    f"{P.PAPER['fig11_pi_cartesian_mm']} mm). " + _ranking_sentence(adrc, pi))
     if adrc and piff:
         out.append(_feedforward_sentence(adrc, piff))
     if leso and adrc:
         everyone = [r for r in (adrc, pi, piff, leso) if r]
-        best = min(everyone, key=lambda r: r["cartesian_max_error_mm"])
+        best = min(everyone, key=_cmax)
         verdict = ("the best of the controllers compared here" if best is leso else
-                   f"against {_lbl(best['controller'])}'s {best['cartesian_max_error_mm']:.4f} mm, the best here")
+                   f"against {_lbl(best.scenario.controller)}'s {_cmax(best):.4f} mm, the best here")
         out.append(f"Linear observers (bandwidth-parameterised, exact discretisation) make the same ADRC "
-                   f"{leso['cartesian_max_error_mm']:.4f} mm, {verdict}.")
-    rows = summary.get("robustness", [])
-    if rows:
-        worst = {}
-        for r in rows:
-            v = r["cartesian_max_error_mm"]
-            worst[r["controller"]] = max(worst.get(r["controller"], 0.0), v if v is not None else np.inf)
+                   f"{_cmax(leso):.4f} mm, {verdict}.")
+    rb = numbers.robustness
+    if rb.cases and rb.controllers:
+        worst = {c: max([0.0] + [np.inf if (v := rb.max_error(cs, c)) is None else v for cs in rb.cases])
+                 for c in rb.controllers}
         out.append("Worst case over the robustness study: " + ", ".join(
             f"{_lbl(c)} {v:.4f} mm" for c, v in worst.items()) + ".")
-    rep = summary.get("repeatability")
-    if rep:
-        out.append(f"Repeatability at A over {rep['cycles']} cycles: mean t_i {rep['t_mean_mm']:.5f} mm, "
-                   f"Eq. 40 delta {rep['delta_eq40_mm']:.5f} mm, ISO 9283 RP {rep['rp_iso9283_mm']:.5f} mm "
-                   f"(paper's Table 3: mean t_i {rep['paper']['t_mean_of_table_mm']:.4f} mm, printed delta "
-                   f"{rep['paper']['delta_printed_mm']} mm). Our simulated arm has no backlash, gear "
-                   f"hysteresis or thermal drift, the usual sources of a real arm's spread.")
+    rep = numbers.table3
+    out.append(f"Repeatability at A over {rep.cycles} cycles: mean t_i {rep.t_mean_mm:.5f} mm, "
+               f"Eq. 40 delta {rep.delta_eq40_mm:.5f} mm, ISO 9283 RP {rep.rp_iso9283_mm:.5f} mm "
+               f"(paper's Table 3: mean t_i {rep.paper.t_mean_of_table_mm:.4f} mm, printed delta "
+               f"{rep.paper.delta_printed_mm} mm). Our simulated arm has no backlash, gear "
+               f"hysteresis or thermal drift, the usual sources of a real arm's spread.")
     return out
 
 
 def _ranking_sentence(adrc, pi) -> str:
-    r = pi["cartesian_max_error_mm"] / adrc["cartesian_max_error_mm"]
+    r = _cmax(pi) / _cmax(adrc)
     if r > 1.1:
         return f"ADRC beats the paper's PI by a factor {r:.1f}: the paper's ranking holds."
     if r < 0.9:
@@ -336,7 +324,7 @@ def _ranking_sentence(adrc, pi) -> str:
 
 
 def _feedforward_sentence(adrc, piff) -> str:
-    a, p = adrc["cartesian_max_error_mm"], piff["cartesian_max_error_mm"]
+    a, p = _cmax(adrc), _cmax(piff)
     head = f"The PI given the ADRC's velocity and current feedforward reaches {p:.4f} mm against the ADRC's {a:.4f} mm"
     if p <= 1.25 * a:
         return (f"{head}: within 25 % or better, so on the nominal circle the gain over the paper's PI comes "
@@ -437,27 +425,27 @@ def case_sentence(change: dict, spec: RunSpec) -> str:
     return ", ".join(out)
 
 
-def _monte_carlo_lines(mc: dict) -> list[str]:
+def _monte_carlo_lines(mc: MonteCarloNumbers) -> list[str]:
     """Beside the five fixed cases: the same claim over random plants, models and pulses."""
-    n = mc["samples"]
-    tol = mc["tolerance_mm"]
-    out = [f"### Monte Carlo: {n} random cases per controller (`adrcarm study {mc['study']}`)", "",
+    n = mc.samples
+    tol = mc.tolerance_mm
+    out = [f"### Monte Carlo: {n} random cases per controller (`adrcarm study {mc.study}`)", "",
            f"Payload, model mass and inertia error, friction, gear stiffness, encoder noise and a torque pulse "
            f"drawn together from the first {n} points of the Sobol' sequence of the shipped study "
-           f"(src/adrcarm/data/studies/{mc['study']}.toml, docs/studies.md; the full study has 1,000); every "
-           f"controller runs the same samples. Details and figures: [{mc['folder']}/study.md]({mc['folder']}/study.md).",
+           f"(src/adrcarm/data/studies/{mc.study}.toml, docs/studies.md; the full study has 1,000); every "
+           f"controller runs the same samples. Details and figures: [{mc.folder}/study.md]({mc.folder}/study.md).",
            "",
            f"| controller | p50 [mm] | p95 [mm] | max [mm] | within {tol:g} mm | diverged |",
            "|---|---|---|---|---|---|"]
-    for c, v in mc["controllers"].items():
-        share = v.get("within_tolerance")
-        out.append(f"| {_lbl(c)} | {_fmt(v.get('p50'))} | {_fmt(v.get('p95'))} | {_fmt(v.get('max'))} | "
-                   f"{'-' if share is None else f'{share:.0%}'} | {v.get('diverged', 0)} of {v.get('planned', n)} |")
-    pairs = [p for p in mc.get("paired", []) if p.get("first") == "adrc"]
+    for c, v in mc.controllers.items():
+        share = v.within_tolerance
+        out.append(f"| {_lbl(c)} | {_fmt(v.p50)} | {_fmt(v.p95)} | {_fmt(v.max)} | "
+                   f"{'-' if share is None else f'{share:.0%}'} | {v.diverged} of {v.planned} |")
+    pairs = [p for p in mc.paired if p.first == "adrc"]
     if pairs:
         out.append("")
-        out.append("Paired on the same samples, ADRC is better than " + "; ".join(
-            f"{_lbl(p['other'])} in {p['first_better_share']:.0%} of them (median ratio "
-            f"{_lbl(p['other'])} / ADRC {p['median_ratio_other_to_first']:.2f})" for p in pairs) +
+        out.append(f"Paired on the same samples, {_lbl('adrc')} is better than " + "; ".join(
+            f"{_lbl(p.other)} in {p.first_better_share:.0%} of them (median ratio "
+            f"{_lbl(p.other)} / {_lbl(p.first)} {p.median_ratio_other_to_first:.2f})" for p in pairs) +
             (f". With {n} samples these shares are coarse (one sample is {1 / n:.0%})." if n < 64 else "."))
     return out

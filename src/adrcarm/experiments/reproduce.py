@@ -7,6 +7,7 @@ when everything succeeded, replacing the previous run's files; a failed or inter
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ from ..scenario import CONTROLLER_LABELS
 from ..sim import SimResult
 from ..sim.result import json_default
 from . import paper as P
+from .numbers import CircleRuns, MonteCarloNumbers, PairedNumbers, ReproduceNumbers, SpreadNumbers
 from .report import summary_json, summary_markdown
 from .scenario import Run, Scenario, run_scenario
 
@@ -134,20 +136,21 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
         runs = execute(P.reproduce_scenarios(plan), workers=workers, progress=progress, on_run=renderer)
         t1 = time.perf_counter()
         renderer(runs)
-        sections = renderer.sections
         if renderer.jobs:  # a figure whose runs never came: a bug, not a user error
             raise RuntimeError(f"figures not drawn: {[j[0] for j in renderer.jobs]}")
         t2 = time.perf_counter()
         mc = robustness_monte_carlo(st.tmp / "robustness-mc", plan, workers, progress)
         t3 = time.perf_counter()
-        summary = summary_json(runs, sections, plan)
-        summary["robustness_mc"] = mc
-        summary["wall_time_s"] = t3 - t0
+        nums = renderer.numbers
+        numbers = ReproduceNumbers(circle=CircleRuns.from_runs(runs), fig9=nums["fig9"], table3=nums["table3"],
+                                   robustness=nums["robustness"], files=tuple(renderer.files), monte_carlo=mc,
+                                   wall_time_s=t3 - t0)
+        summary = summary_json(numbers, plan)
         summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
                                 "robustness_mc": t3 - t2,
                                 "simulated_time": sum(float(r.result.time[-1]) for r in runs.values())}
         _write_json(st.tmp, summary, runs, plan)
-        (st.tmp / "summary.md").write_text(summary_markdown(summary, sections, plan))
+        (st.tmp / "summary.md").write_text(summary_markdown(numbers, plan))
         _save_runs(runs, st.tmp)
         st.commit()
     return summary
@@ -159,24 +162,33 @@ def mc_samples(quick: bool) -> int:
     return 2 if quick else 64
 
 
-def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> dict:
-    """The small version of the shipped study ``robustness-mc`` (docs/studies.md): the first points
-    of its Sobol' sequence, every controller on the same samples. Its files go to ``folder``; the
-    numbers beside the five fixed cases are returned for summary.json."""
-    from ..study import robustness_mc
+#: the shipped study whose small version ``adrcarm reproduce`` runs beside the fixed robustness cases
+MONTE_CARLO_STUDY = "robustness-mc"
+
+
+def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: bool) -> MonteCarloNumbers:
+    """The small version of the shipped study :data:`MONTE_CARLO_STUDY` (docs/studies.md): the
+    first ``mc_samples`` samples of its design, every controller on the same samples. Its files go
+    to ``folder``; the numbers beside the five fixed cases are returned."""
+    from ..study import load_study, robustness_mc
 
     n = mc_samples(plan.quick)
     # one redraw of the worst run per controller: the study's default three would re-run 12
     s = robustness_mc(folder, samples=n, workers=workers, progress=progress, worst=1)
-    keep = ("planned", "ok", "diverged", "p50", "p95", "p99", "max", "mean", "within_tolerance")
-    return {"study": "robustness-mc", "samples": n, "metric": s["metric"], "tolerance_mm": s["tolerance"],
-            "controllers": {c: {k: v.get(k) for k in keep} for c, v in s["controllers"].items()},
-            "paired": s.get("paired", []), "folder": folder.name,
-            "files": [f"{folder.name}/{f}" for f in s.get("files", [])]}
+    study = s["study"]
+    spread = {f.name for f in dataclasses.fields(SpreadNumbers)}
+    return MonteCarloNumbers(
+        study=MONTE_CARLO_STUDY, samples=n, study_samples=load_study(MONTE_CARLO_STUDY).samples,
+        sampler=study["sampler"], factors=tuple(f["key"] for f in study["factors"]), metric=s["metric"],
+        tolerance_mm=s["tolerance"],
+        controllers={c: SpreadNumbers(**{k: v.get(k) for k in spread}) for c, v in s["controllers"].items()},
+        paired=tuple(PairedNumbers(**p) for p in s.get("paired", [])), folder=folder.name,
+        files=tuple(f"{folder.name}/{f}" for f in s.get("files", [])))
 
 
 def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Scenario], object]]:
-    """``(section, scenarios it needs, render(runs) -> (figures, numbers))`` for every figure."""
+    """``(section, scenarios it needs, render(runs) -> (figures, numbers record or None))`` for
+    every figure."""
     sc = lambda name: P.scenarios(name, plan)
     err = [plan.base(controller=c, plant=p) for p in ("paper", "rigid") for c in P.COMPARED]
     return [
@@ -198,7 +210,9 @@ class _Renderer:
     def __init__(self, plan: P.Plan, folder: Path):
         self.jobs = figure_jobs(plan)
         self.folder = folder
-        self.sections: dict = {"files": []}
+        #: the figure files written, and each section's numbers record by section name
+        self.files: list[str] = []
+        self.numbers: dict[str, object] = {}
 
     def __call__(self, runs: dict[str, Run]) -> None:
         for job in list(self.jobs):
@@ -206,9 +220,9 @@ class _Renderer:
             if all(s.key() in runs for s in scens):
                 figs, numbers = render([runs[s.key()] for s in scens])
                 # sorted: the figures are drawn in the order their runs finish, which varies
-                self.sections["files"] = sorted(self.sections["files"] + _save_figs(figs, self.folder))
+                self.files = sorted(self.files + _save_figs(figs, self.folder))
                 if numbers is not None:
-                    self.sections[name] = numbers
+                    self.numbers[name] = numbers
                 self.jobs.remove(job)
 
 
@@ -238,7 +252,8 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
             figs.update(P.render_path(lst[0], "path")[0])
             nums = lst[0].summary()
         files = _save_figs(figs, st.tmp)
-        summary = {"experiment": experiment, "numbers": nums, "files": files,
+        summary = {"experiment": experiment, "numbers": nums if isinstance(nums, dict) else nums.to_json(),
+                   "files": files,
                    "scenario_files": sorted({P.shipped_file(s.base) for s in scens}),
                    "runs": [r.summary() for r in lst]}
         _write_json(st.tmp, summary, runs, plan)
