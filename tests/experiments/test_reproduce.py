@@ -85,3 +85,41 @@ def test_reproduce_reports_the_monte_carlo_beside_the_fixed_cases(quick_out):
     assert (quick_out / "robustness-mc" / "study.md").is_file()
     md = (quick_out / "summary.md").read_text()
     assert "Monte Carlo: 2 random cases per controller" in md and "robustness-mc/study.md" in md
+
+
+def test_summary_md_describes_the_circle_from_the_scenario_file(quick_out):
+    """The circle's centre and the tool speeds come from the shipped points: A and C are opposite
+    ends of a diameter (B is on its perpendicular bisector), so by hand the centre is their midpoint
+    and the radius half their distance."""
+    from adrcarm.scenario import load_scenario_dict
+
+    A, _, C = (np.array(p) * 1e3 for p in load_scenario_dict("circle")[0]["path"]["points"])
+    centre, radius = (A + C) / 2, np.linalg.norm(C - A) / 2
+    md = (quick_out / "summary.md").read_text()
+    assert f"is ({centre[0]:g}, {centre[1]:g}, {centre[2]:g}) mm, which we use" in md
+    for w in (2.0, 8.0):                                   # the quick plan's speeds
+        assert f"\n| {w:g} | {w * radius:g} | " in md
+
+
+def test_summary_md_describes_the_monte_carlo_from_the_study(quick_out):
+    from adrcarm.study import load_study
+
+    study = load_study("robustness-mc")
+    md = (quick_out / "summary.md").read_text()
+    line = next(x for x in md.splitlines() if "drawn together" in x)
+    for f in study.factors:
+        assert f"`{f.key}`" in line
+    assert f"the full study has {study.samples:,}" in line and study.sampler == "sobol" and "Sobol'" in line
+
+
+def test_the_gains_sentence_names_what_a_gains_file_changes(tmp_path):
+    from adrcarm.experiments import Plan
+    from adrcarm.experiments.report import gains_phrase
+
+    cfg = tmp_path / "gains.toml"
+    cfg.write_text("[pi]\nzeta = 0.9\nbeta1 = 300.0\n")
+    assert gains_phrase(Plan(quick=True).base("circle", controller="pi").spec()) == "Table 2 gains"
+    plan = Plan(quick=True, controller_config=str(cfg))
+    assert gains_phrase(plan.base("circle").spec(), str(cfg)) == "Table 2 gains"      # no [adrc] table
+    text = gains_phrase(plan.base("circle", controller="pi").spec(), str(cfg))
+    assert "zeta" in text and "beta1" in text and str(cfg) in text

@@ -1,7 +1,9 @@
 """``summary.json`` and ``summary.md``: our numbers beside the paper's, with a sentence on each.
 
 Both read one :class:`~adrcarm.experiments.numbers.ReproduceNumbers` (the records the renderers
-and the Monte Carlo built), never a dictionary key.
+and the Monte Carlo built); every sentence that describes the configuration (plant, model, gains,
+the circle, the robustness cases, the Monte Carlo's design) is generated from the resolved
+scenarios, study and controller configuration, never copied from them.
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ import numpy as np
 
 from .. import metrics as M
 from ..scenario import CONTROLLER_LABELS, RunSpec
-from ..tick import TICK
 from . import paper as P
 from .numbers import MonteCarloNumbers, ReproduceNumbers, RobustnessNumbers
 
@@ -66,6 +67,7 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     a("# adrcarm reproduction of Cheng et al., ADRC based on dynamic feedforward")
     a("")
     paper_run, rigid_run = plan.base("circle").spec(), plan.base("circle", plant="rigid").spec()
+    pi_run = plan.base("circle", controller="pi").spec()
     if plan.quick:
         a(f"**Quick mode**: shortened runs (w = {plan.w_main:g} rad/s, {plan.cycles} repeatability cycles) to "
           "check the pipeline; the numbers are not the paper's experiment.")
@@ -76,12 +78,16 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
       f"{model_sentence(rigid_run)}). Errors are measured as the paper measures them: encoders through "
       f"forward kinematics. Wall time {numbers.wall_time_s:.1f} s.")
     a("")
-    a("Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, Table 2 gains); "
-      "**PI** = the paper's cascade PI baseline (Eq. 36-38) at the same loop bandwidths as the ADRC "
-      "(docs/controllers.md); **PI + feedforward** = that PI given the ADRC's velocity and current "
-      "feedforward, to separate what the feedforward buys from what the observers buy; **ADRC, linear "
-      "ESO** = the cascade ADRC with linear, exactly discretised observers instead of Table 2's fal "
-      "observers (beyond the paper).")
+    cfg = plan.controller_config
+    if paper_run.controller.gains or pi_run.controller.gains:
+        pi_gains = f"with {gains_phrase(pi_run, cfg)} (docs/controllers.md; the defaults give it the ADRC's loop bandwidths)"
+    else:
+        pi_gains = "at the same loop bandwidths as the ADRC (docs/controllers.md)"
+    a(f"Controllers: **ADRC** = cascade ADRC with current feedforward (Eq. 19-20, {gains_phrase(paper_run, cfg)}); "
+      f"**PI** = the paper's cascade PI baseline (Eq. 36-38) {pi_gains}; **PI + feedforward** = that PI given the "
+      "ADRC's velocity and current feedforward, to separate what the feedforward buys from what the observers "
+      "buy; **ADRC, linear ESO** = the cascade ADRC with linear, exactly discretised observers instead of "
+      "Table 2's fal observers (beyond the paper).")
     a("")
 
     a("## Findings")
@@ -178,9 +184,10 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     a("")
     a("| w [rad/s] | tool speed [mm/s] | " + " | ".join(f"{_lbl(c)} max [mm]" for c in P.COMPARED) + " |")
     a("|---|---|" + "---|" * len(P.COMPARED))
+    _, radius_mm = circle_mm(plan.base("fig12").spec())
     for x in plan.speeds:
         row = [circle.get("paper", c, x) for c in P.COMPARED]
-        a(f"| {x:g} | {20 * x:g} | " + " | ".join(f"{_cmax(r):.4f}" if r else "-" for r in row) + " |")
+        a(f"| {x:g} | {x * radius_mm:g} | " + " | ".join(f"{_cmax(r):.4f}" if r else "-" for r in row) + " |")
     a("")
     a("The paper shows Fig. 12 without numbers (\"high-quality trajectory follow-up and robustness\" at "
       "8 rad/s); the table gives ours.")
@@ -238,6 +245,7 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
         for line in _monte_carlo_lines(numbers.monte_carlo):
             a(line)
         a("")
+    centre = ", ".join(f"{round(float(v), 3) + 0.0:g}" for v in circle_mm(paper_run)[0])
     a("## What differs from the paper, and why")
     a("")
     a("- Table 2's TD speed factor R = 40, PI gains beta1 = 1000 / beta3 = 10000 and zeta < 1 are read "
@@ -246,7 +254,7 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     a("- The paper gives no friction, gear stiffness, current loop or encoder data; ours are documented "
       "assumptions (docs/plant.md, src/adrcarm/data/jr605.toml).")
     a("- The paper's circle centre O is printed equal to B; the centre of the circle through A, B, C is "
-      "(396.5, 0, 331) mm, which we use.")
+      f"({centre}) mm, which we use.")
     a("")
     return "\n".join(L) + "\n"
 
@@ -333,9 +341,9 @@ def _feedforward_sentence(adrc, piff) -> str:
 
 
 # ---------------------------------------------------------------------- sentences from the configuration
-def _ticks(k: int) -> str:
+def _ticks(k: int, tick: float) -> str:
     words = {1: "one tick", 2: "two ticks", 3: "three ticks"}
-    return f"{words.get(k, f'{k} ticks')} ({k * TICK * 1e6:g} us)"
+    return f"{words.get(k, f'{k} ticks')} ({k * tick * 1e6:g} us)"
 
 
 def robot_sentence(spec: RunSpec) -> str:
@@ -367,8 +375,8 @@ def plant_sentence(spec: RunSpec) -> str:
     if p.encoder_noise:
         parts.append(f"{p.encoder_noise:g} motor rad of encoder noise")
     if p.sensor_delay_ticks:
-        parts.append(f"{_ticks(p.sensor_delay_ticks)} of sensor delay")
-    parts.append(f"{_ticks(p.command_delay_ticks)} of command delay" if p.command_delay_ticks else "no delay")
+        parts.append(f"{_ticks(p.sensor_delay_ticks, spec.tick)} of sensor delay")
+    parts.append(f"{_ticks(p.command_delay_ticks, spec.tick)} of command delay" if p.command_delay_ticks else "no delay")
     if p.current_noise:
         parts.append(f"{p.current_noise:g} A of current noise")
     return ", ".join(parts)
@@ -393,10 +401,34 @@ def model_sentence(spec: RunSpec) -> str:
     return "the controller's model has " + ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
+def gains_phrase(spec: RunSpec, config_file: str | None = None) -> str:
+    """Where the gains of a resolved run come from: the shipped defaults (Table 2 as
+    docs/controllers.md reads it), and the keys its controller table sets over them, from the gains
+    file ``config_file`` (``--config``) when one was given, else from the scenario."""
+    keys = [k for k, _ in spec.controller.gains]
+    if not keys:
+        return "Table 2 gains"
+    where = f"`{config_file}`" if config_file else "the scenario file"
+    return f"Table 2 gains with {', '.join(keys)} from {where}"
+
+
+def circle_mm(spec: RunSpec) -> tuple[np.ndarray, float]:
+    """Centre [mm] and radius [mm] of the circle a resolved run's path goes round (the circle
+    through its points A, B, C, as the reference is built)."""
+    from ..traj.paths import circle_through
+
+    centre, _, radius = circle_through(*spec.path_dict()["points"])
+    return np.asarray(centre) * 1e3, radius * 1e3
+
+
 def _beta2_sentence(spec: RunSpec) -> str:
+    """Table 2's beta2 of joints 1-2 against the gain the run ``spec`` uses (its resolved ADRC
+    gains: the defaults, then its controller table)."""
     from ..control import load_controller_config
 
-    cfg = load_controller_config(None, "adrc", tick=spec.tick, n=spec.load_robot().n)
+    c = spec.controller
+    cfg = load_controller_config(spec.source, c.table, tick=spec.tick, n=spec.load_robot().n,
+                                 table=c.gains_dict())
     if cfg.beta2[0] == TABLE2_BETA2_J12:
         return f"Table 2's velocity gain beta2 = {TABLE2_BETA2_J12:g} on joints 1-2 is used as printed."
     pole = 1 - cfg.h2 * (cfg.beta03[0] + TABLE2_BETA2_J12)
@@ -425,15 +457,23 @@ def case_sentence(change: dict, spec: RunSpec) -> str:
     return ", ".join(out)
 
 
+#: how each sampler of a study draws its samples, in words (n: the samples run)
+_SAMPLER_WORDS = {"sobol": "the first {n} points of the Sobol' sequence", "lhs": "{n} points of a Latin hypercube",
+                  "saltelli": "the Saltelli design of {n} base samples", "grid": "{n} repeats of the grid"}
+
+
 def _monte_carlo_lines(mc: MonteCarloNumbers) -> list[str]:
-    """Beside the five fixed cases: the same claim over random plants, models and pulses."""
+    """Beside the five fixed cases: the same claim over random plants, models and pulses, described
+    from the study that ran (its factors, sampler and size)."""
     n = mc.samples
     tol = mc.tolerance_mm
+    drawn = _SAMPLER_WORDS.get(mc.sampler, f"{{n}} samples of the {mc.sampler} design").format(n=n)
+    factors = ", ".join(f"`{k}`" for k in mc.factors)
     out = [f"### Monte Carlo: {n} random cases per controller (`adrcarm study {mc.study}`)", "",
-           f"Payload, model mass and inertia error, friction, gear stiffness, encoder noise and a torque pulse "
-           f"drawn together from the first {n} points of the Sobol' sequence of the shipped study "
-           f"(src/adrcarm/data/studies/{mc.study}.toml, docs/studies.md; the full study has 1,000); every "
-           f"controller runs the same samples. Details and figures: [{mc.folder}/study.md]({mc.folder}/study.md).",
+           f"The study's {len(mc.factors)} factors ({factors}) drawn together from {drawn} of the shipped study "
+           f"(src/adrcarm/data/studies/{mc.study}.toml, docs/studies.md; the full study has {mc.study_samples:,}); "
+           f"every controller runs the same samples. Details and figures: "
+           f"[{mc.folder}/study.md]({mc.folder}/study.md).",
            "",
            f"| controller | p50 [mm] | p95 [mm] | max [mm] | within {tol:g} mm | diverged |",
            "|---|---|---|---|---|---|"]
