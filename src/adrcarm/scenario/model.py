@@ -16,14 +16,13 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from ..control.config import DEFAULT_TICK
 from ..errors import ConfigError
+from ..tick import TICK
 from .schema import (CONTROLLER_KINDS, LOAD_SCHEMA, Leaf, PATH_SCHEMA, PRESETS, SCHEMA, SEGMENT_SCHEMA,
                      check_keys, check_leaf)
 
-#: The simulator tick [s] (the paper's 200 us): every loop period, delay and reference step is a
-#: whole number of these. The one definition the experiments, scenarios and reports use.
-TICK = DEFAULT_TICK
+#: :data:`TICK` (imported from :mod:`adrcarm.tick`, the one definition) is the simulator tick [s]:
+#: every loop period, delay and reference step is a whole number of these.
 
 
 def _frozen(v):
@@ -483,9 +482,9 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
             sub = exc.key.split(".", 1)[1] if "." in exc.key else exc.key
             if exc.expected.startswith("a known key"):
                 from .schema import unknown_key
-                from ..control.config import _KINDS, _specs
+                from ..control.config import config_keys
 
-                raise unknown_key(src, key, sub, exc.value, ["kind", "config", *_specs(_KINDS[CONTROLLER_KINDS[kind]])]) from None
+                raise unknown_key(src, key, sub, exc.value, ["kind", "config", *config_keys(CONTROLLER_KINDS[kind])]) from None
             raise ConfigError(src, f"{key}.{sub}", exc.value, exc.expected) from None
         out.append(ControllerSpec(name=name, kind=kind, gains=tuple((k, _frozen(v)) for k, v in gains.items())))
     return tuple(out)

@@ -38,6 +38,7 @@ import numpy as np
 from numba import typed
 
 from ..errors import ConfigError, SimulationDiverged
+from ..tick import TICK
 from ..traj.trajectory import check_duration
 from . import engine as _engine
 from ._check import LOST, NONFINITE, OK, TOO_FAST
@@ -59,7 +60,7 @@ class SimOptions:
     max_position_error : a joint further than this [rad] from its reference is a runaway.
     """
 
-    dt: float = 2e-4
+    dt: float = TICK
     record_every: int = 1
     max_speed_factor: float = 10.0
     max_position_error: float = 1.0
