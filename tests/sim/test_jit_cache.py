@@ -47,34 +47,60 @@ def test_an_edit_of_a_callee_in_another_module_reaches_its_cached_caller(tmp_pat
 
 
 _LOOP_SCRIPT = """
+import json
 import numpy as np, adrcarm
-from adrcarm.control import CascadeADRC, load_controller_config
+from numba.core import event
+from adrcarm.control import CascadeADRC, CascadePI, SecondOrderADRC, load_controller_config
 from adrcarm.plant import Plant
-from adrcarm.sim import engine, simulate
+from adrcarm.sim import engine, simulate, simulate_batch
 from adrcarm.traj import JointReference
+
+class Compiles(event.Listener):      # every compilation (a load from the disk cache is none)
+    def __init__(self):
+        self.names = []
+    def on_start(self, ev):
+        self.names.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev):
+        pass
+
 robot = adrcarm.load_robot("jr605")
-ref = JointReference.hold(robot.q_home, 0.01, 2e-4)
-ctrl = CascadeADRC(load_controller_config(None, "adrc"), robot, ref)
-res = simulate(Plant(robot), ctrl, ref)
-assert res.meta["engine"] == "compiled"
-loop = engine.loop_for(engine._LOOPS["kernels"], [t[2] for t in ctrl.compiled().tasks])
-assert loop is engine.run_loop_adrc, loop
-print("hits", sum(loop.stats.cache_hits.values()), "misses", sum(loop.stats.cache_misses.values()))
+refs = [JointReference.hold(robot.q_home, d, 2e-4) for d in (0.01, 0.02)]
+compiles = Compiles()
+event.register("numba:compile", compiles)
+out = {}
+for kind, cls, loop, batch in (("adrc", CascadeADRC, "run_loop_adrc", "run_batch_adrc"),
+                               ("adrc2", SecondOrderADRC, "run_loop_adrc2", "run_batch_adrc2"),
+                               ("pi", CascadePI, "run_loop_pi", "run_batch_pi")):
+    cfg = load_controller_config(None, kind)
+    ctrl = cls(cfg, robot, refs[0])
+    res = simulate(Plant(robot), ctrl, refs[0])
+    assert res.meta["engine"] == "compiled"
+    fns = [t[2] for t in ctrl.compiled().tasks]
+    assert engine.loop_for(engine._LOOPS["kernels"], fns) is getattr(engine, loop)
+    assert engine.batch_for(engine._LOOPS["kernels"], fns) is getattr(engine, batch)
+    runs = simulate_batch([Plant(robot), Plant(robot)], [cls(cfg, robot, r) for r in refs], refs)
+    assert [len(r.time) for r in runs] == [51, 101], runs
+    for name in (loop, batch):
+        d = getattr(engine, name)
+        out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
+out["compiled"] = compiles.names
+print(json.dumps(out))
 """
 
 
-def test_the_package_controllers_loop_is_disk_cached_across_processes():
-    """The loop of a package controller on the package plant is loaded from the disk cache by a
-    second process (the generic loop, kernels and tasks passed as values, cannot be cached). The
-    user-wide cache is shared with the rest of the suite, so the first process may hit already."""
-    import subprocess
-    import sys
-
+def test_the_package_controllers_loops_and_batches_are_disk_cached_across_processes():
+    """The loop and the batch of every package controller on the package plant are loaded from
+    the disk cache by a second process, which compiles nothing at all for its runs (not even the
+    typed lists of the batch); the generic loop and batch, kernels and tasks passed as values,
+    cannot be cached. The user-wide cache is shared with the rest of the suite, so the first
+    process may hit already."""
     outs = [subprocess.run([sys.executable, "-c", _LOOP_SCRIPT], capture_output=True, text=True,
-                           timeout=600) for _ in range(2)]
+                           timeout=900) for _ in range(2)]
     for o in outs:
         assert o.returncode == 0, o.stderr[-2000:]
-    assert "hits 1 misses 0" in outs[1].stdout, outs[1].stdout
+    second = json.loads(outs[1].stdout.strip().splitlines()[-1])
+    assert second.pop("compiled") == []
+    assert second == {name: [1, 0] for name in second} and len(second) == 6, second
 
 
 def test_two_signatures_saved_at_once_keep_both_entries(tmp_path, monkeypatch):

@@ -13,18 +13,22 @@ Both know the plant and the controller only through what they declare:
 No Python code runs between the first and the last tick. The readable reference of the same loop,
 which also runs controllers written in Python, is :func:`adrcarm.sim.simulator._python_loop`.
 
-The loop is written once, :func:`_loop`. :func:`run_loop` calls it with the kernels and tasks
+The loop is written once, :func:`_loop`, and the batch once, :func:`_batch` (a loop over the runs
+around :func:`_loop`). :func:`run_loop` and :func:`run_batch` call them with the kernels and tasks
 passed as values, for any plant and controller; numba cannot cache such a function on disk (a
-dispatcher passed as a value makes it "use dynamic globals"), so it compiles once per process and
-controller kind (4-5 s). For the package's own plant kernels and controllers,
-:func:`loop_for` returns a loop per controller kind that names its kernels and tasks as globals:
-with :func:`_loop` inlined into it, it is disk-cached by :mod:`adrcarm._jit` and a new process
-loads it in well under a second (tests/sim/test_jit_cache.py shows the cache cannot go stale).
+dispatcher passed as a value makes it "use dynamic globals"), so each compiles once per process
+and controller kind (4-5 s for a run, about 12 s for a batch). For the package's own plant
+kernels and controllers, :func:`loop_for` and :func:`batch_for` return a loop and a batch per
+controller kind that name their kernels and tasks as globals: with :func:`_loop` (and
+:func:`_batch`) inlined into them, they are disk-cached by :mod:`adrcarm._jit` and a new process
+loads them in well under a second (tests/sim/test_jit_cache.py shows the cache cannot go stale).
+The typed lists a batch takes are built by disk-cached functions too (:func:`typed_list`).
 """
 
 from __future__ import annotations
 
 from numba import njit
+from numba.typed import List
 
 from .._jit import njit as cached_njit
 
@@ -94,6 +98,7 @@ def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load
 _measure = _step = _record = _check = None
 _adrc_position = _adrc_velocity = _adrc2_update = _pi_position = _pi_velocity = None
 _LOOPS = {}
+_BATCHES = {}     # a cached loop -> the cached batch of the same controller
 
 
 @cached_njit
@@ -135,6 +140,8 @@ def _bind() -> None:
     _pi_position, _pi_velocity = pi_position, pi_velocity
     _LOOPS.update({(adrc_position, adrc_velocity): run_loop_adrc, (adrc2_update,): run_loop_adrc2,
                    (pi_position, pi_velocity): run_loop_pi})
+    _BATCHES.update({run_loop_adrc: run_batch_adrc, run_loop_adrc2: run_batch_adrc2,
+                     run_loop_pi: run_batch_pi})
     _LOOPS["kernels"] = K
 
 
@@ -148,20 +155,94 @@ def loop_for(kernels, task_fns):
     return _LOOPS.get(tuple(task_fns))
 
 
+@njit(inline="always")
+def _batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
+           m0, task0, m1, task1, m2, task2, cparams, cstates,
+           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result):
+    """Every run ``b`` of a batch through :func:`_loop`; ``result[b] = (status, joint, tick,
+    recorded)``. The runs share kernels, tasks and record types and differ in everything else
+    (model parameters, controller parameters, seeds, references, lengths)."""
+    for b in range(len(models)):
+        st, jt, kk, r = _loop(measure, step, record, check, models[b], pstates[b], noise_y[b],
+                              noise_i[b], loads[b], m0, task0, m1, task1, m2, task2,
+                              cparams[b], cstates[b], q_refs[b], speed_limits[b], max_error,
+                              dt, Ns[b], rec, out_sigs[b], out_probes[b], ys[b], i_cmds[b])
+        result[b, 0] = st
+        result[b, 1] = jt
+        result[b, 2] = kk
+        result[b, 3] = r
+
+
 @njit
 def run_batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
               m0, task0, m1, task1, m2, task2, cparams, cstates,
               q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
               result):
-    """Every run ``b`` of a batch through :func:`run_loop`; ``result[b] = (status, joint, tick,
-    recorded)``. The runs share kernels, tasks and record types and differ in everything else
-    (model parameters, controller parameters, seeds, references, lengths)."""
-    for b in range(len(models)):
-        st, jt, kk, r = run_loop(measure, step, record, check, models[b], pstates[b], noise_y[b],
-                                 noise_i[b], loads[b], m0, task0, m1, task1, m2, task2,
-                                 cparams[b], cstates[b], q_refs[b], speed_limits[b], max_error,
-                                 dt, Ns[b], rec, out_sigs[b], out_probes[b], ys[b], i_cmds[b])
-        result[b, 0] = st
-        result[b, 1] = jt
-        result[b, 2] = kk
-        result[b, 3] = r
+    """:func:`_batch` for any plant kernels and compiled tasks, passed as values (typed lists of
+    the runs' records and arrays)."""
+    _batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
+           m0, task0, m1, task1, m2, task2, cparams, cstates,
+           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
+
+
+@cached_njit
+def run_batch_adrc(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
+                   q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
+                   result):
+    """:func:`_batch` of the cascade ADRC (Eq. 19-20) on the package's plant kernels."""
+    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
+           m0, _adrc_position, m1, _adrc_velocity, m2, no_task, cparams, cstates,
+           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
+
+
+@cached_njit
+def run_batch_adrc2(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
+                    q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
+                    result):
+    """:func:`_batch` of the second-order ADRC (Fig. 4) on the package's plant kernels."""
+    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
+           m0, _adrc2_update, m1, no_task, m2, no_task, cparams, cstates,
+           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
+
+
+@cached_njit
+def run_batch_pi(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
+                 q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
+                 result):
+    """:func:`_batch` of the cascade PI (Eq. 36-38) on the package's plant kernels."""
+    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
+           m0, _pi_position, m1, _pi_velocity, m2, no_task, cparams, cstates,
+           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
+
+
+def batch_for(kernels, task_fns):
+    """The disk-cached batch of the package's plant ``kernels`` and a controller's compiled
+    ``task_fns`` (in list order), or None (then :func:`run_batch` runs it)."""
+    loop = loop_for(kernels, task_fns)
+    return None if loop is None else _BATCHES[loop]
+
+
+# typed lists of the batch's records, built by cached functions (numba.typed.List compiles its
+# own helpers in every process, about 3 s for the types of a batch)
+@cached_njit
+def _list_of(x):
+    """A typed list holding ``x``."""
+    out = List()
+    out.append(x)
+    return out
+
+
+@cached_njit
+def _list_append(lst, x):
+    lst.append(x)
+
+
+def typed_list(items):
+    """A numba typed list of ``items`` (of one numba type, at least one), built by disk-cached
+    functions: for the package's records and arrays (a user's own records go through
+    ``numba.typed.List``, whose types the package cache cannot name)."""
+    it = iter(items)
+    out = _list_of(next(it))
+    for x in it:
+        _list_append(out, x)
+    return out

@@ -298,8 +298,9 @@ def simulate_batch(plants, controllers, references, *, duration: float | None = 
 
     The runs must share the plant kernels, the controller's compiled tasks and periods and the
     types of their records (same robot structure and controller class); they may differ in every
-    parameter, seed, reference and duration. Compilation happens once per process and per
-    structure.
+    parameter, seed, reference and duration. The package's controllers on the package's plant
+    kernels run in a batch loop per controller kind that is disk-cached (a new process compiles
+    nothing); other compiled tasks in one compiled once per process and structure.
     """
     if not (len(plants) == len(controllers) == len(references)) or not plants:
         raise ConfigError("simulator", "batch", (len(plants), len(controllers), len(references)),
@@ -315,19 +316,23 @@ def simulate_batch(plants, controllers, references, *, duration: float | None = 
             raise ConfigError("simulator", "batch", type(run.controller).__name__,
                               "runs that share plant kernels, controller tasks, periods and "
                               "record_every (split the batch)")
-    L = lambda xs: typed.List(xs)
+    K = first.K
+    cached = _engine.batch_for(K, [t[2] for t in ccs[0].tasks])
+    L = _engine.typed_list if cached is not None else typed.List
     out_probes = [np.zeros((run.n_rec, cc.state.probes.shape[0], run.n)) for run, cc in zip(runs, ccs)]
     result = np.zeros((len(runs), 4), dtype=np.int64)
-    K = first.K
     t_wall = _time.perf_counter()
-    _engine.run_batch(
-        K.measure, K.step, K.record, K.check, L([r.model for r in runs]), L([r.state for r in runs]),
-        L([r.noise_y for r in runs]), L([r.noise_i for r in runs]), L([r.load for r in runs]),
-        *slots, L([cc.params for cc in ccs]), L([cc.state for cc in ccs]),
-        L([r.q_ref for r in runs]), L([r.speed_limit for r in runs]),
-        float(first.opt.max_position_error), float(first.dt), np.array([r.N for r in runs], np.int64),
-        first.rec, L([r.out_sig for r in runs]), L(out_probes), L([r.y for r in runs]),
-        L([r.i_cmd for r in runs]), result)
+    args = (L([r.model for r in runs]), L([r.state for r in runs]),
+            L([r.noise_y for r in runs]), L([r.noise_i for r in runs]), L([r.load for r in runs]))
+    tail = (L([cc.params for cc in ccs]), L([cc.state for cc in ccs]),
+            L([r.q_ref for r in runs]), L([r.speed_limit for r in runs]),
+            float(first.opt.max_position_error), float(first.dt), np.array([r.N for r in runs], np.int64),
+            first.rec, L([r.out_sig for r in runs]), L(out_probes), L([r.y for r in runs]),
+            L([r.i_cmd for r in runs]), result)
+    if cached is not None:      # the package's kernels and controller: the disk-cached batch
+        cached(*args, slots[0], slots[2], slots[4], *tail)
+    else:
+        _engine.run_batch(K.measure, K.step, K.record, K.check, *args, *slots, *tail)
     wall = (_time.perf_counter() - t_wall) / len(runs)
     out = []
     configs = configs or [None] * len(runs)
