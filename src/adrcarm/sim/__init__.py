@@ -3,7 +3,7 @@
 from .controller import CompiledController, Controller, Task
 from .result import SimResult
 from .simple import JointPD
-from .simulator import SimOptions, simulate, simulate_batch, ticks_per_period
+from .simulator import SimOptions, batch_key, simulate, simulate_batch, ticks_per_period
 
 __all__ = ["CompiledController", "Controller", "JointPD", "SimOptions", "SimResult", "Task",
-           "simulate", "simulate_batch", "ticks_per_period"]
+           "batch_key", "simulate", "simulate_batch", "ticks_per_period"]

@@ -31,6 +31,7 @@ import time as _time
 from dataclasses import dataclass
 from typing import Callable
 
+import numba
 import numpy as np
 from numba import typed
 
@@ -42,6 +43,11 @@ from .controller import Controller
 from .result import SimResult
 
 ENGINES = ("compiled", "python")
+
+try:
+    from numba._dispatcher import compute_fingerprint as _fingerprint
+except ImportError:  # another numba: numba.typeof (slower) in batch_key
+    _fingerprint = None
 
 
 @dataclass(frozen=True)
@@ -291,31 +297,64 @@ def _compiled_loop(run: _Run, progress, config) -> SimResult:
     return run.result(run.out_sig, probes, r, wall, "compiled", config)
 
 
-def simulate_batch(plants, controllers, references, *, duration: float | None = None,
+def batch_key(plant, controller, options: SimOptions | None = None):
+    """What the runs of one :func:`simulate_batch` call must share, as a hashable value: runs with
+    equal keys (and the same ``options``) can go into one compiled call. The plant kernels, the
+    controller's compiled tasks and their periods in ticks, ``record_every``, and the numba types
+    of the plant's and the controller's records. None for a controller without ``compiled()``
+    (it runs on the Python engine, one run at a time)."""
+    if not hasattr(controller, "compiled"):
+        return None
+    opt = options or SimOptions()
+    cc = controller.compiled()
+    periods = tuple(ticks_per_period(period, opt.dt, name) for name, period, _ in cc.tasks)
+    records = (cc.params, cc.state, getattr(plant, "model", None), getattr(plant, "state", None))
+    return (plant_kernels(plant), tuple(fn for _, _, fn in cc.tasks), periods, opt,
+            tuple(_numba_type(x) for x in records))
+
+
+def _numba_type(x):
+    """A value that is equal for two values of one numba type: the class and numba's own
+    fingerprint of the value's type (what a dispatcher looks its types up by; a few us, where
+    ``numba.typeof`` of a record takes 0.2 ms), or ``numba.typeof`` for what has none."""
+    if _fingerprint is not None:
+        try:
+            return type(x), _fingerprint(x)
+        except Exception:  # noqa: BLE001 -- a value numba does not fingerprint
+            pass
+    return numba.typeof(x)
+
+
+def simulate_batch(plants, controllers, references, *, duration=None,
                    options: SimOptions | None = None, configs=None) -> list:
     """Run a batch of runs in ONE compiled call; returns a list with a :class:`SimResult` per run,
     or the :class:`SimulationDiverged` of a run that diverged (the others still complete).
 
-    The runs must share the plant kernels, the controller's compiled tasks and periods and the
-    types of their records (same robot structure and controller class); they may differ in every
-    parameter, seed, reference and duration. The package's controllers on the package's plant
-    kernels run in a batch loop per controller kind that is disk-cached (a new process compiles
-    nothing); other compiled tasks in one compiled once per process and structure.
+    The runs must share what :func:`batch_key` names (plant kernels, the controller's compiled
+    tasks and periods, the types of their records: same robot structure and controller class);
+    they may differ in every parameter, seed, reference and duration (``duration``: one for
+    every run, a sequence with one per run, or None: each reference's end). The package's
+    controllers on the package's plant kernels run in a batch loop per controller kind that is
+    disk-cached (a new process compiles nothing); other compiled tasks in one compiled once per
+    process and structure. Each result's ``wall_time_s`` is its share of the call, in proportion
+    to the ticks it ran.
     """
     if not (len(plants) == len(controllers) == len(references)) or not plants:
         raise ConfigError("simulator", "batch", (len(plants), len(controllers), len(references)),
                           "as many plants as controllers and references (at least one run)")
-    runs = [_Run(p, c, r, duration, options) for p, c, r in zip(plants, controllers, references)]
+    durations = list(duration) if np.iterable(duration) else [duration] * len(plants)
+    if len(durations) != len(plants):
+        raise ConfigError("simulator", "duration", len(durations), f"one duration per run ({len(plants)})")
+    keys = [batch_key(p, c, options) for p, c in zip(plants, controllers)]
+    for c, k in zip(controllers, keys):
+        if k is None or k != keys[0]:
+            raise ConfigError("simulator", "batch", type(c).__name__,
+                              "runs of compiled controllers that share plant kernels, controller "
+                              "tasks, periods, record_every and record types (split the batch)")
+    runs = [_Run(p, c, r, d, options) for p, c, r, d in zip(plants, controllers, references, durations)]
     ccs = [run.controller.compiled() for run in runs]
     first = runs[0]
     slots = _task_slots(first, ccs[0])
-    for run, cc in zip(runs[1:], ccs[1:]):
-        same = (run.K is first.K and run.periods == first.periods and run.rec == first.rec
-                and [t[2] for t in cc.tasks] == [t[2] for t in ccs[0].tasks])
-        if not same:
-            raise ConfigError("simulator", "batch", type(run.controller).__name__,
-                              "runs that share plant kernels, controller tasks, periods and "
-                              "record_every (split the batch)")
     K = first.K
     cached = _engine.batch_for(K, [t[2] for t in ccs[0].tasks])
     L = _engine.typed_list if cached is not None else typed.List
@@ -333,7 +372,9 @@ def simulate_batch(plants, controllers, references, *, duration: float | None = 
         cached(*args, slots[0], slots[2], slots[4], *tail)
     else:
         _engine.run_batch(K.measure, K.step, K.record, K.check, *args, *slots, *tail)
-    wall = (_time.perf_counter() - t_wall) / len(runs)
+    wall = _time.perf_counter() - t_wall
+    ticks = result[:, 2].astype(float)
+    share = ticks / ticks.sum() if ticks.sum() > 0 else np.full(len(runs), 1.0 / len(runs))
     out = []
     configs = configs or [None] * len(runs)
     for b, (run, cc) in enumerate(zip(runs, ccs)):
@@ -342,6 +383,6 @@ def simulate_batch(plants, controllers, references, *, duration: float | None = 
         if status != OK:
             out.append(run.diverged(status, joint, tick, r, probes))
             continue
-        res = run.result(run.out_sig, probes, r, wall, "compiled-batch", configs[b])
+        res = run.result(run.out_sig, probes, r, wall * share[b], "compiled-batch", configs[b])
         out.append(res)
     return out
