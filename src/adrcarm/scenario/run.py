@@ -330,28 +330,52 @@ def build_run(spec: RunSpec):
     return plant, ctrl, ref, (cart, path)
 
 
+def sim_options(spec: RunSpec):
+    """The simulator options of a run (its tick and ``record_every``)."""
+    from ..sim import SimOptions
+
+    return SimOptions(dt=spec.tick, record_every=spec.record_every)
+
+
+def sim_config(spec: RunSpec, key: str, ctrl) -> dict:
+    """What a run stores in its :class:`~adrcarm.sim.SimResult` besides the simulator's own."""
+    return {"scenario": spec.to_dict(), "run_key": key, "controller": _config_dict(ctrl)}
+
+
 def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key: str | None = None) -> RunOutcome:
     """Simulate ``spec`` in this process and measure it. A diverged run is an outcome, not an error."""
-    from ..sim import SimOptions, simulate
+    from ..sim import simulate
 
     t_wall = time.perf_counter()
     key = key or spec.key()
-    plant, ctrl, ref, (cart, path) = build_run(spec)
-    robot = plant.robot
+    built = build_run(spec)
+    plant, ctrl, ref, _ = built
     kw = {"engine": spec.engine} if spec.engine is not None else {}
     try:
-        res = simulate(plant, ctrl, ref, duration=spec.duration,
-                       options=SimOptions(dt=spec.tick, record_every=spec.record_every), progress=progress,
-                       config={"scenario": spec.to_dict(), "run_key": key, "controller": _config_dict(ctrl)},
-                       **kw)
+        res = simulate(plant, ctrl, ref, duration=spec.duration, options=sim_options(spec), progress=progress,
+                       config=sim_config(spec, key, ctrl), **kw)
     except SimulationDiverged as exc:
-        return RunOutcome(key=key, controller=spec.controller.name, status="diverged", diagnosis=str(exc),
-                          metrics=Metrics.failed(robot.n), wall_time_s=time.perf_counter() - t_wall, spec=spec,
-                          extra={"diverged": {"joint": exc.joint, "time": exc.time, "reason": exc.reason}})
+        res = exc
+    return run_outcome(spec, key, built, res, elapsed=time.perf_counter() - t_wall, keep_series=keep_series)
+
+
+def run_outcome(spec: RunSpec, key: str, built, res, *, elapsed: float, keep_series: bool = False) -> RunOutcome:
+    """The :class:`RunOutcome` of a simulated run: ``res`` is its :class:`~adrcarm.sim.SimResult`,
+    measured here (:func:`measure`), or the :class:`SimulationDiverged` it stopped with (status
+    ``diverged``, the simulator's diagnosis, every metric NaN). ``built`` is what
+    :func:`build_run` returned for it; ``elapsed`` the seconds it took so far (its wall time is
+    that plus the measuring)."""
+    t0 = time.perf_counter()
+    plant, _, ref, (cart, path) = built
+    if isinstance(res, SimulationDiverged):
+        return RunOutcome(key=key, controller=spec.controller.name, status="diverged", diagnosis=str(res),
+                          metrics=Metrics.failed(plant.robot.n), wall_time_s=elapsed + time.perf_counter() - t0,
+                          spec=spec, extra={"diverged": {"joint": res.joint, "time": res.time, "reason": res.reason}})
     res.meta["experiment"] = spec.label
     metrics = measure(spec, res, cart, ref, path)
     return RunOutcome(key=key, controller=spec.controller.name, status="ok", diagnosis=None, metrics=metrics,
-                      wall_time_s=time.perf_counter() - t_wall, spec=spec, result=res if keep_series else None)
+                      wall_time_s=elapsed + time.perf_counter() - t0, spec=spec,
+                      result=res if keep_series else None)
 
 
 def measure(spec: RunSpec, res, cart, ref, path) -> Metrics:
