@@ -8,10 +8,20 @@ no run finds its feedforward table cached from an earlier one; the reference pat
 compiled kernels are warm everywhere. The rounds interleave the four ways of running and the
 medians are reported:
 
-* ``bare``: ``execute_run`` on each RunSpec in a loop, nothing else (the simulation time);
+* ``bare``: ``execute_run`` on each RunSpec in a loop, nothing else (the simulation time), the
+  runs one by one;
+* ``batched``: the same runs through the worker's ``run_batch`` (built one by one, simulated in one
+  ``simulate_batch`` call per controller kind, measured one by one), rows only;
 * ``serial``: ``run_study(workers=0)``: batches, rows, Parquet parts, in one process;
 * ``cluster-1`` / ``cluster-2``: the same on a LocalCluster of one / two single-threaded workers
   (started once, warmed up, then reused), so the overhead of scheduling and moving rows shows.
+
+``bare`` and ``batched`` are also measured on the worker of the one-worker LocalCluster
+(``bare@worker``, ``batched@worker``: a Dask worker's memory allocator returns freed memory to the
+system at once, MALLOC_TRIM_THRESHOLD_, so the two ways touch fresh memory differently there).
+Within a round, ``bare`` and ``batched`` run the same samples (the caches of the runs' models and
+feedforward tables emptied before each), so their ratio is paired: the samples' costs differ by
+more than the two ways do (the gear stiffness sets the plant's substeps).
 
 Run: ``python benchmarks/bench_study.py [--samples 4] [--duration 0] [--rounds 3]`` (duration 0:
 the whole 3.9 s circle). For the whole circle the last line estimates the wall time of the full ``adrcarm study robustness-mc`` (1,000 samples x
@@ -32,7 +42,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from adrcarm.scenario import execute_run  # noqa: E402
 from adrcarm.study import run_study  # noqa: E402
-from adrcarm.study.engine import DaskExecutor  # noqa: E402
+from adrcarm.study.engine import DaskExecutor, run_batch  # noqa: E402
 from adrcarm.tomlfile import read_toml  # noqa: E402
 from adrcarm.study.spec import parse_study, shipped_studies  # noqa: E402
 
@@ -49,12 +59,20 @@ def make_study(samples: int, duration: float | None, seed: int):
 
 
 def _local(how: str, samples: int, duration, seed: int, out: str) -> tuple[float, float]:
-    """One ``bare`` or ``serial`` measurement (wall s, CPU s), in the helper process."""
+    """One ``bare``, ``batched`` or ``serial`` measurement (wall s, CPU s), in the process that
+    calls it (the helper process, or a cluster's worker)."""
+    from adrcarm.scenario import run as R
+
     study = make_study(samples, duration, seed)
+    for cache in (R.feedforward_table, R._true_robot, R.nominal_robot):   # as for fresh samples
+        cache.cache_clear()
     t0, c0 = time.perf_counter(), time.process_time()
     if how == "bare":
         for r in study.runs:
             execute_run(r.spec, key=r.key)
+    elif how == "batched":
+        rows = run_batch([r.spec for r in study.runs], [r.key for r in study.runs])
+        assert not [r for r in rows if r["status"] == "failed"], rows
     else:
         res = run_study(study, out, workers=0, progress=False)
         assert res.done == len(study.runs) and not res.failed
@@ -73,7 +91,8 @@ def main(argv=None):
     duration = args.duration or None
     tmp = tempfile.mkdtemp(prefix="bench_study_")
     seeds = iter(range(10_000, 20_000))
-    times = {k: [] for k in ("bare", "serial", "cluster-1", "cluster-2")}
+    times = {k: [] for k in ("bare", "batched", "serial", "cluster-1", "cluster-2", "bare@worker",
+                             "batched@worker")}
     # CPU seconds: the measuring process plus, on a cluster, its workers; a busy machine inflates
     # wall times, much less the CPU a job uses
     cpu = {k: [] for k in times}
@@ -83,18 +102,26 @@ def main(argv=None):
     helper = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
     try:
         # warm-up: compiled kernels, the robot, the reference path, in the helper and in the workers
-        helper.submit(_local, "serial", 1, duration, next(seeds), os.path.join(tmp, "warm0")).result()
+        for how in ("serial", "bare"):
+            helper.submit(_local, how, 1, duration, next(seeds), os.path.join(tmp, "warm0" + how)).result()
         clusters = {}
         for n in (1, 2):
             ex = DaskExecutor(workers=n)
             run_study(make_study(2 * n, duration, next(seeds)), os.path.join(tmp, f"warm{n}"), progress=False,
                       executor=ex)
             clusters[f"cluster-{n}"] = ex
+        clusters["cluster-1"].client.submit(_local, "bare", 1, duration, next(seeds), os.path.join(tmp, "warm-w"),
+                                            pure=False).result()
         for rnd in range(args.rounds):
+            pair = {"": next(seeds), "@worker": next(seeds)}    # bare and batched: the same samples
             for how in times:
                 out = os.path.join(tmp, f"{how}-{rnd}")
-                if how in ("bare", "serial"):
-                    wall, c = helper.submit(_local, how, args.samples, duration, next(seeds), out).result()
+                if how in ("bare", "batched", "serial"):
+                    seed = pair[""] if how != "serial" else next(seeds)
+                    wall, c = helper.submit(_local, how, args.samples, duration, seed, out).result()
+                elif how.endswith("@worker"):
+                    wall, c = clusters["cluster-1"].client.submit(
+                        _local, how.split("@")[0], args.samples, duration, pair["@worker"], out, pure=False).result()
                 else:
                     study = make_study(args.samples, duration, next(seeds))
                     t0, c0, w0 = time.perf_counter(), time.process_time(), _worker_cpu(clusters[how])
@@ -116,13 +143,18 @@ def main(argv=None):
     print(f"robustness-mc cut to {sim_s:g} s of the circle: {args.samples} samples x 4 controllers = {n_runs} runs "
           f"per measurement, {args.rounds} interleaved rounds, medians; {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f}")
-    print(f"{'how':10s} {'wall [s]':>9s} {'runs/s':>8s} {'wall vs bare':>13s} {'CPU s/run':>10s} {'CPU vs bare':>12s}")
+    print(f"{'how':14s} {'wall [s]':>9s} {'runs/s':>8s} {'wall vs bare':>13s} {'CPU s/run':>10s} {'CPU vs bare':>12s}")
     for k, t in med.items():
-        print(f"{k:10s} {t:9.2f} {n_runs / t:8.2f} {t / med['bare']:13.3f} {mcpu[k] / n_runs:10.3f} "
+        print(f"{k:14s} {t:9.2f} {n_runs / t:8.2f} {t / med['bare']:13.3f} {mcpu[k] / n_runs:10.3f} "
               f"{mcpu[k] / mcpu['bare']:12.3f}")
     for k in ("serial", "cluster-1", "cluster-2"):
         print(f"engine overhead per run against the bare simulations, {k}: CPU {100 * (mcpu[k] / mcpu['bare'] - 1):+.1f} %,"
               f" wall {100 * (med[k] / med['bare'] - 1):+.1f} % (target < 10 %)")
+    for where, b, o in (("this process", "batched", "bare"), ("a Dask worker", "batched@worker", "bare@worker")):
+        rc = [x / y for x, y in zip(cpu[b], cpu[o])]
+        rw = [x / y for x, y in zip(times[b], times[o])]
+        print(f"batched against one by one, in {where} (the same runs; median of the rounds' ratios): CPU per run "
+              f"x{statistics.median(rc):.3f} ({min(rc):.3f}-{max(rc):.3f}), wall x{statistics.median(rw):.3f}")
     print(f"two workers against one (wall): x{med['cluster-1'] / med['cluster-2']:.2f}")
     if duration is None:
         cpu_run = mcpu["cluster-2"] / n_runs
