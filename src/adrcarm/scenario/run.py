@@ -125,8 +125,6 @@ def path_key(spec) -> str:
     return json.dumps(spec.path_dict(), sort_keys=True)
 
 
-#: the former private name of :func:`path_key`, kept for callers that still use it
-_path_json = path_key
 
 
 @lru_cache(maxsize=16)

@@ -423,12 +423,12 @@ def check_runs(study: Study, runs) -> None:
     a refusal does not depend on a seed, so as a failed row it would be retried by every resume.
     One check per controller, robot, path and tick (the nominal model's scales do not enter it).
     Raises ConfigError naming the study file, the key and the first sample that hits it."""
-    from ..scenario.run import _path_json, check_run
+    from ..scenario.run import check_run, path_key
 
     seen = set()
     for r in runs:
         s = r.spec
-        k = (s.controller, s.robot, _path_json(s), s.tick)
+        k = (s.controller, s.robot, path_key(s), s.tick)
         if k in seen:
             continue
         seen.add(k)
