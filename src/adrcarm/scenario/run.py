@@ -125,8 +125,6 @@ def path_key(spec) -> str:
     return json.dumps(spec.path_dict(), sort_keys=True)
 
 
-
-
 @lru_cache(maxsize=16)
 def reference(robot_ref: RobotRef, path_json: str):
     """``(cartesian trajectory or None, joint reference, path for the contour error or None)``."""
