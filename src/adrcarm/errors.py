@@ -51,7 +51,12 @@ class TrajectoryError(AdrcarmError, ValueError):
 
 
 class SimulationDiverged(AdrcarmError, RuntimeError):
-    """A simulation produced NaN or a runaway state; the message names the joint, time and reason."""
+    """A simulation produced NaN or a runaway state; the message names the joint, time and reason.
+
+    ``series``: the :class:`adrcarm.sim.SimResult` of the ticks recorded before it (set by the
+    simulator; ``None`` otherwise)."""
+
+    series = None
 
     def __init__(self, joint: int, time: float, reason: str):
         self.joint = joint

@@ -57,5 +57,11 @@ def test_a_diverged_run_is_a_row_with_its_diagnosis_not_a_crash(write_study, tmp
     assert d["diverged"] == 1 and d["ok"] == 1
     assert d["within_tolerance"] == (df.loc[0.0, "cartesian_max_error_mm"] <= 0.05) / 2
     first, second = s["worst"]["pi"]
-    assert first["status"] == "diverged" and first["series"] is None and second["series"] is not None
+    assert first["status"] == "diverged" and first["series"] is not None and second["series"] is not None
     assert "diverged: simulation diverged" in (out / "study.md").read_text()
+    # the diverged run's series: what led up to it, ending at the divergence the diagnosis names
+    res = SimResult.load(out / first["series"])
+    t_div = float(df.loc[1e6, "diagnosis"].split("diverged at t = ")[1].split(" ")[0])
+    assert t_div - 1.001e-3 <= res.time[-1] <= t_div and np.isfinite(res["q"]).all()   # saved every 1 ms
+    assert res["x_meas"].shape == res["x_ref"].shape == (len(res.time), 3)
+    assert (out / "study_worst_pi.png").stat().st_size > 0

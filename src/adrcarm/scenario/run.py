@@ -370,9 +370,14 @@ def run_outcome(spec: RunSpec, key: str, built, res, *, elapsed: float, keep_ser
     t0 = time.perf_counter()
     plant, _, ref, (cart, path) = built
     if isinstance(res, SimulationDiverged):
+        series = res.series if keep_series else None
+        if series is not None:       # what led up to it, with the tool points a redraw shows
+            series.meta["experiment"] = spec.label
+            add_tool_points(spec, series, ref)
         return RunOutcome(key=key, controller=spec.controller.name, status="diverged", diagnosis=str(res),
                           metrics=Metrics.failed(plant.robot.n), wall_time_s=elapsed + time.perf_counter() - t0,
-                          spec=spec, extra={"diverged": {"joint": res.joint, "time": res.time, "reason": res.reason}})
+                          spec=spec, extra={"diverged": {"joint": res.joint, "time": res.time, "reason": res.reason}},
+                          result=series)
     res.meta["experiment"] = spec.label
     metrics = measure(spec, res, cart, ref, path)
     return RunOutcome(key=key, controller=spec.controller.name, status="ok", diagnosis=None, metrics=metrics,
@@ -380,17 +385,27 @@ def run_outcome(spec: RunSpec, key: str, built, res, *, elapsed: float, keep_ser
                       result=res if keep_series else None)
 
 
+def add_tool_points(spec: RunSpec, res, ref) -> tuple:
+    """Add the measured tool points (the encoders through FK, as the paper measures) and the
+    reference's to ``res.signals`` (``x_meas``, ``x_ref``, [m]) at the recorded ticks; returns
+    ``(recorded tick indices, joint angles seen by the encoders, x_meas, x_ref)``."""
+    robot = spec.load_robot()
+    idx = np.minimum(np.arange(len(res.time)) * spec.record_every, len(ref) - 1)
+    q_meas = res["y_motor"] / robot.drives.eta
+    x_meas = M.tool_points(robot, q_meas)
+    x_ref = ref.x[idx]
+    res.signals["x_meas"] = x_meas
+    res.signals["x_ref"] = x_ref
+    return idx, q_meas, x_meas, x_ref
+
+
 def measure(spec: RunSpec, res, cart, ref, path) -> Metrics:
     """Joint, Cartesian (encoders through FK, as the paper), contour and true-link errors.
 
-    Adds the measured and reference tool points to ``res.signals`` (``x_meas``, ``x_ref``)."""
+    Adds the measured and reference tool points to ``res.signals`` (:func:`add_tool_points`)."""
     robot = spec.load_robot()
-    eta = robot.drives.eta
-    idx = np.minimum(np.arange(len(res.time)) * spec.record_every, len(ref) - 1)
-    q_meas = res["y_motor"] / eta
+    idx, q_meas, x_meas, x_ref = add_tool_points(spec, res, ref)
     je = M.joint_error(q_meas, ref.q[idx])
-    x_ref = ref.x[idx]
-    x_meas = M.tool_points(robot, q_meas)     # as the paper: encoders through FK
     x_link = M.tool_points(robot, res["q"])   # the true tool point (gear deflection included)
     ce = M.cartesian_error_points(x_meas, x_ref)
     le = M.cartesian_error_points(x_link, x_ref)
@@ -412,8 +427,6 @@ def measure(spec: RunSpec, res, cart, ref, path) -> Metrics:
         pts_mm = x_meas[k] * 1e3
         rep = M.repeatability(pts_mm, np.array(spec.path_dict()["points"][0]) * 1e3)  # mm, as Table 3
         stops = tuple(tuple(float(x) for x in p) for p in pts_mm)
-    res.signals["x_meas"] = x_meas
-    res.signals["x_ref"] = x_ref
     return Metrics(
         joint_max_error_rad=tuple(float(x) for x in je.max_abs), joint_rms_error_rad=tuple(float(x) for x in je.rms),
         cartesian_max_error_mm=float(ce.max_mm), cartesian_rms_error_mm=float(ce.rms_mm),

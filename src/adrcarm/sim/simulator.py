@@ -132,9 +132,10 @@ class _Run:
         controller.reset(self.y.copy())
         self.out_sig = np.zeros((self.n_rec, len(self.signals), n))
 
-    def diverged(self, status, joint, tick, r=0, probes=None):
+    def diverged(self, status, joint, tick, r=0, probes=None, engine="compiled", config=None):
         """The :class:`SimulationDiverged` of a check's status, with the state that caused it and
-        the likely cause (:func:`adrcarm.diagnosis.likely_cause`) from the ``r`` ticks recorded."""
+        the likely cause (:func:`adrcarm.diagnosis.likely_cause`) from the ``r`` ticks recorded;
+        its ``series`` is the :class:`SimResult` of those ticks (what led up to it)."""
         exc = self._diverged(status, joint, tick)
         signals = {name: self.out_sig[:r, a, :] for a, name in enumerate(self.signals)}
         for name, arr in (probes or {}).items():
@@ -150,6 +151,7 @@ class _Run:
             cause = f"(no diagnosis: {type(err).__name__}: {err})"
         if cause:
             exc = SimulationDiverged(exc.joint, exc.time, f"{exc.reason}; {cause}")
+        exc.series = self.result(self.out_sig, probes or {}, r, 0.0, engine, config)
         return exc
 
     def _diverged(self, status, joint, tick):
@@ -252,7 +254,7 @@ def _python_loop(run: _Run, progress, config) -> SimResult:
         status, joint = K.check(model, state, run.q_ref[kr], run.speed_limit,
                                 run.opt.max_position_error)
         if status != OK:
-            raise run.diverged(status, joint, k + 1, r, probe_store)
+            raise run.diverged(status, joint, k + 1, r, probe_store, "python", config)
         if progress is not None and k % every == 0:
             progress(k / N)
     if progress is not None:
@@ -294,7 +296,7 @@ def _compiled_loop(run: _Run, progress, config) -> SimResult:
     wall = _time.perf_counter() - t_wall
     probes = {name: out_probe[:, a, :] for a, name in enumerate(cc.probe_names)}
     if status != OK:
-        raise run.diverged(status, joint, tick, r, probes)
+        raise run.diverged(status, joint, tick, r, probes, "compiled", config)
     if progress is not None:
         progress(1.0)
     return run.result(run.out_sig, probes, r, wall, "compiled", config)
@@ -384,7 +386,7 @@ def simulate_batch(plants, controllers, references, *, duration=None,
         status, joint, tick, r = (int(v) for v in result[b])
         probes = {name: out_probes[b][:, a, :] for a, name in enumerate(cc.probe_names)}
         if status != OK:
-            out.append(run.diverged(status, joint, tick, r, probes))
+            out.append(run.diverged(status, joint, tick, r, probes, "compiled-batch", configs[b]))
             continue
         res = run.result(run.out_sig, probes, r, wall * share[b], "compiled-batch", configs[b])
         out.append(res)

@@ -224,9 +224,11 @@ def figures(study, out: Path, df, worst: dict, series: dict, sens: dict) -> list
             res = SimResult.load(p)
             err = np.linalg.norm(res["x_meas"] - res["x_ref"], axis=1) * 1e3
             jmax = [row.get(f"joint_max_error_rad_{j}") for j in range(1, res["q"].shape[1] + 1)]
-            data.append(plots.ErrorTrace(label=f"{labels[c]} #{rank} (sample {row['sample']})", error_mm=err,
-                                         t=res.time,
-                                         joint_max_error_rad=np.array(jmax, dtype=float) if None not in jmax else None))
+            ok = row["status"] == "ok"
+            what = f"sample {row['sample']}" + ("" if ok else f", diverged at {res.time[-1] if len(res.time) else 0:.3g} s")
+            data.append(plots.ErrorTrace(label=f"{labels[c]} #{rank} ({what})", error_mm=err, t=res.time,
+                                         joint_max_error_rad=np.array(jmax, dtype=float)
+                                         if ok and None not in jmax else None))
         if data:
             name = "study_worst_" + "".join(ch if ch.isalnum() else "-" for ch in c)
             save(plots.cartesian_error_figure(data[0].t, data, f"{study.name}: the {len(data)} worst runs of "

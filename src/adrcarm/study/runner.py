@@ -63,7 +63,8 @@ def series_path(out: Path, key: str) -> Path:
 
 def keep_worst_series(study: Study, out: Path, worst: dict, executor) -> dict[str, Path]:
     """Rerun the worst runs with their time series kept (``out/series/<key>.npz``: every 1 ms and the
-    tick of the largest Cartesian error); a series already saved is not rerun. Returns key -> file."""
+    tick of the largest Cartesian error; a diverged run's series ends where it diverged); a series
+    already saved is not rerun. Returns key -> file."""
     from ..sim import SimResult
 
     by_key = {r.key: r for r in study.runs}
@@ -73,7 +74,7 @@ def keep_worst_series(study: Study, out: Path, worst: dict, executor) -> dict[st
             p = series_path(out, row["key"])
             if p.exists():
                 files[row["key"]] = p
-            elif row["status"] == "ok":
+            elif row["status"] in ("ok", "diverged"):
                 todo.append(by_key[row["key"]])
     if not todo:
         return files
