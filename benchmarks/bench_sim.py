@@ -14,7 +14,7 @@ Then the compile time: a fresh process with an empty numba cache runs one compil
 batch (what a new machine or an edited source pays once), and a second process on that cache
 (what every later process pays). Last, the batch throughput (simulated s per wall s per core) of
 one compiled call at batch sizes 1, 8 and 64 on both plants. Timings are interleaved over
-``--repeat`` rounds; medians are printed.
+``--repeat`` rounds (the dynamics references in every round, beside the runs); medians are printed.
 
 Run: ``python benchmarks/bench_sim.py [--seconds 1] [--python-seconds 0.2] [--batch-seconds 0.25]
 [--no-cold]``.
@@ -155,7 +155,11 @@ def main(argv=None):
             for engine in ("compiled", "python"):
                 wall, _, res = one_run(ctrl, plant, engine, 0.01)
                 first[ctrl, plant, engine] = wall
-    for _ in range(args.repeat):          # interleaved rounds
+    # interleaved rounds: each round measures the dynamics references next to the runs, so a
+    # ratio compares costs measured within seconds of each other (a shared machine drifts)
+    N = int(args.seconds / DT)
+    ratio_dyn, ratio_step, dyn_us, step_us, calls = {}, {}, {}, {}, {}
+    for _ in range(args.repeat):
         for plant in PLANTS:
             for ctrl in ctrls:
                 for engine in ("compiled", "python"):
@@ -163,26 +167,34 @@ def main(argv=None):
                     times.setdefault((ctrl, plant, engine), []).append(wall)
                     cpus.setdefault((ctrl, plant, engine), []).append(cpu)
                     results[ctrl, plant, engine] = res
-    N = int(args.seconds / DT)
-    step = {plant: dynamics_cost(plant, results[ctrls[0], plant, "compiled"], N) for plant in PLANTS}
-    dyn = {plant: aba_cost(plant, results[ctrls[0], plant, "compiled"], N) for plant in PLANTS}
+            ref = results[ctrls[0], plant, "compiled"]
+            d, calls[plant] = aba_cost(plant, ref, N)
+            st = dynamics_cost(plant, ref, N)
+            dyn_us.setdefault(plant, []).append(d * 1e6)
+            step_us.setdefault(plant, []).append(st * 1e6)
+            for ctrl in ctrls:
+                for engine in ("compiled", "python"):
+                    tick = cpus[ctrl, plant, engine][-1] / (secs[engine] / DT + 1)
+                    ratio_dyn.setdefault((ctrl, plant, engine), []).append(tick / d)
+                    ratio_step.setdefault((ctrl, plant, engine), []).append(tick / st)
+    med = statistics.median
     print("compiled dynamics a tick makes (rbd.aba per substep, CPU per tick): "
-          + ", ".join(f"{p} {dyn[p][0] * 1e6:.2f} us ({dyn[p][1]} calls)" for p in PLANTS))
+          + ", ".join(f"{p} {med(dyn_us[p]):.2f} us ({calls[p]} calls)" for p in PLANTS))
     print("compiled plant step alone (kernels.step, CPU per tick): "
-          + ", ".join(f"{p} {step[p] * 1e6:.2f} us" for p in PLANTS))
+          + ", ".join(f"{p} {med(step_us[p]):.2f} us" for p in PLANTS))
+    print("(tick/dyn, tick/step: medians of each round's ratio, both measured in that round)")
     print(f"{'controller':10s} {'plant':6s} {'engine':9s} {'RTF':>8s} {'RTF cpu':>8s} {'us/tick':>9s} "
           f"{'tick/dyn':>9s} {'tick/step':>10s} {'first call s':>13s}")
     for plant in PLANTS:
         for ctrl in ctrls:
             for engine in ("compiled", "python"):
-                wall = statistics.median(times[ctrl, plant, engine])
-                cpu = statistics.median(cpus[ctrl, plant, engine])
+                wall = med(times[ctrl, plant, engine])
+                cpu = med(cpus[ctrl, plant, engine])
                 ticks = secs[engine] / DT + 1
                 us = wall / ticks * 1e6
-                us_cpu = cpu / ticks * 1e6
                 print(f"{ctrl:10s} {plant:6s} {engine:9s} {secs[engine] / wall:8.1f} "
                       f"{secs[engine] / cpu:8.1f} {us:9.2f} "
-                      f"{us_cpu / (dyn[plant][0] * 1e6):9.2f} {us_cpu / (step[plant] * 1e6):10.2f} "
+                      f"{med(ratio_dyn[ctrl, plant, engine]):9.2f} {med(ratio_step[ctrl, plant, engine]):10.2f} "
                       f"{first[ctrl, plant, engine]:13.2f}")
     print("(first call: in this process, after the first combination has loaded or compiled the "
           "shared kernels)")
