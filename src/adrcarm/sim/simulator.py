@@ -137,21 +137,19 @@ class _Run:
         the likely cause (:func:`adrcarm.diagnosis.likely_cause`) from the ``r`` ticks recorded;
         its ``series`` is the :class:`SimResult` of those ticks (what led up to it)."""
         exc = self._diverged(status, joint, tick)
-        signals = {name: self.out_sig[:r, a, :] for a, name in enumerate(self.signals)}
-        for name, arr in (probes or {}).items():
-            signals[f"ctrl.{name}"] = arr[:r]
+        series = self.result(self.out_sig, probes or {}, r, 0.0, engine, config)
         try:
             from ..diagnosis import likely_cause
 
             ctrl = self.controller
             cause = likely_cause(getattr(ctrl, "config", None), getattr(self.plant, "robot", None),
-                                 self.plant.resolved_config(), joint, signals,
+                                 self.plant.resolved_config(), joint, series.signals,
                                  nominal=getattr(ctrl, "robot", None), dt=self.dt * self.rec)
         except Exception as err:  # the diagnosis must never hide the divergence itself
             cause = f"(no diagnosis: {type(err).__name__}: {err})"
         if cause:
             exc = SimulationDiverged(exc.joint, exc.time, f"{exc.reason}; {cause}")
-        exc.series = self.result(self.out_sig, probes or {}, r, 0.0, engine, config)
+        exc.series = series
         return exc
 
     def _diverged(self, status, joint, tick):
