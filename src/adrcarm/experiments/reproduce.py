@@ -174,13 +174,15 @@ def _mc_study_dict() -> tuple[dict, str]:
     return read_toml(file), str(file)
 
 
-def mc_study(plan: P.Plan):
+def mc_study(plan: P.Plan, study_file: tuple[dict, str] | None = None):
     """The shipped study :data:`MONTE_CARLO_STUDY` cut to :func:`mc_samples`, with one redraw of
     the worst run per controller (the study's default three would re-run 12), and the plan's
-    gains file (``--config``) given to every controller, as the fixed cases get it."""
+    gains file (``--config``) given to every controller, as the fixed cases get it.
+    ``study_file``: the study's ``(dict, path)`` if already read."""
     from ..study.spec import parse_study
 
-    d, file = _mc_study_dict()
+    d, file = study_file or _mc_study_dict()
+    d = dict(d)
     if plan.controller_config is not None:
         cfg = str(Path(plan.controller_config).resolve())
         d["set"] = {**d.get("set", {}), **{f"controllers.{c}.config": cfg for c in d["controllers"]}}
@@ -193,13 +195,14 @@ def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: b
     to ``folder``; the numbers beside the five fixed cases are returned."""
     from ..study import run
 
-    plan_study = mc_study(plan)
+    study_file = _mc_study_dict()
+    plan_study = mc_study(plan, study_file)
     n = plan_study.samples
     s = run(plan_study, folder, workers=workers, progress=progress)
     study = s["study"]
     spread = {f.name for f in dataclasses.fields(SpreadNumbers)}
     return MonteCarloNumbers(
-        study=MONTE_CARLO_STUDY, samples=n, study_samples=int(_mc_study_dict()[0]["samples"]),
+        study=MONTE_CARLO_STUDY, samples=n, study_samples=int(study_file[0]["samples"]),
         sampler=study["sampler"], factors=tuple(f["key"] for f in study["factors"]), metric=s["metric"],
         tolerance_mm=s["tolerance"],
         controllers={c: SpreadNumbers(**{k: v.get(k) for k in spread}) for c, v in s["controllers"].items()},
