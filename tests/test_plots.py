@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from adrcarm import plots
+from adrcarm import metrics, plots
 
 UNIT = re.compile(r"\[(mm|rad|mrad|µrad|s|µm|-)\]")
 
@@ -106,7 +106,7 @@ def test_circle_errors_recover_known_radial_axial_and_along_errors():
     phi = PHI + lead
     act = CENTRE + (10.0 + radial)[:, None] * np.column_stack(
         [np.cos(phi), np.sin(phi) * np.cos(0.3), np.sin(phi) * np.sin(0.3)]) + axial[:, None] * NORMAL
-    ce = plots.circle_errors(REF, act)
+    ce = metrics.circle_errors(REF, act)
     assert ce["radius_mm"] == pytest.approx(10.0, rel=1e-9)
     np.testing.assert_allclose(ce["centre_mm"], CENTRE, atol=1e-9)
     sign = np.sign(ce["normal"] @ NORMAL)
@@ -121,8 +121,8 @@ def test_circle_errors_recover_known_radial_axial_and_along_errors():
 
 def test_circle_errors_refuse_what_is_not_a_circle():
     line = np.column_stack([np.linspace(0, 20, N), np.zeros(N), np.zeros(N)])
-    assert plots.circle_errors(line, line) is None
-    assert plots.circle_errors(np.full((N, 3), 1.0), np.full((N, 3), 1.0)) is None  # standing still
+    assert metrics.circle_errors(line, line) is None
+    assert metrics.circle_errors(np.full((N, 3), 1.0), np.full((N, 3), 1.0)) is None  # standing still
 
 
 def test_cartesian_path_figure_shows_the_error_where_it_lives():
@@ -237,7 +237,7 @@ _SAVE_IN_A_NEW_PROCESS = """
 import sys
 import numpy as np
 sys.path.insert(0, {src!r})
-from adrcarm import plots
+from adrcarm import metrics, plots
 T = np.linspace(0.0, np.pi, 400)
 fig = plots.cartesian_path_figure({ref!r}, [{{"label": "ADRC", "xyz_mm": {act!r}}}], "stable")
 plots.save_figure(fig, {stem!r})

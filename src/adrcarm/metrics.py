@@ -21,7 +21,8 @@ from scipy.spatial import cKDTree
 __all__ = [
     "CartesianError", "ContourError", "JointError", "Repeatability", "TABLE3", "Table3",
     "Transient", "cartesian_error", "cartesian_error_points", "contour_error",
-    "encoder_points", "joint_error", "tool_points", "polyline_distance", "repeatability", "startup_transient",
+    "circle_errors", "encoder_points", "joint_error", "tool_points", "polyline_distance", "repeatability",
+    "startup_transient",
 ]
 
 
@@ -354,3 +355,75 @@ _T3.flags.writeable = False
 TABLE3 = Table3(x_mm=_T3[:, 0], y_mm=_T3[:, 1], z_mm=_T3[:, 2], t_mm=_T3[:, 3],
                 commanded_mm=np.array([376.5, 0.0, 331.0]), delta_mm=0.0079,
                 three_delta_mm=0.0237)
+
+
+# ---------------------------------------------------------------------- errors on a circle
+def circle_errors(ref_xyz_mm, xyz_mm) -> dict | None:
+    """The end-point error on a circular path, split where it lives; ``None`` if not a circle.
+
+    The circle (centre ``c``, unit normal ``n``, radius ``R``) is fitted to the moving samples
+    of the reference (a plane by SVD, then an algebraic least-squares circle in it). With ``u``
+    pointing from ``c`` to the first moving reference point and ``v = n x u`` the direction of
+    travel, each sample gives: ``angle_deg`` the reference's path angle from that start point
+    (0-360, NaN while the reference stands still and at each wrap); ``radial_mm`` the actual
+    point's distance from the axis minus the reference's (> 0: outside the circle); ``axial_mm``
+    ``(p - p_ref) . n`` (out of the plane); ``along_mm`` ``R`` times the angle the actual point
+    is ahead of the reference (< 0: lagging). A fit whose points leave the circle or the plane by
+    more than 2 % of ``R`` returns ``None``.
+    """
+    ref = np.asarray(ref_xyz_mm, dtype=float)
+    act = np.asarray(xyz_mm, dtype=float)
+    if ref.shape != act.shape or ref.ndim != 2 or ref.shape[1] != 3 or len(ref) < 10:
+        return None
+    fin = np.all(np.isfinite(ref), axis=1)
+    step = np.zeros(len(ref))
+    step[1:] = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+    extent = float(np.max(np.ptp(ref[fin], axis=0))) if fin.sum() > 1 else 0.0
+    if not extent > 0:
+        return None
+    moving = fin & ((step > 1e-9 * extent) | (np.roll(step, -1) > 1e-9 * extent))
+    moving &= np.isfinite(step) & np.isfinite(np.roll(step, -1))
+    pts = ref[moving]
+    if len(pts) < 10:
+        return None
+    c0 = pts.mean(axis=0)
+    _, s, vt = np.linalg.svd(pts - c0, full_matrices=False)
+    e1, e2, n = vt
+    xy = np.column_stack([(pts - c0) @ e1, (pts - c0) @ e2])
+    A = np.column_stack([2 * xy, np.ones(len(xy))])
+    (a, b, cc), *_ = np.linalg.lstsq(A, (xy ** 2).sum(axis=1), rcond=None)
+    R = math.sqrt(max(cc + a * a + b * b, 0.0))
+    if not R > 0:
+        return None
+    centre = c0 + a * e1 + b * e2
+    rad = np.linalg.norm(xy - [a, b], axis=1)
+    out_of_plane = np.abs((pts - c0) @ n)
+    if np.max(np.abs(rad - R)) > 0.02 * R or np.max(out_of_plane) > 0.02 * R:
+        return None
+    first = pts[0] - centre
+    u = first - (first @ n) * n
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    ahead = pts[min(len(pts) - 1, max(1, len(pts) // 20))] - centre
+    if ahead @ v < 0:  # travel the other way round: flip the normal so v points along the path
+        n, v = -n, -v
+
+    def polar(p):
+        d = p - centre
+        x, y = d @ u, d @ v
+        return np.hypot(x, y), np.arctan2(y, x), d @ n
+
+    r_ref, th_ref, z_ref = polar(ref)
+    r_act, th_act, z_act = polar(act)
+    th = np.full(len(ref), np.nan)
+    th[moving] = np.unwrap(th_ref[moving])
+    th -= th[moving][0]  # the start point is angle 0 by construction of u; remove its rounding
+    th[(th < 0) & (th > -1e-9)] = 0.0
+    angle = np.degrees(np.mod(th, 2 * np.pi))
+    wraps = np.zeros(len(ref), dtype=bool)
+    wraps[1:] = np.abs(np.diff(angle)) > 180
+    angle[wraps] = np.nan
+    angle[~moving] = np.nan
+    dth = np.angle(np.exp(1j * (th_act - th_ref)))
+    return {"angle_deg": angle, "radial_mm": r_act - r_ref, "axial_mm": z_act - z_ref,
+            "along_mm": R * dth, "centre_mm": centre, "normal": n, "radius_mm": R, "moving": moving}
