@@ -13,7 +13,7 @@ robustness, circle) with a chosen controller, speed, plant or gains file;
 Every error a user can cause ends in one line on stderr naming the option or file, the key, the
 value and what would be right, with exit status 2; Ctrl-C stops with 130 and SIGTERM with 143
 (128 + the signal number) within a second or two, workers included, leaving the output folder as
-it was (:mod:`adrcarm._process`, :mod:`adrcarm._outdir`).
+it was (:mod:`adrcarm._infra.process`, :mod:`adrcarm._infra.outdir`).
 
 Adding a subcommand: write ``src/adrcarm/cli_<name>.py`` with ``add_parser(subparsers)`` (adds one
 parser to ``subparsers``) and ``run(args) -> int``, and add ``"<name>"`` to :data:`MODULES`. Its
@@ -32,7 +32,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from ._process import Interrupted, signals_interrupt
+from ._infra.process import Interrupted, signals_interrupt
 from .errors import AdrcarmError, ConfigError, PlausibilityWarning
 
 #: Subcommands that live in their own module ``adrcarm.cli_<name>``; register one by its name here.
@@ -167,7 +167,7 @@ def _run_run(args) -> int:
 
     if args.experiment not in EXPERIMENTS:          # a scenario name or file (adrcarm.cli_scenario)
         from . import cli_scenario
-        from ._files import check_input_file
+        from ._infra.files import check_input_file
 
         if args.experiment.endswith(".toml") or os.path.lexists(args.experiment):
             check_input_file(args.experiment, "scenario", "a scenario .toml file (see: adrcarm show circle)")
@@ -193,8 +193,8 @@ def _add_plot(sub) -> None:
 
 
 def _run_plot(args) -> int:
-    from ._files import check_input_file
-    from ._outdir import check_folder
+    from ._infra.files import check_input_file
+    from ._infra.outdir import check_folder
     from .replot import replot
 
     check_input_file(args.result, "result", "a .npz result file written by adrcarm")
@@ -222,7 +222,7 @@ def _nonempty(text: str) -> str:
 
 
 def _run_robot(args) -> int:
-    from ._files import check_input_file
+    from ._infra.files import check_input_file
     from .robot import builtin_robots, load_robot
 
     name = args.robot
@@ -240,7 +240,7 @@ def _run_robot(args) -> int:
 
 def _check_config(path) -> None:
     if path is not None:
-        from ._files import check_input_file
+        from ._infra.files import check_input_file
 
         check_input_file(path, "--config", "a gains TOML file (start from: adrcarm config --template)")
 

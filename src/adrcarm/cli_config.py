@@ -44,7 +44,7 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ._files import check_input_file
+    from ._infra.files import check_input_file
     from .control import load_controller_config
 
     check_input_file(args.file, "config", "a gains TOML file (start from: adrcarm config --template)")

@@ -62,7 +62,7 @@ def run(args) -> int:
     out = args.out or Path("out") / study.name
     try:
         s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
-    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (adrcarm._process.Interrupted)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (adrcarm._infra.process.Interrupted)
         what = "interrupted" if getattr(exc, "signum", signal.SIGINT) == signal.SIGINT else f"stopped by {exc}"
         if any((out / "runs").glob("part-*.parquet")):
             print(f"adrcarm: {what}; the runs finished so far are stored in {out / 'runs'}; "

@@ -106,7 +106,7 @@ def test_a_second_ctrl_c_stops_at_once_and_the_next_run_cleans_up(tmp_path):
     # a stopped-at-once run may leave its staging folder and lock; the next run takes them over
     # (tested without simulating anything: a bad --config stops right after the folder checks)
     if out.exists():
-        from adrcarm._outdir import OutputFolder
+        from adrcarm._infra.outdir import OutputFolder
 
         with OutputFolder(out):
             pass
@@ -127,7 +127,7 @@ def test_workers_die_with_a_killed_main_process_and_the_next_run_cleans_up(tmp_p
         os.killpg(p.pid, signal.SIGKILL)
     assert not left, f"workers outlived their killed parent: {left}"
     assert [q.name for q in out.iterdir() if q.name.startswith(".partial-")], "expected a stale staging folder"
-    from adrcarm._outdir import OutputFolder
+    from adrcarm._infra.outdir import OutputFolder
 
     with OutputFolder(out):  # the dead run's lock and staging folder are taken over and removed
         assert len([q for q in out.iterdir() if q.name.startswith(".partial-")]) == 1

@@ -13,7 +13,7 @@ import time
 import pytest
 
 from _cli_util import cli_env, run_cli, snapshot
-from adrcarm._outdir import LOCK_NAME, MANIFEST_NAME, OutputFolder, _start_time
+from adrcarm._infra.outdir import LOCK_NAME, MANIFEST_NAME, OutputFolder, _start_time
 from adrcarm.cli import main
 from adrcarm.errors import ConfigError
 

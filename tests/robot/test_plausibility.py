@@ -15,7 +15,7 @@ import tomli_w
 from adrcarm import load_robot
 from adrcarm.errors import ConfigError, PlausibilityWarning
 from adrcarm.robot.plausibility import BOUNDS, inertia_size_bound
-from adrcarm.tomlfile import MAX_NESTING, read_toml
+from adrcarm._infra.toml import MAX_NESTING, read_toml
 from _rbt_util import DATA, JR605_TOML, ur5_urdf
 
 DOC = tomllib.loads(JR605_TOML.read_text())

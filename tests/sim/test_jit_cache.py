@@ -109,14 +109,14 @@ def test_two_signatures_saved_at_once_keep_both_entries(tmp_path, monkeypatch):
     without a lock; its index read and its data write are slowed down here so that the two saves
     overlap as they can between pytest-xdist or Dask workers compiling cold: unlocked, the later
     index write drops the first signature and the slower data write leaves the remaining entry
-    naming the other signature's file. Locked (adrcarm._jit), both load as their own signature."""
+    naming the other signature's file. Locked (adrcarm._infra.jit), both load as their own signature."""
     import threading
     import time
 
     import numba
     from numba.core import caching, types
 
-    from adrcarm import _jit
+    from adrcarm._infra import jit as _jit
     from adrcarm.control import primitives
 
     monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))

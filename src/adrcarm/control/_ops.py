@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from .._infra.jit import njit
 
 __all__ = ["limit", "low_pass_gain", "limit_filter", "limit_into"]
 

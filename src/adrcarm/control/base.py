@@ -15,7 +15,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .._jit import njit
+from .._infra.jit import njit
 from ..errors import ConfigError
 from ..sim.controller import CompiledController, Task
 from .feedforward import feedforward_current

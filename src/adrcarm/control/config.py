@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..tick import TICK
-from ..tomlfile import read_toml
+from .._infra.toml import read_toml
 from .eso import bandwidth_gains, euler_error_matrix
 from .primitives import fal_slope
 

@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._jit import njit
+from .._infra.jit import njit
 from .primitives import fal, fal_slope
 
 __all__ = [

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from .._infra.jit import njit
 from ._ops import limit, limit_filter, low_pass_gain
 from .base import ControllerBase, position_inputs, record_types, reset_feedback, sample_feedback
 from .config import PIConfig, check_config_kind, vff_mode

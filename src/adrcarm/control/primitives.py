@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import vectorize
 
-from .._jit import njit
+from .._infra.jit import njit
 
 __all__ = ["fal", "fal_slope", "fsg", "fhan", "td_step", "TrackingDifferentiator"]
 

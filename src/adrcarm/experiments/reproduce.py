@@ -2,7 +2,7 @@
 
 Output is built in a staging folder inside ``out`` (locked against a second run) and moved in only
 when everything succeeded, replacing the previous run's files; a failed or interrupted run leaves
-``out`` as it was (:mod:`adrcarm._outdir`).
+``out`` as it was (:mod:`adrcarm._infra.outdir`).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._outdir import OutputFolder
-from .._process import map_unordered
+from .._infra.outdir import OutputFolder
+from .._infra.process import map_unordered
 from ..errors import AdrcarmError, ConfigError
 from ..scenario import CONTROLLER_LABELS
 from ..sim import SimResult
@@ -30,7 +30,7 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
     """Run scenarios (in ``workers`` processes); returns runs by scenario key.
 
     ``on_run(runs)`` is called in this process after each run arrives (e.g. to draw figures).
-    Ctrl-C, SIGTERM or a failed run stops the other workers at once (:mod:`adrcarm._process`)."""
+    Ctrl-C, SIGTERM or a failed run stops the other workers at once (:mod:`adrcarm._infra.process`)."""
     scens = P.unique(scens)
     bar = None
     if progress:
@@ -72,7 +72,7 @@ def _check_runs(specs, controller_config: str | None = None) -> None:
     ``controller_config`` (``--config``) set is reported in that file. The references built here
     are cached, and the forked workers inherit them."""
     from ..scenario.run import check_run
-    from ..tomlfile import read_toml
+    from .._infra.toml import read_toml
 
     for spec in specs:
         try:
@@ -168,7 +168,7 @@ MONTE_CARLO_STUDY = "robustness-mc"
 
 def _mc_study_dict() -> tuple[dict, str]:
     from ..study import shipped_studies
-    from ..tomlfile import read_toml
+    from .._infra.toml import read_toml
 
     file = shipped_studies()[MONTE_CARLO_STUDY]
     return read_toml(file), str(file)

@@ -4,7 +4,7 @@ the Python :class:`~adrcarm.plant.Plant` and the compiled simulation engine.
 A plant is a frozen :class:`PlantModel` (everything fixed when the plant is built, including the
 compiled chain of :mod:`adrcarm.robot.rbd`) and a :class:`PlantState` of arrays the kernels
 update in place, as Pinocchio keeps ``Model`` and ``Data`` apart. All functions are compiled with
-:func:`adrcarm._jit.njit` (a disk cache keyed on a hash of every adrcarm source, so an edit of a
+:func:`adrcarm._infra.jit.njit` (a disk cache keyed on a hash of every adrcarm source, so an edit of a
 callee can never leave a stale copy in a cached caller), allocate nothing, and take no Python
 objects.
 
@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._jit import njit
+from .._infra.jit import njit
 
 from ..robot import rbd
 from ..robot._friction import stribeck

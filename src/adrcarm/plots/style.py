@@ -122,7 +122,7 @@ def save_figure(fig: Figure, path_stem: str | os.PathLike) -> list[Path]:
     """
     from matplotlib import rc_context
 
-    from .._files import atomic_write
+    from .._infra.files import atomic_write
 
     stem = Path(path_stem)
     if stem.suffix.lower() in (".png", ".svg"):

@@ -2,7 +2,7 @@
 
 :class:`adrcarm.robot.Friction` (``torque`` / ``derivative``), the robot's joint-plus-motor
 ``friction`` / ``friction_derivative`` and the plant's kernels (:mod:`adrcarm.plant.kernels`) all
-call :func:`stribeck`. It is compiled with :func:`adrcarm._jit.njit`, whose disk cache is keyed on
+call :func:`stribeck`. It is compiled with :func:`adrcarm._infra.jit.njit`, whose disk cache is keyed on
 a hash of every adrcarm source: numba's own ``cache=True`` kept an old copy of this law inside a
 cached caller after an edit; here an edit anywhere invalidates every cached caller.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from .._jit import njit
+from .._infra.jit import njit
 
 
 @njit

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError
-from ..tomlfile import check_regular_file, read_toml
+from .._infra.toml import check_regular_file, read_toml
 from .description import (DHJoint, Drives, Friction, KinematicDescription, LinkInertia, Payload,
                           frozen_array)
 from .model import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix

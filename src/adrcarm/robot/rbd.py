@@ -21,7 +21,7 @@ The joint armature is an argument (``(n,)`` array), not part of the chain: the p
 implicit terms there.
 
 Allocation-free: every hot function writes into the :class:`Work` record (Pinocchio's ``Data``)
-made once by :func:`make_work`. Compiled with :func:`adrcarm._jit.njit` (a disk cache that an
+made once by :func:`make_work`. Compiled with :func:`adrcarm._infra.jit.njit` (a disk cache that an
 edit of any adrcarm source invalidates).
 """
 
@@ -31,7 +31,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from .._jit import njit
+from .._infra.jit import njit
 
 __all__ = ["Chain", "Work", "chain_from_model", "make_work", "rnea", "crba", "aba",
            "nonlinear_effects", "frame_positions", "REVOLUTE", "PRISMATIC"]

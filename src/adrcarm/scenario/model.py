@@ -468,7 +468,7 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
                               f"{hint}a controller {what} among {', '.join(CONTROLLER_KINDS)}")
         gains = {}
         if "config" in table:  # a gains file: its [table] inlined, so the resolved file stands alone
-            from ..tomlfile import read_toml
+            from .._infra.toml import read_toml
 
             p = Path(str(table.pop("config"))).expanduser()
             p = p if p.is_absolute() else base_dir / p

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from ..tomlfile import read_toml
+from .._infra.toml import read_toml
 
 #: kinds of controller a scenario can run, and the gain table ([adrc], [pi], [adrc2] of
 #: control/config.py) each one reads. "pi+ff" is the paper's PI given the ADRC's velocity and

@@ -20,7 +20,7 @@ dispatcher passed as a value makes it "use dynamic globals"), so each compiles o
 and controller kind (4-5 s for a run, about 12 s for a batch). For the package's own plant
 kernels and controllers, :func:`loop_for` and :func:`batch_for` return a loop and a batch per
 controller kind that name their kernels and tasks as globals: with :func:`_loop` (and
-:func:`_batch`) inlined into them, they are disk-cached by :mod:`adrcarm._jit` and a new process
+:func:`_batch`) inlined into them, they are disk-cached by :mod:`adrcarm._infra.jit` and a new process
 loads them in well under a second (tests/sim/test_jit_cache.py shows the cache cannot go stale).
 The typed lists a batch takes are built by disk-cached functions too (:func:`typed_list`).
 """
@@ -30,7 +30,7 @@ from __future__ import annotations
 from numba import njit
 from numba.typed import List
 
-from .._jit import njit as cached_njit
+from .._infra.jit import njit as cached_njit
 
 
 @njit

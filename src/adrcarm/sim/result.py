@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .._infra.files import atomic_write
 from ..errors import ConfigError
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import write_text
+from .._infra.files import write_text
 from ..scenario.schema import CONTROLLER_LABELS
 
 QUANTILES = {"p50": 0.50, "p95": 0.95, "p99": 0.99}

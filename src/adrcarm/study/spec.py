@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from ..tomlfile import read_toml
+from .._infra.toml import read_toml
 from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse_factor
 
 DEFAULT_METRIC = "cartesian_max_error_mm"

@@ -66,7 +66,7 @@ def check_input_file(path, option: str, what: str) -> Path:
     """
     import stat
 
-    from .errors import ConfigError
+    from ..errors import ConfigError
 
     text = os.fspath(path)
     if text == "":

@@ -39,7 +39,7 @@ from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserWideCa
 
 __all__ = ["njit", "package_source_hash"]
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent   # the adrcarm package
 
 
 @functools.lru_cache(maxsize=None)

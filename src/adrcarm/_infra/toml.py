@@ -14,7 +14,7 @@ import stat
 import tomllib
 from pathlib import Path
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 #: Largest TOML file accepted [bytes]. A robot file with every comment is ~8 kB and a controller
 #: file ~6 kB; 4 MiB is three orders of magnitude above that and still parses in well under a

@@ -27,9 +27,9 @@ import shutil
 import stat
 from pathlib import Path
 
-from ._files import write_text
-from ._process import deferred_interrupts
-from .errors import ConfigError
+from .files import write_text
+from .process import deferred_interrupts
+from ..errors import ConfigError
 
 LOCK_NAME = ".adrcarm.lock"
 MANIFEST_NAME = ".adrcarm-files"
