@@ -18,6 +18,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..tick import TICK
+from .robots import RobotRef
 from .schema import (CONTROLLER_KINDS, LOAD_SCHEMA, Leaf, PATH_SCHEMA, PRESETS, SCHEMA, SEGMENT_SCHEMA,
                      check_keys, check_leaf)
 
@@ -38,40 +39,6 @@ def _plain(v):
     if isinstance(v, dict):
         return {k: _plain(x) for k, x in v.items()}
     return v
-
-
-@dataclass(frozen=True)
-class RobotRef:
-    """Which robot: a built-in ``name``, or a robot TOML / URDF ``file`` (with ``drives``)."""
-
-    name: str | None = None
-    file: str | None = None
-    drives: str | None = None
-
-    def load(self):
-        """The robot, from the per-process cache (:func:`adrcarm.scenario.robots.robot`)."""
-        from .robots import robot
-
-        return robot(self)
-
-    def label(self) -> str:
-        return self.name or Path(self.file).stem
-
-    def to_dict(self) -> dict:
-        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
-
-    def identity(self) -> dict:
-        """What the run key sees: the name, or the files' contents (a moved file keeps its key)."""
-        if self.name is not None:
-            return {"name": self.name}
-        out = {"file_sha256": _sha_file(self.file)}
-        if self.drives is not None:
-            out["drives_sha256"] = _sha_file(self.drives)
-        return out
-
-
-def _sha_file(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 @dataclass(frozen=True)
