@@ -337,7 +337,7 @@ def test_random_w_values_are_refused_unless_a_valid_speed(text, capsys):
 def test_random_worker_counts_are_refused_unless_1_to_64(text):
     from argparse import ArgumentTypeError
 
-    from adrcarm.cli import _workers
+    from adrcarm.cli._args import workers as _workers
 
     try:
         v = int(text)

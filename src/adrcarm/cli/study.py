@@ -32,7 +32,7 @@ def _samples(text: str) -> int:
 
 
 def add_parser(subparsers) -> None:
-    from .study import shipped_studies
+    from ..study import shipped_studies
 
     s = subparsers.add_parser(
         "study", help="run a study: a scenario, factors that vary, many runs on Dask",
@@ -53,8 +53,9 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .errors import ConfigError
-    from .study import load_study, run as run_study
+    from ..errors import ConfigError
+    from ..study import load_study
+    from ..study import run as run_study
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(None, "--workers", args.workers, "left out with --scheduler (the cluster has its own workers)")

@@ -44,8 +44,8 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ._infra.files import check_input_file
-    from .control import load_controller_config
+    from .._infra.files import check_input_file
+    from ..control import load_controller_config
 
     check_input_file(args.file, "config", "a gains TOML file (start from: adrcarm config --template)")
     changed = []
