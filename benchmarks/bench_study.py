@@ -42,7 +42,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from adrcarm.scenario import execute_run  # noqa: E402
 from adrcarm.study import run_study  # noqa: E402
-from adrcarm.study.engine import DaskExecutor, run_batch  # noqa: E402
+from adrcarm.study.executors import DaskExecutor  # noqa: E402
+from adrcarm.study.worker import run_batch  # noqa: E402
 from adrcarm._infra.toml import read_toml  # noqa: E402
 from adrcarm.study.spec import parse_study, shipped_studies  # noqa: E402
 

@@ -11,8 +11,9 @@ import pytest
 import adrcarm.sim
 from adrcarm.scenario import execute_run
 from adrcarm.study import load_study
-from adrcarm.study import engine
-from adrcarm.study.engine import TIMING, run_batch
+from adrcarm.study import worker
+from adrcarm.study.rows import TIMING
+from adrcarm.study.worker import run_batch
 
 #: a pulse of the grid factor's torque early in the 0.2 s: 1e6 N m makes the run diverge
 PULSE = '"plant.loads" = [{ kind = "pulse", t0 = 0.05, width = 0.1, torque = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0] }]\n'
@@ -59,7 +60,7 @@ def test_a_batch_gives_the_rows_of_its_runs_one_by_one(write_study, calls, call_
     """Each run is 1,001 ticks: at the default CALL_TICKS the six runs of a controller go in one
     call, at 2,000 in calls of two."""
     if call_ticks is not None:
-        monkeypatch.setattr(engine, "CALL_TICKS", call_ticks)
+        monkeypatch.setattr(worker, "CALL_TICKS", call_ticks)
     p = _with_pulse(write_study(samples=3, controllers=("adrc", "pi"),
                                 factors='"plant.loads.0.torque.1" = [0.0, 1.0e6]'))
     study = load_study(p)

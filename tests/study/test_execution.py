@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from adrcarm.study import load_study, run_study
-from adrcarm.study.engine import metric_columns
+from adrcarm.study.rows import metric_columns
 
 from _study_util import SHORT
 
@@ -167,7 +167,7 @@ def test_ctrl_c_in_a_terminal_stops_the_study_and_keeps_complete_parts(study_fil
 def test_the_workers_of_the_studys_own_cluster_ignore_sigint():
     """Blocked from their start (inherited), ignored once they run (the worker plugin): a SIGINT
     sent to a worker leaves it serving. The same plugin keeps Dask's shutdown noise off stderr."""
-    from adrcarm.study.engine import DaskExecutor
+    from adrcarm.study.executors import DaskExecutor
 
     ex = DaskExecutor(workers=1)
     try:

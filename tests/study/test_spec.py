@@ -129,7 +129,7 @@ def test_cli_prints_one_line_and_exits_2(tmp_path, body, key):
 
 
 def test_metrics_to_keep_fix_the_columns(write_study):
-    from adrcarm.study.engine import row_schema
+    from adrcarm.study.rows import row_schema
 
     p = write_study(head='metrics = ["contour_max_error_mm"]\n')
     s = load_study(p)

@@ -7,7 +7,8 @@ figures; :func:`robustness_mc` is the shipped Monte Carlo of the paper's robustn
 """
 
 from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse_factor
-from .engine import run_batch, run_study
+from .driver import run_study
+from .worker import run_batch
 from .runner import robustness_mc, run
 from .spec import PlannedRun, Study, load_study, parse_study, shipped_studies
 

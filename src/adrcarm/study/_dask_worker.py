@@ -1,6 +1,6 @@
 """What the worker processes of a study's own LocalCluster run at start-up (a Dask worker plugin).
 
-Kept apart from :mod:`adrcarm.study.engine` so that engine imports nothing of Dask until a cluster
+Kept apart from :mod:`adrcarm.study.executors` so that it imports nothing of Dask until a cluster
 is wanted; Dask imports this module on every worker (adrcarm is installed there).
 """
 
@@ -23,7 +23,7 @@ class StudyWorker(WorkerPlugin):
 
     * ignores SIGINT: a terminal's Ctrl-C reaches the whole process group, and only the study
       process decides what it means (it closes the cluster). The workers already start with
-      SIGINT blocked (engine._start_local_cluster); ignoring it drops a pending Ctrl-C too;
+      SIGINT blocked (executors._start_local_cluster); ignoring it drops a pending Ctrl-C too;
     * drops the heartbeat failure its logging reports when the cluster closes under a worker
       that is still busy (Ctrl-C during a study): the command's stderr keeps its one line.
     """

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .engine import StudyRun, make_executor, run_batch, run_study
+from .driver import StudyRun, run_study
+from .executors import make_executor
+from .worker import run_batch
 from .spec import Study, load_study
 
 __all__ = ["run", "run_batch", "keep_worst_series", "worst_runs", "robustness_mc"]
@@ -114,7 +116,7 @@ def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None
     try:
         result: StudyRun = run_study(study, out, progress=progress, executor=ex)
         from .store import RunStore
-        from .engine import row_schema
+        from .rows import row_schema
 
         with RunStore(out, row_schema(study)) as store:
             df = store.read()

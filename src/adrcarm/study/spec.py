@@ -325,7 +325,7 @@ def _plan(file, base: dict, source: str, design: Design, ctrls, engine) -> list[
 
 
 def _check_metrics(file, metrics, metric, spec) -> None:
-    from .engine import metric_columns
+    from .rows import metric_columns
 
     known = metric_columns(spec)
     for m in [metric, *(metrics or [])]:
