@@ -39,7 +39,7 @@ from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserWideCa
 
 __all__ = ["njit", "package_source_hash"]
 
-_PACKAGE = Path(__file__).resolve().parent
+PACKAGE = _PACKAGE = Path(__file__).resolve().parent
 
 
 @functools.lru_cache(maxsize=None)

@@ -141,7 +141,8 @@ def test_a_users_compiled_controller_runs_alone_and_in_a_batch():
     refs = [JointReference.hold(robot.q_home, 0.04, 2e-4), JointReference.hold(robot.q_home, 0.06, 2e-4)]
     refs[1].q[1:, 1] += 0.02                                 # a step on joint 2
     cfg = PlantConfig(elastic=False)
-    assert engine.batch_for(plant_kernels, [_pd_task]) is None and engine.loop_for(plant_kernels, [_pd_task]) is None
+    ctrl = CompiledPD(robot, refs[0])
+    assert not engine.serves(plant_kernels, Plant(robot, cfg).model, ctrl.params, [_pd_task])
     batch = simulate_batch([Plant(robot, cfg), Plant(robot, cfg)], [CompiledPD(robot, r) for r in refs], refs)
     for ref, res in zip(refs, batch):
         assert res.meta["engine"] == "compiled-batch" and len(res.time) == len(ref)

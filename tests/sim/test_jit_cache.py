@@ -47,12 +47,13 @@ def test_an_edit_of_a_callee_in_another_module_reaches_its_cached_caller(tmp_pat
 
 
 _LOOP_SCRIPT = """
-import json
+import json, time
 import numpy as np, adrcarm
 from numba.core import event
-from adrcarm.control import CascadeADRC, CascadePI, SecondOrderADRC, load_controller_config
+from adrcarm.control import kinds, load_controller_config
 from adrcarm.plant import Plant
 from adrcarm.sim import engine, simulate, simulate_batch
+from adrcarm.sim.simulator import plant_kernels
 from adrcarm.traj import JointReference
 
 class Compiles(event.Listener):      # every compilation (a load from the disk cache is none)
@@ -68,39 +69,42 @@ refs = [JointReference.hold(robot.q_home, d, 2e-4) for d in (0.01, 0.02)]
 compiles = Compiles()
 event.register("numba:compile", compiles)
 out = {}
-for kind, cls, loop, batch in (("adrc", CascadeADRC, "run_loop_adrc", "run_batch_adrc"),
-                               ("adrc2", SecondOrderADRC, "run_loop_adrc2", "run_batch_adrc2"),
-                               ("pi", CascadePI, "run_loop_pi", "run_batch_pi")):
+for kind in ("adrc", "adrc2", "pi"):
+    cls = kinds.get(kind).controller_cls
     cfg = load_controller_config(None, kind)
     ctrl = cls(cfg, robot, refs[0])
-    res = simulate(Plant(robot), ctrl, refs[0])
+    plant = Plant(robot)
+    t0 = time.perf_counter()
+    res = simulate(plant, ctrl, refs[0])
+    out.setdefault("first_simulation_s", time.perf_counter() - t0)
     assert res.meta["engine"] == "compiled"
-    fns = [t[2] for t in ctrl.compiled().tasks]
-    assert engine.loop_for(engine._LOOPS["kernels"], fns) is getattr(engine, loop)
-    assert engine.batch_for(engine._LOOPS["kernels"], fns) is getattr(engine, batch)
+    cc = ctrl.compiled()
+    assert engine.serves(plant_kernels(plant), plant.model, cc.params, [t[2] for t in cc.tasks])
     runs = simulate_batch([Plant(robot), Plant(robot)], [cls(cfg, robot, r) for r in refs], refs)
     assert [len(r.time) for r in runs] == [51, 101], runs
-    for name in (loop, batch):
-        d = getattr(engine, name)
-        out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
+for name in ("registered_loop", "registered_batch"):
+    d = getattr(engine, name)
+    out[name] = [sum(d.stats.cache_hits.values()), sum(d.stats.cache_misses.values())]
 out["compiled"] = compiles.names
 print(json.dumps(out))
 """
 
 
 def test_the_package_controllers_loops_and_batches_are_disk_cached_across_processes():
-    """The loop and the batch of every package controller on the package plant are loaded from
-    the disk cache by a second process, which compiles nothing at all for its runs (not even the
-    typed lists of the batch); the generic loop and batch, kernels and tasks passed as values,
-    cannot be cached. The user-wide cache is shared with the rest of the suite, so the first
-    process may hit already."""
+    """The one registered loop and the one registered batch serve every package controller on
+    the package plant, a signature per controller class: a second process loads all three of
+    each from the disk cache and compiles nothing at all for its runs (not even the typed lists
+    of the batch); the generic loop and batch, kernels and tasks passed as values, cannot be
+    cached. The first simulation of the second process takes under a second. The user-wide cache is shared with the rest of the suite, so the first process may
+    hit already."""
     outs = [subprocess.run([sys.executable, "-c", _LOOP_SCRIPT], capture_output=True, text=True,
                            timeout=900) for _ in range(2)]
     for o in outs:
         assert o.returncode == 0, o.stderr[-2000:]
     second = json.loads(outs[1].stdout.strip().splitlines()[-1])
     assert second.pop("compiled") == []
-    assert second == {name: [1, 0] for name in second} and len(second) == 6, second
+    assert second.pop("first_simulation_s") < 1.0       # the first run of a new process loads it
+    assert second == {name: [3, 0] for name in second} and len(second) == 2, second
 
 
 def test_two_signatures_saved_at_once_keep_both_entries(tmp_path, monkeypatch):

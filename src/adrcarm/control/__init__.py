@@ -27,5 +27,7 @@ __all__ = [
     "ADRC2Config", "ADRCConfig", "CascadeADRC", "CascadePI", "DiscreteESO", "EulerESO",
     "FirstOrderESO", "LinearESO", "PIConfig", "SecondOrderADRC", "SecondOrderESO",
     "TrackingDifferentiator", "bandwidth_gains", "euler_error_matrix", "euler_stable", "fal",
-    "feedforward_current", "fhan", "fsg", "load_controller_config", "nominal_b0",
+    "feedforward_current", "fhan", "fsg", "kinds", "load_controller_config", "nominal_b0",
 ]
+
+from . import kinds  # noqa: E402 -- the registry of kinds, after the controllers it names

@@ -35,6 +35,7 @@ and the motion of Eq. 4 and 6 (rigid joint: Eq. 4 with the rotor inertia of Eq. 
 from __future__ import annotations
 
 import math
+import sys
 from typing import NamedTuple
 
 import numpy as np
@@ -43,12 +44,12 @@ from .._jit import njit
 
 from ..robot import rbd
 from ..robot._friction import stribeck
+from ..sim._check import LOST, NONFINITE, OK, TOO_FAST  # the divergence codes :func:`check` returns
+from ..sim.engine import register_kernels
 
 #: the recorded signals, in the order :func:`record` writes them (motor side: eta theta, eta theta')
 SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load")
 
-#: divergence codes of :func:`check`
-OK, NONFINITE, TOO_FAST, LOST = 0, 1, 2, 3
 
 #: integration schemes (docs/plant.md)
 SCHEME_ABA, SCHEME_MULTIRATE = 0, 1
@@ -438,3 +439,7 @@ def check(model, state, q_ref_row, speed_limit, max_error):
     if jw >= 0:
         return LOST, jw
     return OK, -1
+
+
+# the simulator's disk-cached loop runs these kernels for every PlantModel
+register_kernels(PlantModel, sys.modules[__name__])

@@ -1,8 +1,8 @@
 """The compiled engine: the whole tick contract of docs/architecture.md in one numba loop.
 
-:func:`run_loop` is the loop of one run; :func:`run_batch` runs a list of runs that share the
-plant kernels, the controller's compiled tasks and the record types (one compiled call per batch).
-Both know the plant and the controller only through what they declare:
+The loop of one run is written once, :func:`_loop`, and the batch once, :func:`_batch` (a loop
+over the runs around :func:`_loop`). Both know the plant and the controller only through the
+protocol:
 
 * the plant's compiled kernels ``measure, step, record, check`` on its frozen ``model`` and its
   ``state`` of arrays (docs/plant.md), with the noise and the load of every tick drawn before
@@ -13,32 +13,198 @@ Both know the plant and the controller only through what they declare:
 No Python code runs between the first and the last tick. The readable reference of the same loop,
 which also runs controllers written in Python, is :func:`adrcarm.sim.simulator._python_loop`.
 
-The loop is written once, :func:`_loop`, and the batch once, :func:`_batch` (a loop over the runs
-around :func:`_loop`). :func:`run_loop` and :func:`run_batch` call them with the kernels and tasks
-passed as values, for any plant and controller; numba cannot cache such a function on disk (a
-dispatcher passed as a value makes it "use dynamic globals"), so each compiles once per process
-and controller kind (4-5 s for a run, about 12 s for a batch). For the package's own plant
-kernels and controllers, :func:`loop_for` and :func:`batch_for` return a loop and a batch per
-controller kind that name their kernels and tasks as globals: with :func:`_loop` (and
-:func:`_batch`) inlined into them, they are disk-cached by :mod:`adrcarm._jit` and a new process
-loads them in well under a second (tests/sim/test_jit_cache.py shows the cache cannot go stale).
+Two ways in:
+
+* :func:`run_loop` and :func:`batch_loop` take the kernels and tasks as values, for any plant and
+  controller; numba cannot cache such a function on disk (a dispatcher passed as a value makes it
+  "use dynamic globals"), so each compiles once per process and controller kind (4-5 s for a run,
+  about 12 s for a batch).
+* :func:`registered_loop` and :func:`registered_batch` serve every plant model class and
+  controller parameter class registered here (:func:`register_kernels`, :func:`register_tasks`:
+  the package's plant and controller kinds register themselves when imported). They call the
+  stubs :func:`plant_measure` ... and :func:`registered_task0` ..., whose numba ``@overload``
+  picks, when the loop is compiled for a signature, the kernels of the model record's class and
+  the tasks of the parameter record's class. One function serves every kind, a signature per
+  kind, each disk-cached by :mod:`adrcarm._jit`: a new process loads it in well under a second
+  (tests/sim/test_jit_cache.py shows the cache cannot go stale).
+
 The typed lists a batch takes are built by disk-cached functions too (:func:`typed_list`).
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from numba import njit
+from numba.extending import overload
 from numba.typed import List
 
-from .._jit import njit as cached_njit
+from .._jit import PACKAGE, njit as cached_njit
+
+__all__ = ["register_kernels", "register_tasks", "unregister_tasks", "registered_kernels",
+           "serves", "run_loop", "batch_loop", "registered_loop", "registered_batch", "typed_list",
+           "no_task", "MAX_TASKS"]
+
+MAX_TASKS = 3       # task slots of the compiled loop
+
+_KERNELS: dict = {}     # plant model record class -> its kernels (measure, peek, step, record, check)
+_TASKS: dict = {}       # controller parameter record class -> its compiled tasks, in list order
+
+
+def register_kernels(model_cls: type, kernels) -> None:
+    """Let the disk-cached loop run ``kernels`` (``measure, peek, step, record, check``) for every
+    plant model record of class ``model_cls``."""
+    _KERNELS[model_cls] = kernels
+
+
+def registered_kernels(model):
+    """The kernels registered for ``model``'s class, or None."""
+    return _KERNELS.get(type(model))
+
+
+def register_tasks(params_cls: type, task_fns) -> None:
+    """Let the disk-cached loop run the compiled ``task_fns`` (list order, at most
+    :data:`MAX_TASKS`) for every controller parameter record of class ``params_cls``. A class
+    keeps the tasks it was registered with (the disk cache holds one loop per record type)."""
+    fns = tuple(task_fns)
+    if not 1 <= len(fns) <= MAX_TASKS:
+        raise ValueError(f"{params_cls.__name__}: 1 to {MAX_TASKS} compiled tasks, not {len(fns)}")
+    old = _TASKS.get(params_cls)
+    if old is not None and old != fns:
+        raise ValueError(f"{params_cls.__name__} is registered with other tasks already")
+    _TASKS[params_cls] = fns
+
+
+def unregister_tasks(params_cls: type) -> None:
+    """Forget the tasks of ``params_cls`` (a temporary kind's)."""
+    _TASKS.pop(params_cls, None)
+
+
+def _in_package(fn) -> bool:
+    """Whether the compiled ``fn`` is adrcarm's own (the package cache is keyed on its sources
+    only, so a loop holding anyone else's code must not be cached)."""
+    py = getattr(fn, "py_func", fn)
+    code = getattr(py, "__code__", None)
+    return code is not None and Path(code.co_filename).resolve().is_relative_to(PACKAGE)
+
+
+def serves(kernels, model, params, task_fns) -> bool:
+    """Whether :func:`registered_loop` runs these ``kernels`` on ``model`` with the compiled
+    ``task_fns`` on ``params``: both registered for their records' classes, and adrcarm's own
+    code (else :func:`run_loop` runs them, passed as values)."""
+    fns = tuple(task_fns)
+    return (kernels is not None and _KERNELS.get(type(model)) is kernels
+            and _TASKS.get(type(params)) == fns
+            and all(_in_package(getattr(kernels, name)) for name in ("measure", "step", "record", "check"))
+            and all(_in_package(fn) for fn in fns))
 
 
 @njit
 def no_task(params, state, k, y):
-    """The task of an empty slot (controllers have up to three tasks)."""
+    """The task of an empty slot."""
     return
 
 
+# --- the stubs the registered loop calls; their overloads read the registries -------------------
+def _record_class(numba_type):
+    return getattr(numba_type, "instance_class", None)
+
+
+def plant_measure(model, state, noise_row, y_out):
+    """``measure`` of the kernels registered for ``model``'s class (compiled code only)."""
+    raise NotImplementedError("plant_measure runs in compiled code only")
+
+
+def plant_step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
+    """``step`` of the kernels registered for ``model``'s class (compiled code only)."""
+    raise NotImplementedError("plant_step runs in compiled code only")
+
+
+def plant_record(model, state, y, i_cmd, tau_load_row, out):
+    """``record`` of the kernels registered for ``model``'s class (compiled code only)."""
+    raise NotImplementedError("plant_record runs in compiled code only")
+
+
+def plant_check(model, state, q_ref_row, speed_limit, max_error):
+    """``check`` of the kernels registered for ``model``'s class (compiled code only)."""
+    raise NotImplementedError("plant_check runs in compiled code only")
+
+
+def _kernel(model, name):
+    k = _KERNELS.get(_record_class(model))
+    return None if k is None else getattr(k, name)
+
+
+@overload(plant_measure)
+def _measure_of(model, state, noise_row, y_out):
+    f = _kernel(model, "measure")
+    if f is None:
+        return None
+
+    def impl(model, state, noise_row, y_out):
+        f(model, state, noise_row, y_out)
+    return impl
+
+
+@overload(plant_step)
+def _step_of(model, state, i_cmd, tau_load_row, current_noise_row, dt):
+    f = _kernel(model, "step")
+    if f is None:
+        return None
+
+    def impl(model, state, i_cmd, tau_load_row, current_noise_row, dt):
+        f(model, state, i_cmd, tau_load_row, current_noise_row, dt)
+    return impl
+
+
+@overload(plant_record)
+def _record_of(model, state, y, i_cmd, tau_load_row, out):
+    f = _kernel(model, "record")
+    if f is None:
+        return None
+
+    def impl(model, state, y, i_cmd, tau_load_row, out):
+        f(model, state, y, i_cmd, tau_load_row, out)
+    return impl
+
+
+@overload(plant_check)
+def _check_of(model, state, q_ref_row, speed_limit, max_error):
+    f = _kernel(model, "check")
+    if f is None:
+        return None
+
+    def impl(model, state, q_ref_row, speed_limit, max_error):
+        return f(model, state, q_ref_row, speed_limit, max_error)
+    return impl
+
+
+def _task_stub(slot: int):
+    def task(params, state, k, y):
+        raise NotImplementedError("registered tasks run in compiled code only")
+
+    task.__name__ = task.__qualname__ = f"registered_task{slot}"
+    task.__doc__ = (f"Task {slot} (list order) of the tasks registered for ``params``' class, "
+                    f"or :func:`no_task` (compiled code only).")
+
+    @overload(task)
+    def _task_of(params, state, k, y):
+        fns = _TASKS.get(_record_class(params))
+        if fns is None:
+            return None
+        f = fns[slot] if slot < len(fns) else no_task
+
+        def impl(params, state, k, y):
+            f(params, state, k, y)
+        return impl
+
+    return task
+
+
+registered_task0, registered_task1, registered_task2 = (_task_stub(i) for i in range(MAX_TASKS))
+
+
+# --- the loop and the batch, written once ---------------------------------------------------
 @njit(inline="always")
 def _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
           m0, task0, m1, task1, m2, task2, cparams, cstate,
@@ -81,80 +247,6 @@ def _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
     return 0, -1, N, r
 
 
-@njit
-def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
-             m0, task0, m1, task1, m2, task2, cparams, cstate,
-             q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
-    """:func:`_loop` for any plant kernels and compiled tasks, passed as values."""
-    return _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
-                 m0, task0, m1, task1, m2, task2, cparams, cstate,
-                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
-
-
-# --- disk-cached loops of the package's controllers ----------------------------------------
-# Their kernels and tasks are module globals, bound by _bind() at the first call of loop_for()
-# (the control modules import adrcarm.sim, so they cannot be imported here at load time); numba
-# reads a global when it compiles, which is after the binding.
-_measure = _step = _record = _check = None
-_adrc_position = _adrc_velocity = _adrc2_update = _pi_position = _pi_velocity = None
-_LOOPS = {}
-_BATCHES = {}     # a cached loop -> the cached batch of the same controller
-
-
-@cached_njit
-def run_loop_adrc(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
-                  q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
-    """:func:`_loop` of the cascade ADRC (Eq. 19-20) on the package's plant kernels."""
-    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
-                 m0, _adrc_position, m1, _adrc_velocity, m2, no_task, cparams, cstate,
-                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
-
-
-@cached_njit
-def run_loop_adrc2(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
-                   q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
-    """:func:`_loop` of the second-order ADRC (Fig. 4) on the package's plant kernels."""
-    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
-                 m0, _adrc2_update, m1, no_task, m2, no_task, cparams, cstate,
-                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
-
-
-@cached_njit
-def run_loop_pi(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
-                q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
-    """:func:`_loop` of the cascade PI (Eq. 36-38) on the package's plant kernels."""
-    return _loop(_measure, _step, _record, _check, model, pstate, noise_y, noise_i, load,
-                 m0, _pi_position, m1, _pi_velocity, m2, no_task, cparams, cstate,
-                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
-
-
-def _bind() -> None:
-    global _measure, _step, _record, _check
-    global _adrc_position, _adrc_velocity, _adrc2_update, _pi_position, _pi_velocity
-    from ..control.adrc import adrc2_update, adrc_position, adrc_velocity
-    from ..control.pi import pi_position, pi_velocity
-    from ..plant import kernels as K
-
-    _measure, _step, _record, _check = K.measure, K.step, K.record, K.check
-    _adrc_position, _adrc_velocity, _adrc2_update = adrc_position, adrc_velocity, adrc2_update
-    _pi_position, _pi_velocity = pi_position, pi_velocity
-    _LOOPS.update({(adrc_position, adrc_velocity): run_loop_adrc, (adrc2_update,): run_loop_adrc2,
-                   (pi_position, pi_velocity): run_loop_pi})
-    _BATCHES.update({run_loop_adrc: run_batch_adrc, run_loop_adrc2: run_batch_adrc2,
-                     run_loop_pi: run_batch_pi})
-    _LOOPS["kernels"] = K
-
-
-def loop_for(kernels, task_fns):
-    """The disk-cached loop of the package's plant ``kernels`` and a controller's compiled
-    ``task_fns`` (in list order), or None (then :func:`run_loop` runs it)."""
-    if not _LOOPS:
-        _bind()
-    if kernels is not _LOOPS["kernels"]:
-        return None
-    return _LOOPS.get(tuple(task_fns))
-
-
 @njit(inline="always")
 def _batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
            m0, task0, m1, task1, m2, task2, cparams, cstates,
@@ -174,10 +266,20 @@ def _batch(measure, step, record, check, models, pstates, noise_y, noise_i, load
 
 
 @njit
-def run_batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
-              m0, task0, m1, task1, m2, task2, cparams, cstates,
-              q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
-              result):
+def run_loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
+             m0, task0, m1, task1, m2, task2, cparams, cstate,
+             q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` for any plant kernels and compiled tasks, passed as values."""
+    return _loop(measure, step, record, check, model, pstate, noise_y, noise_i, load,
+                 m0, task0, m1, task1, m2, task2, cparams, cstate,
+                 q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd)
+
+
+@njit
+def batch_loop(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
+               m0, task0, m1, task1, m2, task2, cparams, cstates,
+               q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
+               result):
     """:func:`_batch` for any plant kernels and compiled tasks, passed as values (typed lists of
     the runs' records and arrays)."""
     _batch(measure, step, record, check, models, pstates, noise_y, noise_i, loads,
@@ -186,40 +288,25 @@ def run_batch(measure, step, record, check, models, pstates, noise_y, noise_i, l
 
 
 @cached_njit
-def run_batch_adrc(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
-                   q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
-                   result):
-    """:func:`_batch` of the cascade ADRC (Eq. 19-20) on the package's plant kernels."""
-    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
-           m0, _adrc_position, m1, _adrc_velocity, m2, no_task, cparams, cstates,
-           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
+def registered_loop(model, pstate, noise_y, noise_i, load, m0, m1, m2, cparams, cstate,
+                    q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe, y, i_cmd):
+    """:func:`_loop` of the registered kernels of ``model``'s class and the registered tasks of
+    ``cparams``' class (``m0, m1, m2``: their periods in ticks, 0 for an empty slot)."""
+    return _loop(plant_measure, plant_step, plant_record, plant_check, model, pstate, noise_y,
+                 noise_i, load, m0, registered_task0, m1, registered_task1, m2, registered_task2,
+                 cparams, cstate, q_ref, speed_limit, max_error, dt, N, rec, out_sig, out_probe,
+                 y, i_cmd)
 
 
 @cached_njit
-def run_batch_adrc2(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
-                    q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
-                    result):
-    """:func:`_batch` of the second-order ADRC (Fig. 4) on the package's plant kernels."""
-    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
-           m0, _adrc2_update, m1, no_task, m2, no_task, cparams, cstates,
-           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
-
-
-@cached_njit
-def run_batch_pi(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
-                 q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
-                 result):
-    """:func:`_batch` of the cascade PI (Eq. 36-38) on the package's plant kernels."""
-    _batch(_measure, _step, _record, _check, models, pstates, noise_y, noise_i, loads,
-           m0, _pi_position, m1, _pi_velocity, m2, no_task, cparams, cstates,
-           q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds, result)
-
-
-def batch_for(kernels, task_fns):
-    """The disk-cached batch of the package's plant ``kernels`` and a controller's compiled
-    ``task_fns`` (in list order), or None (then :func:`run_batch` runs it)."""
-    loop = loop_for(kernels, task_fns)
-    return None if loop is None else _BATCHES[loop]
+def registered_batch(models, pstates, noise_y, noise_i, loads, m0, m1, m2, cparams, cstates,
+                     q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes, ys, i_cmds,
+                     result):
+    """:func:`_batch` of the registered kernels and tasks of the records' classes."""
+    _batch(plant_measure, plant_step, plant_record, plant_check, models, pstates, noise_y,
+           noise_i, loads, m0, registered_task0, m1, registered_task1, m2, registered_task2,
+           cparams, cstates, q_refs, speed_limits, max_error, dt, Ns, rec, out_sigs, out_probes,
+           ys, i_cmds, result)
 
 
 # typed lists of the batch's records, built by cached functions (numba.typed.List compiles its

@@ -29,7 +29,6 @@ divergence).
 
 from __future__ import annotations
 
-import importlib
 import time as _time
 from dataclasses import dataclass
 from typing import Callable
@@ -83,16 +82,25 @@ def ticks_per_period(period: float, dt: float, name: str) -> int:
 
 
 def plant_kernels(plant):
-    """The plant's compiled kernels (``plant.kernels``, default :mod:`adrcarm.plant.kernels`)."""
+    """The plant's compiled kernels: ``plant.kernels``, else those registered for the class of
+    ``plant.model`` (:func:`adrcarm.sim.engine.register_kernels`; the package's plant registers
+    :mod:`adrcarm.plant.kernels`)."""
     k = getattr(plant, "kernels", None)
-    return k if k is not None else importlib.import_module("adrcarm.plant.kernels")
+    if k is None:
+        k = _engine.registered_kernels(getattr(plant, "model", None))
+    if k is None:
+        raise ConfigError("plant", "kernels", type(plant).__name__,
+                          "compiled kernels: a plant.kernels attribute, or kernels registered for "
+                          "its model's class (adrcarm.sim.engine.register_kernels)")
+    return k
 
 
 class _Run:
     """Everything one run needs, prepared in Python before the loop (shared by both engines)."""
 
-    def __init__(self, plant, controller, reference, duration, options):
+    def __init__(self, plant, controller, reference, duration, options, diagnose=None):
         opt = options or SimOptions()
+        self.diagnose = diagnose
         self.opt = opt
         dt = self.dt = opt.dt
         n = self.n = plant.n
@@ -133,20 +141,18 @@ class _Run:
         self.out_sig = np.zeros((self.n_rec, len(self.signals), n))
 
     def diverged(self, status, joint, tick, r=0, probes=None, engine="compiled", config=None):
-        """The :class:`SimulationDiverged` of a check's status, with the state that caused it and
-        the likely cause (:func:`adrcarm.diagnosis.likely_cause`) from the ``r`` ticks recorded;
+        """The :class:`SimulationDiverged` of a check's status, with the state that caused it and,
+        given a ``diagnose`` callable, the likely cause it names from the ``r`` ticks recorded;
         its ``series`` is the :class:`SimResult` of those ticks (what led up to it)."""
         exc = self._diverged(status, joint, tick)
         series = self.result(self.out_sig, probes or {}, r, 0.0, engine, config)
-        try:
-            from ..diagnosis import likely_cause
-
-            ctrl = self.controller
-            cause = likely_cause(getattr(ctrl, "config", None), getattr(self.plant, "robot", None),
-                                 self.plant.resolved_config(), joint, series.signals,
-                                 nominal=getattr(ctrl, "robot", None), dt=self.dt * self.rec)
-        except Exception as err:  # the diagnosis must never hide the divergence itself
-            cause = f"(no diagnosis: {type(err).__name__}: {err})"
+        cause = None
+        if self.diagnose is not None:
+            try:
+                cause = self.diagnose(self.plant, self.controller, joint, series.signals,
+                                      self.dt * self.rec)
+            except Exception as err:  # the diagnosis must never hide the divergence itself
+                cause = f"(no diagnosis: {type(err).__name__}: {err})"
         if cause:
             exc = SimulationDiverged(exc.joint, exc.time, f"{exc.reason}; {cause}")
         exc.series = series
@@ -200,7 +206,8 @@ class _Run:
 
 def simulate(plant, controller: Controller, reference, *, duration: float | None = None,
              options: SimOptions | None = None, progress: Callable[[float], None] | None = None,
-             config: dict | None = None, engine: str = "compiled") -> SimResult:
+             config: dict | None = None, engine: str = "compiled",
+             diagnose: Callable | None = None) -> SimResult:
     """Run ``controller`` on ``plant`` along ``reference`` (a :class:`~adrcarm.traj.JointReference`).
 
     The reference's sample step must equal the tick; past its end the last sample is held. The
@@ -208,12 +215,15 @@ def simulate(plant, controller: Controller, reference, *, duration: float | None
     controller without ``compiled()`` runs on the Python engine) or ``"python"`` (the reference
     loop; ``progress(fraction)`` is called now and then there, and at the end with both).
     Returns a :class:`SimResult`; ``config`` is stored in it alongside the plant's own.
+    ``diagnose(plant, controller, joint, signals, dt)``, if given, names the likely cause of a
+    divergence from the signals recorded up to it (every ``dt`` s): a sentence appended to the
+    :class:`SimulationDiverged`'s reason, or None (``adrcarm.analysis.diagnosis.diagnose``).
     """
     if engine not in ENGINES:
         raise ConfigError("simulator", "engine", engine, f"one of {', '.join(ENGINES)}")
     if engine == "compiled" and not hasattr(controller, "compiled"):
         engine = "python"
-    run = _Run(plant, controller, reference, duration, options)
+    run = _Run(plant, controller, reference, duration, options, diagnose)
     if engine == "python":
         return _python_loop(run, progress, config)
     return _compiled_loop(run, progress, config)
@@ -283,10 +293,11 @@ def _compiled_loop(run: _Run, progress, config) -> SimResult:
     t_wall = _time.perf_counter()
     tail = (cc.params, cc.state, run.q_ref, run.speed_limit, float(run.opt.max_position_error),
             float(run.dt), run.N, run.rec, run.out_sig, out_probe, run.y, run.i_cmd)
-    cached = _engine.loop_for(K, [t[2] for t in cc.tasks])
-    if cached is not None:      # the package's kernels and controller: the disk-cached loop
-        status, joint, tick, r = cached(run.model, run.state, run.noise_y, run.noise_i, run.load,
-                                        slots[0], slots[2], slots[4], *tail)
+    if _engine.serves(K, run.model, cc.params, [t[2] for t in cc.tasks]):
+        # registered kernels and tasks: the disk-cached loop
+        status, joint, tick, r = _engine.registered_loop(
+            run.model, run.state, run.noise_y, run.noise_i, run.load, slots[0], slots[2], slots[4],
+            *tail)
     else:
         status, joint, tick, r = _engine.run_loop(
             K.measure, K.step, K.record, K.check, run.model, run.state, run.noise_y, run.noise_i,
@@ -329,18 +340,18 @@ def _numba_type(x):
 
 
 def simulate_batch(plants, controllers, references, *, duration=None,
-                   options: SimOptions | None = None, configs=None) -> list:
+                   options: SimOptions | None = None, configs=None, diagnose=None) -> list:
     """Run a batch of runs in ONE compiled call; returns a list with a :class:`SimResult` per run,
     or the :class:`SimulationDiverged` of a run that diverged (the others still complete).
 
     The runs must share what :func:`batch_key` names (plant kernels, the controller's compiled
     tasks and periods, the types of their records: same robot structure and controller class);
     they may differ in every parameter, seed, reference and duration (``duration``: one for
-    every run, a sequence with one per run, or None: each reference's end). The package's
-    controllers on the package's plant kernels run in a batch loop per controller kind that is
-    disk-cached (a new process compiles nothing); other compiled tasks in one compiled once per
-    process and structure. Each result's ``wall_time_s`` is its share of the call, in proportion
-    to the ticks it ran.
+    every run, a sequence with one per run, or None: each reference's end). Registered kernels
+    and tasks (the package's plant and controller kinds) run in the disk-cached batch (a new
+    process compiles nothing); other compiled tasks in one compiled once per process and
+    structure. Each result's ``wall_time_s`` is its share of the call, in proportion to the
+    ticks it ran; ``diagnose`` as in :func:`simulate`.
     """
     if not (len(plants) == len(controllers) == len(references)) or not plants:
         raise ConfigError("simulator", "batch", (len(plants), len(controllers), len(references)),
@@ -354,13 +365,14 @@ def simulate_batch(plants, controllers, references, *, duration=None,
             raise ConfigError("simulator", "batch", type(c).__name__,
                               "runs of compiled controllers that share plant kernels, controller "
                               "tasks, periods, record_every and record types (split the batch)")
-    runs = [_Run(p, c, r, d, options) for p, c, r, d in zip(plants, controllers, references, durations)]
+    runs = [_Run(p, c, r, d, options, diagnose)
+            for p, c, r, d in zip(plants, controllers, references, durations)]
     ccs = [run.controller.compiled() for run in runs]
     first = runs[0]
     slots = _task_slots(first, ccs[0])
     K = first.K
-    cached = _engine.batch_for(K, [t[2] for t in ccs[0].tasks])
-    L = _engine.typed_list if cached is not None else typed.List
+    cached = _engine.serves(K, first.model, ccs[0].params, [t[2] for t in ccs[0].tasks])
+    L = _engine.typed_list if cached else typed.List
     out_probes = [np.zeros((run.n_rec, cc.state.probes.shape[0], run.n)) for run, cc in zip(runs, ccs)]
     result = np.zeros((len(runs), 4), dtype=np.int64)
     t_wall = _time.perf_counter()
@@ -371,10 +383,10 @@ def simulate_batch(plants, controllers, references, *, duration=None,
             float(first.opt.max_position_error), float(first.dt), np.array([r.N for r in runs], np.int64),
             first.rec, L([r.out_sig for r in runs]), L(out_probes), L([r.y for r in runs]),
             L([r.i_cmd for r in runs]), result)
-    if cached is not None:      # the package's kernels and controller: the disk-cached batch
-        cached(*args, slots[0], slots[2], slots[4], *tail)
+    if cached:      # registered kernels and tasks: the disk-cached batch
+        _engine.registered_batch(*args, slots[0], slots[2], slots[4], *tail)
     else:
-        _engine.run_batch(K.measure, K.step, K.record, K.check, *args, *slots, *tail)
+        _engine.batch_loop(K.measure, K.step, K.record, K.check, *args, *slots, *tail)
     wall = _time.perf_counter() - t_wall
     ticks = result[:, 2].astype(float)
     share = ticks / ticks.sum() if ticks.sum() > 0 else np.full(len(runs), 1.0 / len(runs))
