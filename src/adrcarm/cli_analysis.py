@@ -106,14 +106,13 @@ def _analyze(args) -> int:
 
 def _measure(args, a) -> list:
     """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for)."""
-    import dataclasses
     import warnings
 
     from . import plots
     from .analysis.analyze import LABELS, analyze_joint, arm_models, controller_config
     from .analysis.measure import measure_loop
     from .analysis.models import b0_of, joint_plant
-    from .control import CascadeADRC, CascadePI, SecondOrderADRC
+    from .control import kinds as _kinds
     from .plant import PlantConfig, SensorConfig
     from .tick import TICK
 
@@ -127,10 +126,8 @@ def _measure(args, a) -> list:
     kinds = ["adrc-leso"] + [k for k in a.controllers[:1] if k != "adrc-leso"]
     for kind in kinds:
         cfg = controller_config(kind, str(args.config) if args.config else None, true.n)
-        cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC}.get(kind, CascadePI)
-        if kind == "pi+ff":
-            cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
-        m = measure_loop(true, lambda ref, cfg=cfg, cls=cls: cls(cfg, nominal, ref), j, omega,
+        build = _kinds.get(kind).build
+        m = measure_loop(true, lambda ref, cfg=cfg, build=build: build(cfg, nominal, ref), j, omega,
                          amplitude=0.02, plant_config=pc, q0=q)
         p = joint_plant(true, j, q, h=TICK, elastic=opts["elastic"], current_loop=opts["current_loop"],
                         friction=False, delay_ticks=opts["delay_ticks"])

@@ -13,7 +13,6 @@ from importlib import resources
 from pathlib import Path
 
 TEMPLATE = "gains_template.toml"
-KINDS = ("adrc", "pi", "adrc2")
 
 
 def template_text() -> str:
@@ -38,18 +37,21 @@ def run(args) -> int:
         print(template_text(), end="")
         return 0
     if args.defaults:
-        print(resources.files("adrcarm").joinpath("data", "controllers.toml").read_text(encoding="utf-8"), end="")
+        from .control.config import defaults_text
+
+        print(defaults_text(), end="")
         return 0
     from dataclasses import fields
 
     import numpy as np
 
     from ._files import check_input_file
-    from .control import load_controller_config
+    from .control import kinds, load_controller_config
 
     check_input_file(args.file, "config", "a gains TOML file (start from: adrcarm config --template)")
     changed = []
-    for kind in KINDS:
+    tables = list(kinds.tables())           # the gains tables the controller kinds read
+    for kind in tables:
         mine, default = load_controller_config(args.file, kind), load_controller_config(None, kind)
         for f in fields(mine):
             if f.name == "source":
@@ -58,7 +60,7 @@ def run(args) -> int:
             same = np.array_equal(np.asarray(a), np.asarray(b)) if not isinstance(a, str) else a == b
             if not same:
                 changed.append(f"[{kind}] {f.name} = {np.asarray(a).tolist()} (default {np.asarray(b).tolist()})")
-    print(f"{args.file}: valid for {', '.join(KINDS)}; "
+    print(f"{args.file}: valid for {', '.join(tables)}; "
           + (f"{len(changed)} value(s) differ from the defaults:" if changed else "no value differs from the defaults"))
     for line in changed:
         print("  " + line)

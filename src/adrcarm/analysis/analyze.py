@@ -19,7 +19,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from ..control import load_controller_config
+from ..control import kinds
 from ..errors import ConfigError
 from ..tick import TICK
 from .margins import frequency_grid, margins_of
@@ -28,19 +28,14 @@ from .models import JointPlant, b0_of, joint_loops, joint_plant
 __all__ = ["analyze_joint", "analyze", "Analysis", "stability_statements", "write_analysis",
            "controller_config", "arm_models", "summary_markdown"]
 
-_BASE = {"adrc": "adrc", "adrc-leso": "adrc", "adrc2": "adrc2", "pi": "pi", "pi+ff": "pi"}
-LABELS = {"adrc": "ADRC (Table 2, fal ESO linearised)", "adrc-leso": "ADRC, linear ESO",
-          "adrc2": "second-order ADRC", "pi": "PI (paper)", "pi+ff": "PI + feedforward"}
+#: each controller kind's name in the tables and plots (a live view of adrcarm.control.kinds)
+LABELS = kinds.ANALYSIS_LABEL_OF
 
 
 def controller_config(kind: str, path=None, n: int = 6):
-    """The configuration the experiments would use for ``kind`` (``path``: a controller TOML)."""
-    if kind not in _BASE:
-        raise ConfigError(path, "controller", kind, f"one of {', '.join(_BASE)}")
-    cfg = load_controller_config(path, _BASE[kind], tick=TICK, n=n)
-    if kind == "adrc-leso":
-        cfg = dataclasses.replace(cfg, eso="linear_exact")
-    return cfg
+    """The configuration the experiments would use for ``kind`` (``path``: a controller TOML):
+    its table's values with the kind's changes (:meth:`~adrcarm.control.kinds.ControllerKind.load_config`)."""
+    return kinds.get(kind, path).load_config(path, tick=TICK, n=n)
 
 
 def arm_models(robot_name: str = "jr605", plant: str = "paper"):

@@ -22,6 +22,7 @@ from ..plant import Plant, PlantConfig, SensorConfig
 from ..sim import SimOptions, simulate
 from ..sim.controller import Task
 from ..tick import TICK
+from .diagnosis import diagnose
 from ..traj import JointReference
 
 __all__ = ["Excitation", "SteppedSine", "stepped_sine", "measure_loop", "MeasuredResponse"]
@@ -158,7 +159,7 @@ def measure_loop(robot, controller_factory, joint: int, omega, *, amplitude: flo
     plant = Plant(robot, plant_config)
     ctrl = Excitation(controller_factory(ref), joint, sig.d, tick)
     t0 = time.perf_counter()
-    res = simulate(plant, ctrl, ref, options=SimOptions(dt=tick))
+    res = simulate(plant, ctrl, ref, options=SimOptions(dt=tick), diagnose=diagnose)
     wall = time.perf_counter() - t0
     u = res["ctrl.u_ctrl"][:, joint]
     d = res["ctrl.excitation"][:, joint]

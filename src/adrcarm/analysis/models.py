@@ -66,15 +66,16 @@ import control as ct
 import numpy as np
 from scipy.linalg import expm
 
-from ..control.config import ADRC2Config, ADRCConfig, PIConfig
+from ..control import kinds as _kinds
 from ..tick import TICK
 
 __all__ = ["JointPlant", "joint_plant", "plant_ss", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
            "joint_loops", "lift", "KINDS"]
 
-#: controller kinds as the experiments name them; "pi+ff" and the PI share their loops
-#: (feedforward is outside every feedback loop)
-KINDS = ("adrc", "adrc-leso", "adrc2", "pi", "pi+ff")
+#: controller kinds as the experiments name them (a live view of adrcarm.control.kinds); the
+#: loops are those of the gains table a kind reads, with its changes: "pi+ff" and the PI share
+#: their loops (feedforward is outside every feedback loop)
+KINDS = _kinds.NAMES
 
 
 # ------------------------------------------------------------------------------- plant
@@ -329,11 +330,14 @@ class ControllerBlocks:
 def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks:
     """Linear blocks of ``kind`` (see :data:`KINDS`) for ``joint`` with config ``cfg``."""
     j = int(joint)
-    if kind in ("adrc", "adrc-leso"):
-        if not isinstance(cfg, ADRCConfig):
-            raise TypeError("adrc needs an ADRCConfig")
-        if kind == "adrc-leso":
-            cfg = dataclasses.replace(cfg, eso="linear_exact")
+    if kind not in KINDS:
+        raise ValueError(f"unknown controller kind {kind!r}; one of {', '.join(KINDS)}")
+    k = _kinds.get(kind)
+    if not isinstance(cfg, k.config_cls):
+        name = k.config_cls.__name__
+        raise TypeError(f"{k.table} needs {'an' if name[0] in 'AEIOU' else 'a'} {name}")
+    cfg = k.apply(cfg)
+    if k.table == "adrc":
         lin_law = cfg.law == "linear"
         k1 = float(_slope(cfg.beta1, cfg.law_alpha, cfg.law_delta, lin_law)[j])
         k2 = float(_slope(cfg.beta2, cfg.law_alpha, cfg.law_delta, lin_law)[j])
@@ -353,9 +357,7 @@ def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks
         Vo = _observer_law(e2, [-k2, -1.0], [k2], 1.0 / b0, ["u1"], "v", "u", "velocity_eso")
         V = _with_velocity_feedback(Vo, _td_velocity(cfg, cfg.h2))
         return ControllerBlocks(kind, V, Cp, int(round(cfg.h1 / cfg.h2)), e1, e2)
-    if kind in ("pi", "pi+ff"):
-        if not isinstance(cfg, PIConfig):
-            raise TypeError("pi needs a PIConfig")
+    if k.table == "pi":
         # fal(e, 0.5, 1) and fal(e, 0.25, 1): slope 1 for |e| <= 1 (fal_delta = 1)
         kp1 = float(_slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta, False)[j])
         ki1 = float(_slope(cfg.beta0, cfg.int_alpha, cfg.fal_delta, False)[j])
@@ -377,9 +379,7 @@ def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks
                        inputs=["u1", "v"], outputs=["u"], name="velocity_pi")
         V = _with_velocity_feedback(Vo, _td_velocity(cfg, h2))
         return ControllerBlocks(kind, V, Cp, int(round(h1 / h2)))
-    if kind == "adrc2":
-        if not isinstance(cfg, ADRC2Config):
-            raise TypeError("adrc2 needs an ADRC2Config")
+    if k.table == "adrc2":
         lin = cfg.law == "linear"
         kp = float(_slope(cfg.kp, cfg.law_alpha1, cfg.law_delta, lin)[j])
         kd = float(_slope(cfg.kd, cfg.law_alpha2, cfg.law_delta, lin)[j])

@@ -210,7 +210,13 @@ class PIConfig:
     source: str = "<defaults>"
 
 
-_KINDS = {"adrc": ADRCConfig, "adrc2": ADRC2Config, "pi": PIConfig}
+def _tables() -> dict:
+    """Gains table -> configuration class of the registered controller kinds, in alphabetical
+    order as messages list them (:func:`adrcarm.control.kinds.tables`; imported when used, as
+    it imports this module)."""
+    from .kinds import tables
+
+    return dict(sorted(tables().items()))
 
 
 def vff_mode(value) -> str:
@@ -230,13 +236,19 @@ def config_keys(kind: str) -> dict[str, dict]:
     """The keys the ``[kind]`` table of a gains file may set (``kind``: ``"adrc"``, ``"adrc2"`` or
     ``"pi"``), each with its specification (``{"kind": "float" | "period" | "joint" | ...}`` and
     its range); the scenario layer checks a controller table's keys against these."""
-    if kind not in _KINDS:
-        raise ConfigError(None, "kind", kind, f"one of {', '.join(_KINDS)}")
-    return _specs(_KINDS[kind])
+    tables = _tables()
+    if kind not in tables:
+        raise ConfigError(None, "kind", kind, f"one of {', '.join(tables)}")
+    return _specs(tables[kind])
 
 
 def _defaults_path():
     return resources.files("adrcarm") / "data" / "controllers.toml"
+
+
+def defaults_text() -> str:
+    """The built-in defaults file (data/controllers.toml), with the reasons behind each value."""
+    return _defaults_path().read_text(encoding="utf-8")
 
 
 def _convert(file, kind, key, value, spec, n, tick):
@@ -330,8 +342,9 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
     ConfigError
         Unknown kind or key, wrong length, negative gain, period off the tick, unstable ``h beta``.
     """
-    if not isinstance(kind, str) or kind not in _KINDS:
-        raise ConfigError(path, "kind", kind, f"one of {', '.join(_KINDS)}")
+    tables = _tables()
+    if not isinstance(kind, str) or kind not in tables:
+        raise ConfigError(path, "kind", kind, f"one of {', '.join(tables)}")
     try:
         tick_ok = not isinstance(tick, bool) and isinstance(tick, (int, float)) and \
             bool(np.isfinite(float(tick))) and 1e-9 <= tick <= 1.0
@@ -348,7 +361,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         if not isinstance(path, os.PathLike):
             raise ConfigError("<load_controller_config>", "path", repr(path),
                               "None (the defaults) or the path of a TOML file")
-    cls = _KINDS[kind]
+    cls = tables[kind]
     specs = _specs(cls)
     dpath = _defaults_path()
     defaults = read_toml(dpath)
@@ -371,13 +384,13 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         file = Path(path)
         data = read_toml(file)
         for top in data:
-            if top not in _KINDS:
-                raise ConfigError(file, top, data[top], f"a table named one of {', '.join(_KINDS)}")
+            if top not in tables:
+                raise ConfigError(file, top, data[top], f"a table named one of {', '.join(tables)}")
             if not isinstance(data[top], dict):
                 raise ConfigError(file, top, data[top], "a table")
         user = data.get(kind, {})
         for top, table in data.items():  # every table of the file, not only the one asked for
-            known = _specs(_KINDS[top])
+            known = _specs(tables[top])
             for key in table:
                 if key not in known:
                     close = [s for s in known if s.split("_")[0] == key.split("_")[0]]
@@ -771,11 +784,12 @@ def check_config_kind(config, expected) -> None:
         ``config`` is ``None``, a dict, or a configuration of another kind; the message says how
         to build the right one.
     """
-    cls = _KINDS[expected] if isinstance(expected, str) else expected
-    kind = next(k for k, c in _KINDS.items() if c is cls)
+    tables = _tables()
+    cls = tables[expected] if isinstance(expected, str) else expected
+    kind = next(k for k, c in tables.items() if c is cls)
     if isinstance(config, cls):
         return
-    other = next((k for k, c in _KINDS.items() if isinstance(config, c)), None)
+    other = next((k for k, c in tables.items() if isinstance(config, c)), None)
     got = f"a {type(config).__name__} (kind {other!r})" if other else \
         (None if config is None else f"a {type(config).__name__}")
     article = "an" if cls.__name__[0] in "AEIOU" else "a"

@@ -28,7 +28,7 @@ from .config import DEFAULT_TICK, ADRC2Config, ADRCConfig, PIConfig, load_contro
 from .pi import CascadePI, CascadePIParams, pi_position, pi_velocity
 
 __all__ = ["ControllerKind", "register", "unregister", "get", "names", "tables", "table_class",
-           "kind_of_config", "TABLE_OF", "LABEL_OF", "NAMES"]
+           "kind_of_config", "TABLE_OF", "LABEL_OF", "ANALYSIS_LABEL_OF", "NAMES"]
 
 
 @dataclass(frozen=True)
@@ -165,6 +165,8 @@ class _Names(Sequence):
 TABLE_OF = _View(lambda k: k.table)
 #: kind -> its name in figures, tables and reports
 LABEL_OF = _View(lambda k: k.label)
+#: kind -> its name in ``adrcarm analyze``'s tables and plots
+ANALYSIS_LABEL_OF = _View(lambda k: k.analysis_label)
 #: the kinds' names
 NAMES = _Names()
 

@@ -364,12 +364,12 @@ def _validate_config(path):
     """Load both controller kinds from the file once, before anything runs."""
     if path is None:
         return
-    from ..control import load_controller_config
+    from ..control import kinds, load_controller_config
 
     if not Path(path).is_file():
         raise ConfigError(path, "--config", str(path), "an existing controller TOML file")
-    for kind in ("adrc", "pi", "adrc2"):
-        load_controller_config(path, kind)
+    for table in kinds.tables():
+        load_controller_config(path, table)
 
 
 def _write_json(folder: Path, summary: dict, runs: dict[str, Run], plan: P.Plan) -> None:

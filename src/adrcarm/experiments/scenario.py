@@ -16,17 +16,19 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from ..control import kinds as _kinds
 from ..errors import ConfigError
 from ..scenario import (CONTROLLER_KINDS, PLANT_PRESETS, TICK, Metrics, RunOutcome, RunSpec, builtin_robot,
                         execute_run, load_scenario_dict, resolve, set_dotted)
 from ..scenario.schema import PRESETS
 from ..sim import SimResult
 
-#: Controllers a scenario can name. "pi+ff" is the paper's PI given the same velocity and current
-#: feedforward as the ADRC: it separates what the feedforward buys from what the observers buy.
-#: "adrc-leso" is the cascade ADRC with linear, exactly discretised observers (bandwidths of the
-#: controllers TOML) in place of the Table 2 fal observers: the linear variant beyond the paper.
-CONTROLLERS = tuple(CONTROLLER_KINDS)
+#: Controllers a scenario can name (the registry of adrcarm.control.kinds, read at every use).
+#: "pi+ff" is the paper's PI given the same velocity and current feedforward as the ADRC: it
+#: separates what the feedforward buys from what the observers buy. "adrc-leso" is the cascade
+#: ADRC with linear, exactly discretised observers (bandwidths of the controllers TOML) in place
+#: of the Table 2 fal observers: the linear variant beyond the paper.
+CONTROLLERS = _kinds.NAMES
 PLANTS = PLANT_PRESETS
 
 #: The controller's nominal model against the plant's true one on the "paper" plant (docs/plant.md).

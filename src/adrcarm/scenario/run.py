@@ -259,15 +259,11 @@ def controller_config(spec: RunSpec, nominal, ref):
     robot and the reference (``check_config_for_robot``: joints, tick, a feedback TD that keeps up
     with the reference's fastest motor speed). Raises ConfigError naming the scenario file and the
     controller's key (``controllers.NAME.td_r``)."""
-    from ..control import load_controller_config
+    from ..control import kinds
     from ..control.config import check_config_for_robot
 
     c = spec.controller
-    cfg = load_controller_config(spec.source, c.table, tick=spec.tick, n=nominal.n, table=c.gains_dict())
-    if c.kind == "pi+ff":
-        cfg = dataclasses.replace(cfg, feedforward="full", velocity_feedforward=True)
-    elif c.kind == "adrc-leso":
-        cfg = dataclasses.replace(cfg, eso="linear_exact")
+    cfg = kinds.get(c.kind).load_config(spec.source, tick=spec.tick, n=nominal.n, table=c.gains_dict())
     try:
         check_config_for_robot(cfg, nominal, ref, tick=spec.tick)
     except ConfigError as exc:
@@ -297,16 +293,13 @@ def _checked_reference(spec: RunSpec):
 
 def make_controller(spec: RunSpec, nominal, ref):
     """The run's controller on the nominal model, gains from the defaults and its table."""
-    from ..control import CascadeADRC, CascadePI, SecondOrderADRC
+    from ..control import kinds
 
-    c = spec.controller
-    cls = {"adrc": CascadeADRC, "adrc-leso": CascadeADRC, "adrc2": SecondOrderADRC, "pi": CascadePI,
-           "pi+ff": CascadePI}[c.kind]
     cfg = controller_config(spec, nominal, ref)
     u_ff = None
     if cfg.feedforward != "off":
         u_ff = feedforward_table(FeedforwardKey(spec.robot, spec.nominal, path_key(spec), cfg.feedforward))
-    return cls(cfg, nominal, ref, u_ff=u_ff)
+    return kinds.get(spec.controller.kind).build(cfg, nominal, ref, u_ff=u_ff)
 
 
 def _config_dict(ctrl) -> dict:
@@ -346,6 +339,7 @@ def sim_config(spec: RunSpec, key: str, ctrl) -> dict:
 
 def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key: str | None = None) -> RunOutcome:
     """Simulate ``spec`` in this process and measure it. A diverged run is an outcome, not an error."""
+    from ..analysis.diagnosis import diagnose
     from ..sim import simulate
 
     t_wall = time.perf_counter()
@@ -355,7 +349,7 @@ def execute_run(spec: RunSpec, *, keep_series: bool = False, progress=None, key:
     kw = {"engine": spec.engine} if spec.engine is not None else {}
     try:
         res = simulate(plant, ctrl, ref, duration=spec.duration, options=sim_options(spec), progress=progress,
-                       config=sim_config(spec, key, ctrl), **kw)
+                       config=sim_config(spec, key, ctrl), diagnose=diagnose, **kw)
     except SimulationDiverged as exc:
         res = exc
     return run_outcome(spec, key, built, res, elapsed=time.perf_counter() - t_wall, keep_series=keep_series)

@@ -18,16 +18,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..control import kinds as _kinds
 from ..errors import ConfigError
 from ..tomlfile import read_toml
 
-#: kinds of controller a scenario can run, and the gain table ([adrc], [pi], [adrc2] of
-#: control/config.py) each one reads. "pi+ff" is the paper's PI given the ADRC's velocity and
-#: current feedforward; "adrc-leso" the cascade ADRC with linear, exactly discretised observers.
-CONTROLLER_KINDS = {"adrc": "adrc", "pi": "pi", "pi+ff": "pi", "adrc-leso": "adrc", "adrc2": "adrc2"}
+#: kinds of controller a scenario can run -> the gain table ([adrc], [pi], [adrc2] of
+#: control/config.py) each one reads (a live view of the registry, adrcarm.control.kinds)
+CONTROLLER_KINDS = _kinds.TABLE_OF
 #: the name of each controller kind in figures, tables and reports (summary.md, study.md)
-CONTROLLER_LABELS = {"adrc": "ADRC", "pi": "PI", "pi+ff": "PI + feedforward", "adrc-leso": "ADRC, linear ESO",
-                     "adrc2": "ADRC (2nd order)"}
+CONTROLLER_LABELS = _kinds.LABEL_OF
 PLANT_PRESETS = ("paper", "rigid")
 PATH_KINDS = ("circle", "line", "arc", "sequence", "joint")
 LOAD_KINDS = ("pulse", "step", "sine")

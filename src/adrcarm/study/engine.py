@@ -152,6 +152,7 @@ def _ticks(spec, reference) -> int:
 def _simulate_together(members, specs, keys, keep_series: bool, rows: list) -> None:
     """One :func:`~adrcarm.sim.simulate_batch` call over built runs of one batch key; their rows
     into ``rows``."""
+    from ..analysis.diagnosis import diagnose
     from ..errors import SimulationDiverged
     from ..scenario.run import run_outcome, sim_config, sim_options
     from ..sim import simulate_batch
@@ -162,7 +163,8 @@ def _simulate_together(members, specs, keys, keep_series: bool, rows: list) -> N
     try:
         sims = simulate_batch([b[0] for b in built], [b[1] for b in built], [b[2] for b in built],
                               duration=[specs[i].duration for i in idx], options=sim_options(specs[idx[0]]),
-                              configs=[sim_config(specs[i], keys[i], b[1]) for i, b in zip(idx, built)])
+                              configs=[sim_config(specs[i], keys[i], b[1]) for i, b in zip(idx, built)],
+                              diagnose=diagnose)
     except Exception:  # noqa: BLE001 -- one run's error: each run on its own finds it
         for i in idx:
             rows[i] = _run_one(specs[i], keys[i], keep_series)

@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
-from .tick import TICK
+from ..tick import TICK
 
-__all__ = ["likely_cause", "loop_findings", "signal_findings", "velocity_loop_radius",
+__all__ = ["diagnose", "likely_cause", "loop_findings", "signal_findings", "velocity_loop_radius",
            "SATURATED_TICKS"]
 
 #: The current command counts as "saturated" when it sat at its limit for at least this many
@@ -48,18 +48,20 @@ _OBSERVER_OF = {
 
 
 def _kind(cfg) -> str | None:
-    name = type(cfg).__name__
-    return {"ADRCConfig": "adrc", "ADRC2Config": "adrc2", "PIConfig": "pi"}.get(name)
+    """The gains table of ``cfg`` (``adrc``, ``pi``, ``adrc2``), or None."""
+    from ..control.kinds import kind_of_config
+
+    return kind_of_config(cfg)
 
 
 def _slope(beta, alpha, delta):
-    from .control.primitives import fal_slope
+    from ..control.primitives import fal_slope
 
     return np.asarray(beta, float) * fal_slope(alpha, delta)
 
 
 def _euler_radius(h, betas, alphas, deltas, j) -> float:
-    from .control.eso import euler_error_matrix
+    from ..control.eso import euler_error_matrix
 
     M = euler_error_matrix(h, betas, alphas, deltas)[j]
     return float(np.max(np.abs(np.linalg.eigvals(M))))
@@ -224,7 +226,7 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
                         "adrc.beta03/beta04")
                 bo1, bo2, n1, n2 = cfg.beta01[j], cfg.beta03[j], "beta01", "beta03"
             elif cfg.eso == "linear_euler":
-                from .control.eso import bandwidth_gains
+                from ..control.eso import bandwidth_gains
 
                 for w, h, key, nm in ((cfg.omega_o1[j], h1, "omega_o1", "ESO1"),
                                       (cfg.omega_o2[j], h2, "omega_o2", "ESO2")):
@@ -417,3 +419,13 @@ def likely_cause(controller_config, robot, plant_resolved_config, joint, signals
     if evidence:
         parts.append(("evidence: " if rules else "likely cause: ") + "; ".join(evidence))
     return f"joint {j + 1}: " + ". ".join(parts)
+
+
+def diagnose(plant, controller, joint, signals, dt) -> str | None:
+    """:func:`likely_cause` of a simulated run that diverged at ``joint``, from the plant (its
+    true ``robot`` and ``resolved_config()``), the controller (its ``config`` and nominal
+    ``robot``) and the ``signals`` recorded every ``dt`` s: what ``simulate(...,
+    diagnose=diagnose)`` appends to a :class:`~adrcarm.errors.SimulationDiverged`."""
+    return likely_cause(getattr(controller, "config", None), getattr(plant, "robot", None),
+                        plant.resolved_config(), joint, signals,
+                        nominal=getattr(controller, "robot", None), dt=dt)

@@ -1,4 +1,4 @@
-"""adrcarm.diagnosis: runs that really diverge are explained by the rule they break.
+"""adrcarm.analysis.diagnosis: runs that really diverge are explained by the rule they break.
 
 Each run is built with gains that the configuration check would refuse, put in with
 ``dataclasses.replace`` (the check sits in ``load_controller_config``), simulated until
@@ -17,7 +17,7 @@ import pytest
 
 from adrcarm import load_robot
 from adrcarm.control import CascadeADRC, load_controller_config
-from adrcarm.diagnosis import likely_cause, loop_findings, velocity_loop_radius
+from adrcarm.analysis.diagnosis import diagnose, likely_cause, loop_findings, velocity_loop_radius
 from adrcarm.errors import SimulationDiverged
 from adrcarm.plant import Plant, PlantConfig
 from adrcarm.sim import simulate
@@ -111,12 +111,13 @@ def test_delays_in_the_velocity_loop_are_named(robot, adrc):
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])
 def test_the_simulators_divergence_message_names_the_cause(robot, adrc, engine):
-    # the same run as test_unstable_eso2_is_named: simulate() itself appends likely_cause
+    # the same run as test_unstable_eso2_is_named: simulate() appends the diagnosis it is given
     cfg = dataclasses.replace(adrc, beta03=np.full(6, 2.0e4))
     ref = JointReference.hold(robot.q_home, 0.4, TICK)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         with pytest.raises(SimulationDiverged) as info:
-            simulate(Plant(robot, PlantConfig()), CascadeADRC(cfg, robot, ref), ref, engine=engine)
+            simulate(Plant(robot, PlantConfig()), CascadeADRC(cfg, robot, ref), ref, engine=engine,
+                     diagnose=diagnose)
     msg = str(info.value)
     assert "likely cause: ESO2 is beyond its Euler limit" in msg and "h2 beta03 = 4" in msg, msg
