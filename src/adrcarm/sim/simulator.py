@@ -19,12 +19,12 @@ run from the plant's seeded generator, and record what the plant (``plant.SIGNAL
 controller (``probes()``) declare.
 
 The plant protocol (docs/plant.md): ``plant.reset(q0)`` fills ``plant.state``; ``plant.model`` is
-frozen; ``plant.kernels`` (default :mod:`adrcarm.plant.kernels`) has ``measure, peek, step,
+frozen; ``plant.kernels`` (default: the kernels registered for the class of ``plant.model``) has ``measure, peek, step,
 record, check``; ``plant.draw_noise(N)``, ``plant.load_table(times)``, ``plant.SIGNALS``,
 ``plant.resolved_config()``, ``plant.n``, and optionally ``plant.speed_limit`` (joint speed limits
 [rad/s]; without it no speed check, the other checks stay), ``plant.describe()`` (the arm's name,
-file and gear ratios for the result's config) and ``plant.robot`` (a physical diagnosis of a
-divergence).
+file and gear ratios for the result's config) and ``plant.robot`` (for a ``diagnose`` callable
+the caller passes, e.g. :func:`adrcarm.analysis.diagnosis.diagnose`).
 """
 
 from __future__ import annotations
