@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 import adrcarm
-from adrcarm.experiments import Scenario, run_scenario
+from adrcarm.experiments import Experiment, run_experiment
 from adrcarm.scenario.run import build_run
 
 
@@ -25,7 +25,7 @@ def best(fn, number, repeat=7):
 
 def main():
     robot = adrcarm.load_robot("jr605")
-    ref = build_run(Scenario(controller="adrc", w=2.0).spec())[2]
+    ref = build_run(Experiment(controller="adrc", w=2.0).spec())[2]
     y0 = robot.q_home * robot.drives.eta
     Y = y0 + 1e-3 * np.random.default_rng(0).standard_normal((4096, 6))
     m = pin.Model(robot.model)
@@ -33,12 +33,12 @@ def main():
     q, v, tau = robot.q_home.copy(), np.zeros(6), np.zeros(6)
     t_aba = best(lambda: pin.aba(m, d, q, v, tau), 20000)
     period = 2e-4
-    run_scenario(Scenario(controller="pi", w=8.0))  # warm-up: compiled kernels, caches
+    run_experiment(Experiment(controller="pi", w=8.0))  # warm-up: compiled kernels, caches
     print(f"one pin.aba call: {t_aba * 1e6:.2f} us (the plant makes one per substep: 5 per tick elastic, 2 rigid)")
     print(f"{'controller':22s} {'velocity tick':>14s} {'/ period':>9s} {'/ aba':>7s} "
           f"{'position task':>14s} {'/ aba':>7s} {'closed-loop RTF':>16s}")
     for kind in ("adrc", "adrc-leso", "pi", "pi+ff", "adrc2"):
-        ctrl = build_run(Scenario(controller=kind, w=2.0).spec())[1]
+        ctrl = build_run(Experiment(controller=kind, w=2.0).spec())[1]
         ctrl.reset(y0)
         tasks = {tk.name: tk.update for tk in ctrl.tasks()}
         k = [1]
@@ -57,7 +57,7 @@ def main():
             t_slow = best(slow, 400)
         else:
             t_slow = float("nan")
-        run = run_scenario(Scenario(controller=kind, w=2.0))
+        run = run_experiment(Experiment(controller=kind, w=2.0))
         rtf = run.result.meta["real_time_factor"]  # the simulation loop alone
         print(f"{kind:22s} {t_fast * 1e6:11.1f} us {t_fast / period:9.3f} {t_fast / t_aba:7.1f} "
               f"{t_slow * 1e6:11.1f} us {t_slow / t_aba:7.1f} {rtf:16.2f}")

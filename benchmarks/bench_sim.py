@@ -33,9 +33,9 @@ import time
 import numpy as np
 from numba import njit
 
-from adrcarm.experiments.scenario import CONTROLLERS, PLANTS, Scenario
-from adrcarm.scenario.run import build_run
+from adrcarm.experiments.experiment import CONTROLLERS, PLANTS, Experiment
 from adrcarm.robot import rbd
+from adrcarm.scenario.run import build_run
 from adrcarm.sim import SimOptions, simulate, simulate_batch
 from adrcarm.sim.simulator import plant_kernels
 
@@ -43,7 +43,7 @@ DT = 2e-4
 
 
 def build(controller, plant, seed=0):
-    p, c, ref, _ = build_run(Scenario(controller=controller, plant=plant, seed=seed, w=2.0).spec())
+    p, c, ref, _ = build_run(Experiment(controller=controller, plant=plant, seed=seed, w=2.0).spec())
     return p, c, ref
 
 

@@ -66,10 +66,10 @@ def test_a_gains_file_whose_td_is_too_slow_for_the_speed_is_refused_in_that_file
         assert len(err.splitlines()) == 1 and "Traceback" not in err, err
         assert f"{cfg}: adrc.td_r = " in err and "r >= max |eta qd_ref| / h0" in err, err
         assert not out.exists(), "nothing may be written for a refused run"
-    from adrcarm.experiments.scenario import Scenario
+    from adrcarm.experiments.experiment import Experiment
     from adrcarm.scenario.run import check_run
 
-    check_run(Scenario(w=2.0, controller_config=str(cfg)).spec())   # fast enough for 2 rad/s
+    check_run(Experiment(w=2.0, controller_config=str(cfg)).spec())   # fast enough for 2 rad/s
 
 
 def test_bad_config_value_is_refused(tmp_path, capsys):

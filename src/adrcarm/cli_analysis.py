@@ -237,11 +237,11 @@ def _tune(args) -> int:
 def _circle_run(args) -> dict:
     """One circle run in a worker process; only its metrics come back."""
     from .errors import SimulationDiverged
-    from .experiments import Scenario, run_scenario
+    from .experiments import Experiment, run_experiment
 
     ctrl, gains, cfg, robot = args
     try:
-        r = run_scenario(Scenario(controller=ctrl, robot=robot, controller_config=cfg))
+        r = run_experiment(Experiment(controller=ctrl, robot=robot, controller_config=cfg))
     except SimulationDiverged as exc:      # a result to report, not a crash of the tool
         return {"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
                 "cartesian_rms_error_mm": math.nan, "diverged": str(exc)}

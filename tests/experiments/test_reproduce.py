@@ -9,7 +9,6 @@ from adrcarm.cli import main
 from adrcarm.metrics import TABLE3
 from adrcarm.sim import SimResult
 
-
 FIGURES = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "cartesian_error")
 
 

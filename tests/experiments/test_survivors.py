@@ -6,9 +6,8 @@ import re
 import numpy as np
 
 import adrcarm
-from adrcarm.experiments.scenario import plant_config
+from adrcarm.experiments.experiment import preset_plant_config
 from adrcarm.plant import Plant
-
 
 
 def test_paper_plant_applies_a_command_one_tick_after_it_was_computed():
@@ -17,7 +16,7 @@ def test_paper_plant_applies_a_command_one_tick_after_it_was_computed():
     robot = adrcarm.load_robot("jr605")
     di = {}
     for kind in ("paper", "rigid"):
-        cfg = dataclasses.replace(plant_config(kind), current_noise_std=0.0)
+        cfg = dataclasses.replace(preset_plant_config(kind), current_noise_std=0.0)
         p = Plant(robot, cfg)
         p.reset(robot.q_home)
         i0 = p.i.copy()

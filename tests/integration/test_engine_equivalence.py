@@ -7,7 +7,7 @@ import numba
 import numpy as np
 import pytest
 
-from adrcarm.experiments.scenario import Scenario
+from adrcarm.experiments.experiment import Experiment
 from adrcarm.plant import Plant
 from adrcarm.scenario.run import build_run
 from adrcarm.sim import CompiledController, SimOptions, Task, simulate, simulate_batch
@@ -17,7 +17,7 @@ DURATION = 1.0
 
 
 def build(controller, plant, seed=0, w=2.0):
-    p, c, ref, _ = build_run(Scenario(controller=controller, plant=plant, seed=seed, w=w).spec())
+    p, c, ref, _ = build_run(Experiment(controller=controller, plant=plant, seed=seed, w=w).spec())
     return p, c, ref
 
 

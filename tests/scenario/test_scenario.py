@@ -71,9 +71,9 @@ def test_set_dotted_refuses_keys_that_do_not_exist(key, hint):
 
 
 def test_every_paper_file_differs_only_in_what_an_experiment_names():
-    """experiments.Scenario.key() leaves out the base file: safe only while the paper's files
+    """experiments.Experiment.key() leaves out the base file: safe only while the paper's files
     agree in robot, plant, nominal model and the path's shape (PAPER_BASES)."""
-    from adrcarm.experiments.scenario import PAPER_BASES
+    from adrcarm.experiments.experiment import PAPER_BASES
 
     def shape(name):
         s = load_scenario(name).to_dict()
@@ -233,7 +233,7 @@ def test_every_shipped_scenario_and_paper_run_passes_the_controller_checks():
     of `adrcarm reproduce` (full and --quick) and the circle at the fastest --w for every controller."""
     from adrcarm.cli import W_MAX
     from adrcarm.experiments import paper as P
-    from adrcarm.experiments.scenario import CONTROLLERS, Scenario
+    from adrcarm.experiments.experiment import CONTROLLERS, Experiment
     from adrcarm.scenario.run import check_run
 
     for name in SHIPPED:
@@ -243,7 +243,7 @@ def test_every_shipped_scenario_and_paper_run_passes_the_controller_checks():
         for s in P.unique(P.reproduce_scenarios(P.Plan(quick=quick))):
             check_run(s.spec())
     for c in CONTROLLERS:
-        check_run(Scenario(controller=c, w=W_MAX).spec())
+        check_run(Experiment(controller=c, w=W_MAX).spec())
 
 
 def test_every_controller_kind_has_a_label():

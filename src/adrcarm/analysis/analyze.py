@@ -41,11 +41,11 @@ def controller_config(kind: str, path=None, n: int = 6):
 def arm_models(robot_name: str = "jr605", plant: str = "paper"):
     """``(true robot, nominal robot, plant options)`` of a scenario's plant preset: the controller's
     ``b0`` comes from its nominal model, the plant model from the true one."""
-    from ..experiments.scenario import Scenario, plant_config
+    from ..experiments.experiment import Experiment, preset_plant_config
     from ..scenario.run import nominal_robot, true_robot
 
-    spec = Scenario(robot=robot_name, plant=plant).spec()
-    pc = plant_config(plant)
+    spec = Experiment(robot=robot_name, plant=plant).spec()
+    pc = preset_plant_config(plant)
     opts = {"elastic": pc.elastic, "current_loop": pc.current_loop, "friction": pc.friction,
             "delay_ticks": pc.command_delay_ticks}
     return true_robot(spec), nominal_robot(spec.robot, spec.nominal), opts

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..scenario import CONTROLLER_LABELS
-from .scenario import Run
+from .experiment import Run
 
 #: the fields of a run in summary.json's ``runs`` (docs/experiments.md)
 RUN_KEYS = ("experiment", "plant", "controller", "w", "joint_max_error_rad", "joint_rms_error_rad",

@@ -1,7 +1,7 @@
 """The paper's experiments (Sec. 4): which runs each needs, and the figures and numbers from them.
 
 Every experiment starts from its shipped scenario file (``src/adrcarm/data/scenarios/<name>.toml``,
-``adrcarm show <name>``) and is a list of :class:`~adrcarm.experiments.scenario.Scenario` made from
+``adrcarm show <name>``) and is a list of :class:`~adrcarm.experiments.experiment.Experiment` made from
 it (so runs shared by several figures are simulated once), with a renderer that turns the finished
 runs into figures and the record of its numbers (:mod:`adrcarm.experiments.numbers`) that
 ``summary.json`` / ``summary.md`` report.
@@ -17,9 +17,8 @@ from .. import metrics as M
 from ..errors import ConfigError
 from ..scenario import CONTROLLER_LABELS, load_scenario_dict
 from ..scenario.run import trajectory
-from .numbers import (Fig9Numbers, PaperTable3Numbers, PathNumbers, RobustnessNumbers, SpeedNumbers,
-                      Table3Numbers)
-from .scenario import CONTROLLERS, PLANTS, Disturbance, Run, Scenario
+from .experiment import CONTROLLERS, PLANTS, Disturbance, Experiment, Run
+from .numbers import Fig9Numbers, PaperTable3Numbers, PathNumbers, RobustnessNumbers, SpeedNumbers, Table3Numbers
 
 #: The paper's numbers, as printed (Sec. 4 text and Table 3).
 PAPER = {
@@ -69,10 +68,10 @@ class Plan:
     def dwell(self) -> float:
         return 0.1 if self.quick else float(_path_value("table3", "dwell"))
 
-    def base(self, base: str = "circle", **kw) -> Scenario:
+    def base(self, base: str = "circle", **kw) -> Experiment:
         """A run of the shipped scenario ``base`` with the plan's changes and ``kw``."""
         kw.setdefault("w", self.w_main)
-        return Scenario.from_base(base, controller_config=self.controller_config, robot=self.robot, **kw)
+        return Experiment.from_base(base, controller_config=self.controller_config, robot=self.robot, **kw)
 
 
 def robustness_cases(plan: Plan, w: float | None = None) -> list[tuple[str, dict]]:
@@ -100,7 +99,7 @@ COMPARED = ("adrc", "pi", "pi+ff", "adrc-leso")
 
 
 def scenarios(name: str, plan: Plan, controller: str | None = None, w: float | None = None,
-              plant: str | None = None) -> list[Scenario]:
+              plant: str | None = None) -> list[Experiment]:
     """The runs experiment ``name`` needs (``controller``, ``w``, ``plant`` narrow them down)."""
     if name not in EXPERIMENTS:
         raise ConfigError(None, "experiment", name, f"one of {', '.join(EXPERIMENTS)}")
@@ -137,9 +136,9 @@ def _file_controllers(name: str) -> list[str]:
     return [t.get("kind", n) for n, t in ctrls.items()]
 
 
-def reproduce_scenarios(plan: Plan) -> list[Scenario]:
+def reproduce_scenarios(plan: Plan) -> list[Experiment]:
     """Every run of ``adrcarm reproduce``: all figures, Table 3, robustness, both plants."""
-    out: list[Scenario] = []
+    out: list[Experiment] = []
     for name in ("fig9", "fig10", "fig11", "table3", "robustness"):
         out += scenarios(name, plan)
     for w in plan.speeds:  # Fig. 12 for ADRC, and the same speeds for the others
@@ -150,7 +149,7 @@ def reproduce_scenarios(plan: Plan) -> list[Scenario]:
     return unique(out)
 
 
-def unique(scens: list[Scenario]) -> list[Scenario]:
+def unique(scens: list[Experiment]) -> list[Experiment]:
     seen, out = set(), []
     for s in scens:
         if s.key() not in seen:

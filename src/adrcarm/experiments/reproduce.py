@@ -21,12 +21,12 @@ from ..scenario import CONTROLLER_LABELS
 from ..sim import SimResult
 from ..sim.result import json_default
 from . import paper as P
+from .experiment import Experiment, Run, run_experiment
 from .numbers import CircleRuns, MonteCarloNumbers, PairedNumbers, ReproduceNumbers, SpreadNumbers
 from .report import summary_json, summary_markdown
-from .scenario import Run, Scenario, run_scenario
 
 
-def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_run=None) -> dict[str, Run]:
+def execute(scens: list[Experiment], workers: int = 2, progress: bool = True, on_run=None) -> dict[str, Run]:
     """Run scenarios (in ``workers`` processes); returns runs by scenario key.
 
     ``on_run(runs)`` is called in this process after each run arrives (e.g. to draw figures).
@@ -41,7 +41,7 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
     # longest first, so the 20-cycle run does not start last
     order = sorted(scens, key=lambda s: -s.cycles / s.w)
 
-    def arrived(s: Scenario, run: Run) -> None:
+    def arrived(s: Experiment, run: Run) -> None:
         runs[s.key()] = run
         if on_run is not None:
             on_run(runs)
@@ -52,9 +52,9 @@ def execute(scens: list[Scenario], workers: int = 2, progress: bool = True, on_r
     try:
         if workers <= 1 or len(order) == 1:
             for s in order:
-                arrived(s, run_scenario(s))
+                arrived(s, run_experiment(s))
         else:
-            map_unordered(run_scenario, order, workers, arrived)
+            map_unordered(run_experiment, order, workers, arrived)
     finally:
         if bar:
             bar.close()
@@ -71,8 +71,8 @@ def _check_runs(specs, controller_config: str | None = None) -> None:
     simulated (one ConfigError; --out is left as it was). A gain that the gains file
     ``controller_config`` (``--config``) set is reported in that file. The references built here
     are cached, and the forked workers inherit them."""
-    from ..scenario.run import check_run
     from .._infra.toml import read_toml
+    from ..scenario.run import check_run
 
     for spec in specs:
         try:
@@ -167,8 +167,8 @@ MONTE_CARLO_STUDY = "robustness-mc"
 
 
 def _mc_study_dict() -> tuple[dict, str]:
-    from ..study import shipped_studies
     from .._infra.toml import read_toml
+    from ..study import shipped_studies
 
     file = shipped_studies()[MONTE_CARLO_STUDY]
     return read_toml(file), str(file)
@@ -210,7 +210,7 @@ def robustness_monte_carlo(folder: Path, plan: P.Plan, workers: int, progress: b
         files=tuple(f"{folder.name}/{f}" for f in s.get("files", [])))
 
 
-def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Scenario], object]]:
+def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Experiment], object]]:
     """``(section, scenarios it needs, render(runs) -> (figures, numbers record or None))`` for
     every figure."""
     sc = lambda name: P.scenarios(name, plan)

@@ -1,8 +1,8 @@
 """One run of the paper's experiments: a shipped scenario file and the changes an experiment makes.
 
-A :class:`Scenario` names a shipped base scenario (``src/adrcarm/data/scenarios/<base>.toml``),
+A :class:`Experiment` names a shipped base scenario (``src/adrcarm/data/scenarios/<base>.toml``),
 the controller to run and the experiment's changes to it (speed, revolutions, plant preset, a
-robustness case). It is small and frozen (runs go to worker processes). :meth:`Scenario.spec`
+robustness case). It is small and frozen (runs go to worker processes). :meth:`Experiment.spec`
 turns it into a :class:`~adrcarm.scenario.RunSpec` of the scenario layer, which builds, simulates
 and measures it (:func:`adrcarm.scenario.execute_run`): a paper run and a user's scenario file run
 through the same code. The plant presets and the nominal model are documented in docs/plant.md.
@@ -18,8 +18,18 @@ from pathlib import Path
 
 from ..control import kinds as _kinds
 from ..errors import ConfigError
-from ..scenario import (CONTROLLER_KINDS, PLANT_PRESETS, TICK, Metrics, RunOutcome, RunSpec, builtin_robot,
-                        execute_run, load_scenario_dict, resolve, set_dotted)
+from ..scenario import (
+    PLANT_PRESETS,
+    TICK,
+    Metrics,
+    RunOutcome,
+    RunSpec,
+    builtin_robot,
+    execute_run,
+    load_scenario_dict,
+    resolve,
+    set_dotted,
+)
 from ..scenario.schema import PRESETS
 from ..sim import SimResult
 
@@ -35,17 +45,17 @@ PLANTS = PLANT_PRESETS
 PAPER_MODEL_ERROR = {k: PRESETS["paper"]["nominal"][k] for k in ("mass_scale", "inertia_scale", "friction_scale")}
 
 #: The shipped scenario files of the paper's experiments; they differ only in what a
-#: :class:`Scenario` names (speed, revolutions, dwell, seed, recording, controllers), which a test checks.
+#: :class:`Experiment` names (speed, revolutions, dwell, seed, recording, controllers), which a test checks.
 PAPER_BASES = ("circle", "fig9", "fig10", "fig11", "fig12", "table3", "robustness")
 
 
-def plant_config(kind: str, seed: int = 0):
+def preset_plant_config(kind: str, seed: int = 0):
     """The :class:`~adrcarm.plant.PlantConfig` of a plant preset (docs/plant.md) on the JR605."""
     from ..scenario.run import plant_config as _plant_config
 
     if kind not in PLANTS:
         raise ConfigError(None, "plant", kind, f"one of {', '.join(PLANTS)}")
-    spec = Scenario(plant=kind, seed=seed).spec()
+    spec = Experiment(plant=kind, seed=seed).spec()
     return _plant_config(dataclasses.replace(spec.plant, encoder_bits=None), builtin_robot("jr605").n, seed)
 
 
@@ -59,7 +69,7 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
-class Scenario:
+class Experiment:
     """One run of an experiment: a shipped base scenario and the experiment's changes.
 
     Attributes
@@ -98,7 +108,7 @@ class Scenario:
     base: str = "circle"
 
     @classmethod
-    def from_base(cls, base: str, **changes) -> "Scenario":
+    def from_base(cls, base: str, **changes) -> "Experiment":
         """The run a shipped scenario file describes (its speed, revolutions, dwell, seed, recording
         and first controller), with ``changes`` to those fields."""
         d, _ = load_scenario_dict(base)
@@ -121,7 +131,7 @@ class Scenario:
         if self.label:
             parts.append(self.label)
         named = {"plant", "controller", "w", "cycles", "label"}
-        default = Scenario()
+        default = Experiment()
         rest = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                 if f.name not in named and getattr(self, f.name) != getattr(default, f.name)
                 and f.name not in _KEY_NEUTRAL}
@@ -164,7 +174,7 @@ class Scenario:
 
 
 @lru_cache(maxsize=256)
-def _spec(s: Scenario) -> RunSpec:
+def _spec(s: Experiment) -> RunSpec:
     _, source = load_scenario_dict(s.base)
     return resolve(s.scenario_dict(), source).runs()[0]
 
@@ -178,7 +188,7 @@ _KEY_NEUTRAL = {"record_every", "base"}
 class Run:
     """A finished run of an experiment: its scenario, the resolved run, series and typed metrics."""
 
-    scenario: Scenario
+    scenario: Experiment
     result: SimResult
     metrics: Metrics
     outcome: RunOutcome
@@ -194,7 +204,7 @@ class Run:
                 **self.metrics.to_json()}
 
 
-def run_scenario(s: Scenario, progress=None) -> Run:
+def run_experiment(s: Experiment, progress=None) -> Run:
     """Build, simulate and measure one run; a diverged simulation raises with its diagnosis."""
     out = execute_run(s.spec(), keep_series=True, progress=progress, key=s.key())
     if not out.ok:
@@ -207,4 +217,4 @@ def run_scenario(s: Scenario, progress=None) -> Run:
 
 
 __all__ = ["CONTROLLERS", "PAPER_BASES", "PAPER_MODEL_ERROR", "PLANTS", "TICK", "Disturbance", "Run",
-           "Scenario", "plant_config", "run_scenario"]
+           "Experiment", "preset_plant_config", "run_experiment"]
