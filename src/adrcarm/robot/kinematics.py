@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import KinematicsError
-from .model import rot_x, rot_z
+from .build import rot_x, rot_z
 
 __all__ = ["make_ik_solver", "PumaIK", "NumericalIK", "is_puma_type"]
 

@@ -18,7 +18,7 @@ from ..errors import ConfigError
 from .._infra.toml import check_regular_file, read_toml
 from .description import (DHJoint, Drives, Friction, KinematicDescription, LinkInertia, Payload,
                           frozen_array)
-from .model import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix
+from .build import FLANGE_FRAME, TOOL_FRAME, build_dh_model, rpy_to_matrix
 from .plausibility import Plausibility
 from .robot import Robot
 

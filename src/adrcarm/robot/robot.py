@@ -20,7 +20,7 @@ import pinocchio as pin
 from ..errors import ConfigError, KinematicsError
 from .description import Drives, Friction, KinematicDescription, Payload, frozen_array
 from ._friction import friction_pair, friction_table, stribeck_columns
-from .model import add_payload
+from .build import add_payload
 from .plausibility import BOUNDS, Plausibility
 
 __all__ = ["Robot"]

@@ -7,7 +7,7 @@
 ``execute_run(spec) -> RunOutcome`` simulates one run in this process, with typed ``Metrics``.
 """
 
-from .model import (TICK, ControllerSpec, LoadSpec, NominalSpec, PlantSpec, RobotRef, RunSpec, Scenario,
+from .spec import (TICK, ControllerSpec, LoadSpec, NominalSpec, PlantSpec, RobotRef, RunSpec, Scenario,
                     resolve)
 from .robots import builtin as builtin_robot
 from .robots import robot as cached_robot

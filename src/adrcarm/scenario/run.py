@@ -1,4 +1,4 @@
-"""Build and simulate one :class:`~adrcarm.scenario.model.RunSpec`, and measure it.
+"""Build and simulate one :class:`~adrcarm.scenario.spec.RunSpec`, and measure it.
 
 :func:`execute_run` builds the reference (through the robot's IK), the true arm and its plant
 (docs/plant.md), the controller on its nominal model, simulates, and returns a
@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import metrics as M
 from ..errors import ConfigError, KinematicsError, SimulationDiverged, TrajectoryError
-from .model import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
+from .spec import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
 
 _NAN = float("nan")
 

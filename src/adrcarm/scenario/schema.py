@@ -3,7 +3,7 @@
 A scenario file is TOML. :func:`load_scenario_dict` reads it (or a shipped one by name) into a plain
 dict, the source of truth a study edits with :func:`set_dotted`; :func:`resolve` checks every key,
 type and value against :data:`SCHEMA` and fills in every default, giving a
-:class:`~adrcarm.scenario.model.Scenario`. Every mistake is one
+:class:`~adrcarm.scenario.spec.Scenario`. Every mistake is one
 :class:`~adrcarm.errors.ConfigError` naming the file, the dotted key, the value and what would be
 right (with the closest known key for a misspelt one).
 """

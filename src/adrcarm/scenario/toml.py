@@ -6,7 +6,7 @@ import re
 
 import tomli_w
 
-from .model import Scenario, resolve
+from .spec import Scenario, resolve
 from .schema import load_scenario_dict
 
 
