@@ -1,4 +1,4 @@
-"""The output folder of ``adrcarm reproduce`` / ``run`` / ``plot``: checked, locked, replaced whole.
+"""A command's output folder (``--out`` of reproduce, run, analyze, tune): checked, locked, replaced whole.
 
 * :func:`check_folder` refuses, before any work starts, a path that cannot become a folder
   adrcarm writes into: empty, too long for the file system, a file (or a file on the way), a

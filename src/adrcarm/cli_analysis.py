@@ -8,6 +8,10 @@ of joint J on the simulated arm, drawn over the model.
 ``adrcarm tune --out DIR`` : per-joint bandwidths from margin targets at the worst sampled pose; writes
 ``tuned.toml`` (accepted by ``adrcarm run circle --config``), prints it beside Table 2, and runs the
 paper's circle with it.
+
+Both write through :class:`adrcarm._outdir.OutputFolder`: ``--out`` is locked while they run, the
+files are built in its staging folder and replace the previous run's as a set, and a failed or
+interrupted run (the circle's worker processes are :mod:`adrcarm._process`'s) leaves it as it was.
 """
 
 from __future__ import annotations
@@ -88,24 +92,28 @@ def run(args) -> int:
 
 
 def _analyze(args) -> int:
+    from ._outdir import OutputFolder
     from .analysis.analyze import analyze, summary_markdown, write_analysis
     from .errors import ConfigError
 
     kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
-    a = analyze(args.robot, kinds, args.joints, args.pose, args.plant,
-                str(args.config) if args.config else None)
-    files = write_analysis(a, args.out, figures=not args.no_figures)
-    if args.measure is not None:
-        if not 1 <= args.measure <= len(a.pose):
-            raise ConfigError(None, "--measure", args.measure, f"a joint number 1..{len(a.pose)}")
-        files += _measure(args, a)
+    with OutputFolder(args.out) as st:                   # locked; replaced as a set by commit()
+        a = analyze(args.robot, kinds, args.joints, args.pose, args.plant,
+                    str(args.config) if args.config else None)
+        files = write_analysis(a, st.tmp, figures=not args.no_figures)
+        if args.measure is not None:
+            if not 1 <= args.measure <= len(a.pose):
+                raise ConfigError(None, "--measure", args.measure, f"a joint number 1..{len(a.pose)}")
+            files += _measure(args, a, st.tmp)
+        st.commit()
     print(summary_markdown(a))
     print(f"wrote {len(files)} files into {args.out} in {a.wall_time_s:.1f} s (models)")
     return 0
 
 
-def _measure(args, a) -> list:
-    """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for)."""
+def _measure(args, a, folder: Path) -> list:
+    """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for),
+    written into ``folder``."""
     import dataclasses
     import warnings
 
@@ -146,10 +154,9 @@ def _measure(args, a) -> list:
                          "diff_db": float(20 * np.log10(abs(lm) / abs(lmod))),
                          "diff_deg": float(np.degrees(np.angle(lm / lmod)))})
     fig = plots.loop_bode_figure(r["omega"], curves, f"{a.robot} joint {j + 1}: model (lines), measured (circles)", measured=meas)
-    out = Path(args.out)
-    files = plots.save_figure(fig, out / f"measured_joint{j + 1}")
-    (out / f"measured_joint{j + 1}.json").write_text(json.dumps(rows, indent=2))
-    return files + [out / f"measured_joint{j + 1}.json"]
+    files = plots.save_figure(fig, folder / f"measured_joint{j + 1}")
+    (folder / f"measured_joint{j + 1}.json").write_text(json.dumps(rows, indent=2))
+    return files + [folder / f"measured_joint{j + 1}.json"]
 
 
 def _table2_rows(tuning) -> list[str]:
@@ -177,8 +184,8 @@ def _table2_rows(tuning) -> list[str]:
 
 
 def _tune(args) -> int:
-    from .analysis.tune import TuneTargets, tune, tuned_toml
-    from .control import load_controller_config
+    from ._outdir import OutputFolder
+    from .analysis.tune import TuneTargets
     from .errors import ConfigError
 
     for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
@@ -190,6 +197,22 @@ def _tune(args) -> int:
         raise ConfigError(None, "--poses", args.poses, "0 (q_home alone) or a sample of at least 2 poses")
     targets = TuneTargets(pm_deg=args.pm, gm_db=args.gm, s_max_db=args.s_max,
                           resonance_ratio=args.resonance_ratio, n_poses=args.poses)
+    with OutputFolder(args.out) as st:                   # locked; replaced as a set by commit()
+        md = _tune_into(st.tmp, args, targets)
+        st.commit()
+    out = Path(args.out)
+    print(md)
+    print(f"wrote {out / 'tuned.toml'}, summary.md, summary.json into {out}")
+    return 0
+
+
+def _tune_into(folder: Path, args, targets) -> str:
+    """Tune, write tuned.toml (after loading it as `adrcarm run --config` will), run the circle
+    with it and write summary.md and summary.json, all into ``folder``; returns summary.md."""
+    from .analysis.tune import tune, tuned_toml
+    from .control import load_controller_config
+    from .errors import ConfigError
+
     t0 = time.perf_counter()
     robot = nominal = opts = None
     if args.drives is not None or str(args.robot).endswith(".urdf"):
@@ -200,15 +223,15 @@ def _tune(args) -> int:
         opts = {"elastic": None, "current_loop": True, "friction": True, "delay_ticks": 1}
     tu = tune(args.robot, targets, args.plant, robot=robot, nominal=nominal, plant_options=opts)
     text = tuned_toml(tu)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "tuned.toml"
-    tmp = out / ".tuned.toml.tmp"
-    tmp.write_text(text)
+    path = folder / "tuned.toml"
+    path.write_text(text)
     n = len(tu.by_kind("adrc")) or len(tu.by_kind("pi"))
-    for kind in ("adrc", "pi"):                      # exactly what `adrcarm run --config` will load
-        load_controller_config(tmp, kind, n=n)
-    tmp.replace(path)
+    try:
+        for kind in ("adrc", "pi"):                  # exactly what `adrcarm run --config` will load
+            load_controller_config(path, kind, n=n)
+    except ConfigError as exc:                       # named as the file it would have become
+        raise ConfigError(f"{Path(args.out) / 'tuned.toml'} (not written)", exc.key, exc.value,
+                          exc.expected) from None
     print(text)
     lines = [f"# Tuned gains for {tu.robot} (targets PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, "
              f"peak |S| <= {targets.s_max_db:g} dB)", ""] + _table2_rows(tu)
@@ -230,11 +253,9 @@ def _tune(args) -> int:
     summary["wall_time_s"] = time.perf_counter() - t0
     lines += ["", f"Total {summary['wall_time_s']:.1f} s."]
     md = "\n".join(lines) + "\n"
-    (out / "summary.md").write_text(md)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
-    print(md)
-    print(f"wrote {path}, summary.md, summary.json into {out}")
-    return 0
+    (folder / "summary.md").write_text(md)
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
+    return md
 
 
 def _circle_run(args) -> dict:
@@ -258,15 +279,17 @@ def _circle_run(args) -> dict:
 
 def _circle(path: Path, robot: str, workers: int = 2) -> list:
     """The paper's circle with the tuned gains against Table 2 / the default PI, in ``workers``
-    processes (the four runs are independent)."""
-    from concurrent.futures import ProcessPoolExecutor
+    processes (the four runs are independent; Ctrl-C or SIGTERM kills them, :mod:`adrcarm._process`).
+    The rows come in the order of the jobs, whichever run ends first."""
+    from ._process import map_unordered
 
     jobs = [(ctrl, gains, cfg, robot) for ctrl in ("adrc", "pi")
             for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path)))]
     if workers <= 1:
         return [_circle_run(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_circle_run, jobs))
+    rows = {}
+    map_unordered(_circle_run, jobs, workers, rows.__setitem__)
+    return [rows[j] for j in jobs]
 
 
 def _jt_dict(x) -> dict:

@@ -150,3 +150,107 @@ def test_bad_out_paths_are_refused_with_one_line(tmp_path, capsys, kind):
         err = capsys.readouterr().err
         assert "--out" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert f.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) <= ["afile", "pipe"]
+
+
+# ------------------------------------------------------------ adrcarm analyze and adrcarm tune
+ANALYZE = ["analyze", "--joints", "4", "--no-figures"]
+TUNE = ["tune", "--poses", "0", "--no-circle"]
+
+
+@pytest.mark.parametrize("argv, work", [(ANALYZE, "adrcarm.analysis.analyze.analyze"),
+                                        (TUNE, "adrcarm.analysis.tune.tune")])
+def test_analyze_and_tune_refuse_a_folder_a_live_run_holds_before_any_work(tmp_path, capsys, monkeypatch,
+                                                                           argv, work):
+    def started(*a, **k):
+        raise AssertionError("the work started in a locked folder")
+
+    monkeypatch.setattr(work, started)
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "summary.json").write_text('{"previous": true}\n')
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / LOCK_NAME).write_text(f"{sleeper.pid} {_start_time(sleeper.pid)}\n")
+        before = snapshot(out)
+        assert main([*argv, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert f"pid {sleeper.pid}" in err and "--out" in err and len(err.strip().splitlines()) == 1, err
+        assert snapshot(out) == before
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+class _Tuned:
+    """What ``tune`` returns, as far as the command reads it before the circle (with the tables
+    ``_table2_rows`` draws from it left out)."""
+
+    robot, wall_time_s, poses, joints = "JR605", 0.0, [None], []
+
+    def by_kind(self, kind):
+        return [None] * 6
+
+
+def test_a_tune_whose_file_fails_its_own_check_leaves_out_as_it_was(out_with_a_previous_run, capsys,
+                                                                     monkeypatch):
+    import adrcarm.analysis.tune as T
+
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    monkeypatch.setattr(T, "tune", lambda *a, **k: _Tuned())
+    monkeypatch.setattr(T, "tuned_toml", lambda tu: "[adrc]\nbeta1 = [10.0, 10.0]\n")  # 2 joints of 6
+    assert main([*TUNE, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    line = err.strip()
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert f"{out / 'tuned.toml'} (not written)" in line and "beta1" in line, line
+    assert snapshot(out) == before, "a failed tune changed --out"
+
+
+def test_a_tune_whose_circle_fails_leaves_out_as_it_was(out_with_a_previous_run, monkeypatch):
+    """tuned.toml passed its check and sits in the staging folder; the circle's failure takes it away."""
+    import adrcarm.analysis.tune as T
+    import adrcarm.cli_analysis as C
+
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    seen = []
+    monkeypatch.setattr(T, "tune", lambda *a, **k: _Tuned())
+    monkeypatch.setattr(T, "tuned_toml", lambda tu: "[adrc]\n[pi]\n")  # the default gains: passes the check
+    monkeypatch.setattr(C, "_table2_rows", lambda tu: [])
+
+    def circle(path, robot, workers=2):
+        seen.append(path.read_text())
+        raise RuntimeError("a circle run failed")
+
+    monkeypatch.setattr(C, "_circle", circle)
+    with pytest.raises(RuntimeError, match="circle run failed"):
+        main(["tune", "--out", str(out)])
+    assert seen and "[adrc]" in seen[0], "the circle never got the tuned file"
+    assert snapshot(out) == before, "a failed tune changed --out"
+
+
+def test_analyze_replaces_its_previous_files_as_a_set_and_keeps_the_users(out_with_a_previous_run, capsys):
+    out = out_with_a_previous_run  # an older folder: no list of files, a stale runs/*.npz
+    assert main(["analyze", "--joints", "4", "--out", str(out)]) == 0
+    first = {p.name for p in out.iterdir()}
+    assert first == {"notes.txt", MANIFEST_NAME, "summary.json", "summary.md", "loops_joint4.png",
+                     "loops_joint4.svg", "closed_loop_joint4.png", "closed_loop_joint4.svg"}, first
+    assert json.loads((out / "summary.json").read_text())["joints"].keys() == {"4"}
+    listed = (out / MANIFEST_NAME).read_text().split()
+    assert "loops_joint4.png" in listed and "notes.txt" not in listed
+    # a second run with other joints and no figures: the first run's figures go, not the user's file
+    assert main(["analyze", "--joints", "5", "--no-figures", "--out", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == {"notes.txt", MANIFEST_NAME, "summary.json", "summary.md"}
+    assert json.loads((out / "summary.json").read_text())["joints"].keys() == {"5"}
+    assert (out / "notes.txt").read_text() == "the user's own file\n"
+    capsys.readouterr()
+
+
+def test_a_failed_analyze_leaves_out_as_it_was(out_with_a_previous_run, capsys):
+    """--measure is checked once the models are built, after summary.json and the figures were drawn."""
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    assert main(["analyze", "--joints", "4", "--measure", "9", "--out", str(out)]) == 2
+    assert "--measure" in capsys.readouterr().err
+    assert snapshot(out) == before

@@ -270,7 +270,9 @@ def summary_markdown(a: Analysis) -> str:
 
 
 def write_analysis(a: Analysis, out: Path, figures: bool = True) -> list:
-    """summary.json, summary.md and, per joint, loops_jointN and closed_loop_jointN (PNG + SVG)."""
+    """summary.json, summary.md and, per joint, loops_jointN and closed_loop_jointN (PNG + SVG),
+    written into ``out`` as they come; ``adrcarm analyze`` gives it the staging folder of an
+    :class:`~adrcarm._outdir.OutputFolder`, which moves them into ``--out`` together."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = []
