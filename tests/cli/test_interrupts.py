@@ -1,9 +1,9 @@
-"""Ctrl-C and SIGTERM stop ``adrcarm reproduce`` within 2 s, workers included, and leave --out as it was.
+"""Ctrl-C and SIGTERM stop ``adrcarm reproduce``, ``analyze`` and ``tune`` within 2 s, workers
+included, and leave --out as it was.
 
-Each test starts ``adrcarm reproduce --quick`` (2 worker processes) in its own session, waits
-until the workers are simulating, sends the signal, and measures the time until the main process
-has exited. Measured on two shared cores: 0.2-0.6 s (it was 5-17 s before the pool was killed
-instead of waited for, and a second Ctrl-C deadlocked).
+Each test starts the command in its own session, waits until it works (``reproduce --quick``'s
+two worker processes, the circle runs of ``tune``, or the staging folder of a command working in
+its main process), sends the signal, and measures the time until the main process has exited.
 """
 
 from __future__ import annotations
@@ -23,22 +23,31 @@ LIMIT_S = 2.0
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
 
-def _start(out):
-    p = subprocess.Popen([sys.executable, "-m", "adrcarm", "reproduce", "--quick", "--out", str(out),
-                          "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+def _workers_run(p, out) -> bool:
+    """Both worker processes run (they are the main process's children)."""
+    return len(processes_in_group(p.pid)) >= 3
+
+
+def _staging_exists(p, out) -> bool:
+    """The command holds --out and builds its files (its work runs in the main process)."""
+    return out.is_dir() and any(q.name.startswith(".partial-") for q in out.iterdir())
+
+
+def _start(out, command=("reproduce", "--quick", "--no-progress"), ready=_workers_run, wait_s=60):
+    p = subprocess.Popen([sys.executable, "-m", "adrcarm", *command, "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=cli_env(), start_new_session=True)
-    # wait until both workers run (they are the main process's children)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline:
-        if len(processes_in_group(p.pid)) >= 3:
+        if ready(p, out):
             break
         if p.poll() is not None:
-            pytest.fail(f"reproduce ended before it was interrupted: {p.communicate()}")
+            pytest.fail(f"{command[0]} ended before it was interrupted: {p.communicate()}")
         time.sleep(0.1)
     else:
-        p.kill()
-        pytest.fail("the worker processes never started")
-    time.sleep(1.0)  # into the simulations
+        os.killpg(p.pid, signal.SIGKILL)
+        pytest.fail(f"{command[0]} never got to {ready.__doc__}")
+    time.sleep(1.0)  # into the work
     return p
 
 
@@ -132,3 +141,28 @@ def test_workers_die_with_a_killed_main_process_and_the_next_run_cleans_up(tmp_p
     with OutputFolder(out):  # the dead run's lock and staging folder are taken over and removed
         assert len([q for q in out.iterdir() if q.name.startswith(".partial-")]) == 1
     assert not [q for q in out.iterdir() if q.name.startswith((".partial-", ".adrcarm.lock"))]
+
+
+#: the command, what it is doing when the signal comes, how the signal is sent
+_ANALYSIS = [
+    (("analyze",), _staging_exists, "group", signal.SIGINT),
+    (("analyze",), _staging_exists, "main", signal.SIGTERM),
+    (("tune",), _staging_exists, "group", signal.SIGINT),       # tuning, in the main process
+    (("tune",), _workers_run, "main", signal.SIGTERM),          # the circle's worker processes
+]
+
+
+@pytest.mark.parametrize("command, ready, to, signum", _ANALYSIS,
+                         ids=["analyze-ctrl-c", "analyze-sigterm", "tune-ctrl-c", "tune-circle-sigterm"])
+def test_analyze_and_tune_stop_within_2_s_and_leave_out_as_it_was(out_with_a_previous_run, command, ready,
+                                                                  to, signum):
+    out = out_with_a_previous_run
+    before = snapshot(out)
+    p = _start(out, command, ready, wait_s=300)  # tune's circle starts after the tuning (20-60 s)
+    send = (lambda: os.killpg(p.pid, signum)) if to == "group" else (lambda: os.kill(p.pid, signum))
+    dt, err = _stop_and_time(p, send)
+    assert p.returncode == 128 + signum, err
+    assert dt < LIMIT_S, f"{dt:.2f} s"
+    assert signal.Signals(signum).name in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    _check_out(out, before)
