@@ -1,6 +1,7 @@
 """Cascade and second-order ADRC on a one-joint reference motor plant written in tests/control/plants.py."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -258,3 +259,51 @@ def test_ramp_tracking_does_not_depend_on_the_simulator_tick():
     Q, _, _, P = run(ctrl, MotorPlant(1), N, dt)
     assert abs(ETA * ref.q[-1, 0] - Q[-1, 0]) < 1e-6       # no steady ramp lag (was 1.25e-2)
     assert abs(P["z12"][-1, 0]) < 1e-3                      # and no speed "disturbance" (was 5.0)
+
+
+def fal_here(e, a, d):
+    """Eq. 16 by its two branches."""
+    return abs(e) ** a * math.copysign(1.0, e) if abs(e) > d else e / d ** (1.0 - a)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_eso2_runs_eq20_with_its_own_alpha_and_delta(engine):
+    """ESO2 (velocity loop, Eq. 20) replayed here from the recorded signals with ESO2's own
+    beta03, beta04, eso2_alpha, eso2_delta = h2 (not ESO1's delta = h1)."""
+    N = 1500
+    ref = ramp_reference(N, t0=0.05)
+    c = load_controller_config(None, "adrc", n=1)
+    # ESO2 given an exponent of its own (the defaults share 0.5 with ESO1, which would let ESO1's
+    # alpha pass for ESO2's)
+    c = dataclasses.replace(c, feedback_velocity="difference", eso2_alpha=np.array([0.7]))
+    assert c.eso2_delta[0] != c.eso1_delta[0] and c.eso2_alpha[0] != c.eso1_alpha[0]
+    load = lambda t: np.array([0.2 if t > 0.15 else 0.0])
+    # the recorded encoder samples give the ESO2 input x2 = (y_k - y_{k-1}) / h2
+    Q, V, U, P = run(CascadeADRC(c, FakeRobot(1, eta=ETA), ref, DT), MotorPlant(1, wc=6283.0), N,
+                     DT, load, engine=engine)
+    y = Q[:, 0]                                    # exact encoder (quantum 0): y = q_motor
+    x2 = np.r_[0.0, np.diff(y) / DT]
+    b0 = c.zeta[0] * 0.354 / 1.3e-4
+    h = c.h2
+    z1, z2 = P["z21"][:, 0], P["z22"][:, 0]
+    u_in = b0 * (P["u"][:, 0] - P["u_ff"][:, 0]) + ETA * ref.qdd[:, 0]
+    worst = 0.0
+    for k in range(1, N - 1):
+        e = z1[k] - x2[k]
+        z1n = z1[k] + h * (z2[k] + u_in[k] - c.beta03[0] * fal_here(e, 1.0, 1.0))
+        z2n = z2[k] - h * c.beta04[0] * fal_here(e, c.eso2_alpha[0], c.eso2_delta[0])
+        worst = max(worst, abs(z2n - z2[k + 1]) / (1.0 + abs(z2n)))
+        assert abs(z1n - z1[k + 1]) < 1e-9 * (1.0 + abs(z1n))
+    assert worst < 1e-9
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_arranged_reference_is_read_at_the_same_instant(engine):
+    """td_reference: on a ramp inside the command TD's linear zone, q_m = r1 + h0 r2 equals the
+    reference of tick k (r1 alone lags one tick, speed x h0)."""
+    c = dataclasses.replace(load_controller_config(None, "adrc", n=1), td_reference=True)
+    N = 1000
+    ref = ramp_reference(N, c=0.2, t0=0.05)
+    _, _, _, P = run(CascadeADRC(c, FakeRobot(1, eta=ETA), ref, DT), MotorPlant(1), N, DT, engine=engine)
+    speed_h = ETA * 0.2 * DT                       # one tick of the motor reference: 4e-3 rad
+    np.testing.assert_allclose(P["q_m"][:, 0], ETA * ref.q[:, 0], rtol=0, atol=1e-6 * speed_h)

@@ -1,6 +1,7 @@
-"""PI baseline (Fig. 8, Eq. 36-38): structure, ramp lag, anti-windup."""
+"""PI baseline (Fig. 8, Eq. 36-38): structure, ramp lag, anti-windup, the current low-pass, TD feedback."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -143,3 +144,35 @@ def test_position_integrator_does_not_wind_up_behind_the_velocity_feedforward_li
             assert abs(ctrl.u1_fb[0]) < 0.5 * ctrl.v_max[0]                      # u1_fb is not
         e0[mode] = abs(ctrl.e0[0])
     assert e0["clamp"] < 0.2 * e0["none"], e0
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_low_pass_on_the_current_has_its_pole_at_exp_minus_2_pi_f_h(engine):
+    """PI (no feedforward, no saturation): u_k = u_{k-1} + c (u_acc_k / b0 - u_{k-1}) with
+    c = 1 - exp(-2 pi f h2), read back from the recorded command and acceleration."""
+    f = 300.0
+    c = dataclasses.replace(load_controller_config(None, "pi", n=1), u_filter_hz=np.array([f]))
+    N = 1200
+    ctrl = CascadePI(c, FakeRobot(1, eta=ETA, i_peak=1e6), ramp(N, t0=0.05), DT)
+    _, _, U, P = run(ctrl, MotorPlant(1), N, DT, engine=engine)
+    b0 = c.zeta[0] * 0.354 / 1.3e-4
+    u, x = U[:, 0], P["u_acc"][:, 0] / b0
+    k = np.arange(400, N)
+    num, den = u[k] - u[k - 1], x[k] - u[k - 1]
+    big = np.abs(den) > 1e-3 * np.abs(den).max()
+    gain = num[big] / den[big]
+    np.testing.assert_allclose(gain, 1.0 - math.exp(-2 * math.pi * f * c.h2), rtol=1e-6)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_td_position_feedback_is_the_sample_of_the_same_tick(engine):
+    """feedback_position = "td": x1 + h0 x2 of Eq. 18 is the sample of t_k in the TD's linear
+    zone (x1 alone is the previous sample, one tick late)."""
+    c = dataclasses.replace(load_controller_config(None, "pi", n=1), feedback_position="td")
+    N = 1500
+    ref = ramp(N, c=0.2, t0=0.05)
+    Q, _, _, P = run(CascadePI(c, FakeRobot(1, eta=ETA), ref, DT), MotorPlant(1), N, DT, engine=engine)
+    k = np.arange(0, N, 10)                        # position-task ticks (h1 = 10 ticks)
+    moving = np.abs(np.diff(Q[:, 0]))[k[1:] - 1].max()
+    assert moving > 1e-3                           # one tick of motion is far above the tolerance
+    np.testing.assert_allclose(P["x1"][k, 0], Q[k, 0], rtol=0, atol=1e-9)

@@ -1,6 +1,7 @@
 """`adrcarm reproduce --quick` end to end: every file, the summary.json schema, the numbers' sense."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -143,3 +144,13 @@ def test_the_gains_sentence_names_what_a_gains_file_changes(tmp_path):
     assert gains_phrase(plan.base("circle").spec(), str(cfg)) == "Table 2 gains"      # no [adrc] table
     text = gains_phrase(plan.base("circle", controller="pi").spec(), str(cfg))
     assert "zeta" in text and "beta1" in text and str(cfg) in text
+
+
+def test_three_delta_row_is_three_times_delta(quick_out):
+    md = (quick_out / "summary.md").read_text()
+    row = lambda name: next(line for line in md.splitlines() if line.startswith(f"| {name} |"))
+    delta = [float(x) for x in re.findall(r"\d+\.\d+", row("delta (Eq. 40)"))]
+    three = [float(x) for x in re.findall(r"\d+\.\d+", row("3 delta"))]
+    assert abs(three[0] - 3 * delta[0]) <= 2e-5         # ours (both printed to 5 decimals)
+    assert abs(three[-1] - 3 * delta[-1]) <= 2e-5       # the paper's own table, Eq. 40
+    assert three[-1] > 2.5 * delta[-1]

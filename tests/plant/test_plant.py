@@ -1,5 +1,7 @@
 """The plant against theory and against the robot's own dynamics functions."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -241,6 +243,27 @@ def test_command_delay_applies_the_command_of_d_ticks_ago(robot):
     np.testing.assert_allclose(applied[2], cmds[0])
     np.testing.assert_allclose(applied[4], cmds[2])
     assert plant.measure()[0] == pytest.approx(plant.eta[0] * plant.theta[0], abs=plant.encoder_resolution[0])
+
+
+def test_the_paper_preset_applies_a_command_one_tick_after_it_was_computed(robot):
+    """The paper preset's computation delay: a current command given at tick k starts to move
+    the current only over [t_{k+1}, t_{k+2}] (the rigid preset: at once)."""
+    from adrcarm.experiments.scenario import plant_config
+
+    di = {}
+    for kind in ("paper", "rigid"):
+        cfg = dataclasses.replace(plant_config(kind), current_noise_std=0.0)
+        p = Plant(robot, cfg)
+        p.reset(robot.q_home)
+        i0 = p.i.copy()
+        step = i0 + 1.0
+        seq = []
+        for _ in range(3):
+            p.step(step, 0.0, 2e-4)
+            seq.append(np.abs(p.i - i0).max())
+        di[kind] = seq
+    assert di["paper"][0] < 1e-12 and di["paper"][1] > 0.1
+    assert di["rigid"][0] > 0.1
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)

@@ -1,4 +1,6 @@
-"""Recording and divergence-check timing a mutation check of the earlier tests let through."""
+"""What the simulator records and when it stops, on both engines: the recorded reference is the
+row of the tick it is recorded at, the motor-side signals are eta times the joint side, and a
+lost reference stops the run at the first state compared with it."""
 
 import dataclasses
 import sys
