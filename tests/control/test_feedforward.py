@@ -31,8 +31,9 @@ def test_b0_rotor_and_rotor_plus_link():
 
 
 def test_feedforward_on_jr605_at_rest_is_the_gravity_current():
-    """At rest at q0 the feedforward current is the gravity torque of NOTES.md's hand figures
-    (about [0, -18.3, -17.8, 0, 0, 0] N m) over eta k_m; with motion it adds inertia and friction."""
+    """At rest at q0 the feedforward current is the gravity torque over eta k_m, the torque by hand
+    being [0, -18.305, -17.780, 0, 0, 0] N m (tests/robot/test_dynamics.py works it out; listed in
+    docs/robot-files.md); with motion it adds inertia and friction."""
     import adrcarm
 
     rob = adrcarm.load_robot("jr605")
@@ -49,4 +50,4 @@ def test_feedforward_on_jr605_at_rest_is_the_gravity_current():
     QDD[:, 0] = 1.0
     moving = JointReference(t=t, q=Q, qd=np.zeros_like(Q), qdd=QDD)
     i1 = feedforward_current(rob, moving, "full")[1, 0] * rob.drives.eta[0] * rob.drives.k_m[0]
-    assert i1 == pytest.approx(1.72, abs=0.02)  # NOTES.md: M11 with rotor inertia ~ 1.72 kg m^2
+    assert i1 == pytest.approx(1.72, abs=0.02)  # M11 with the rotor's armature: 1.722 kg m^2 (docs/robot-files.md)

@@ -14,7 +14,8 @@ G = 9.81
 def test_gravity_at_q0_matches_hand_calculation(jr605):
     # At q0 the upper arm is vertical and axes 2 and 3 point along +y (world), through x = 0.
     # The holding torque about +y of a weight m at horizontal distance x is g_i = -m G x.
-    # Horizontal (x) COM positions at q0 from NOTES.md masses/COMs and the Table 1 geometry:
+    # Horizontal (x) COM positions at q0 from jr605.toml's link masses and COMs (the table of
+    # docs/robot-files.md, "jr605.toml: sources and assumptions") and the Table 1 geometry:
     #   link 2: y2 points along +x  -> x = 0.005 m         (COM (0.058, 0.005, -0.014) in frame 2)
     #   link 3: y3 points along +x  -> x = 0.060 m         (COM (0, 0.060, 0.012) in frame 3)
     #   link 4: z4 points along +x, origin at x = 0.3765 -> x = 0.3765 - 0.016
@@ -23,12 +24,13 @@ def test_gravity_at_q0_matches_hand_calculation(jr605):
     m_x_2 = 10.7 * 0.005 + m_x_3
     expected = np.array([0.0, -G * m_x_2, -G * m_x_3, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(jr605.gravity(Q0), expected, atol=1e-9)
-    np.testing.assert_allclose(expected[1:3], [-18.3, -17.8], atol=0.05)   # NOTES.md
+    np.testing.assert_allclose(expected[1:3], [-18.3, -17.8], atol=0.05)   # docs/robot-files.md: -18.305, -17.780
 
 
-def test_mass_matrix_diagonal_with_armature_matches_notes(jr605):
+def test_mass_matrix_diagonal_with_armature_matches_the_documented_values(jr605):
     M = jr605.mass_matrix(Q0)
-    # NOTES.md quotes two decimals: agree within half a unit of the last digit
+    # docs/robot-files.md lists [1.722, 3.159, 0.944, 0.210, 0.228, 0.0125]; to two decimals,
+    # within half a unit of the last digit
     np.testing.assert_allclose(np.diag(M), [1.72, 3.16, 0.94, 0.21, 0.23, 0.0125], atol=5e-3)
     np.testing.assert_allclose(M, M.T, atol=0)
     assert np.all(np.linalg.eigvalsh(M) > 0)

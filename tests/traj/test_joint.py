@@ -58,7 +58,7 @@ def test_qd_qdd_consistent_with_q(robot, circle_ref):
 
 def test_paper_circle_joint_motion(circle_ref):
     tr, ref = circle_ref
-    assert np.abs(ref.qd[:, 3]).max() < 1e-9          # joint 4 does not move (NOTES)
+    assert np.abs(ref.qd[:, 3]).max() < 1e-9          # joint 4 stays at 0: the tool keeps pointing down without it
     assert np.abs(ref.qd).max() < 0.6
     assert np.all(np.abs(np.diff(ref.q, axis=0)).max(axis=0) < 2e-4)   # no branch jump
     # rest at each stop, back at the start configuration

@@ -26,7 +26,8 @@ from .profiles import SpeedProfile
 #: the default sample period [s]: the simulator tick (:data:`adrcarm.tick.TICK`)
 DT_DEFAULT = TICK
 
-#: The paper's points A, B, C (Sec. 4) in m, and the true circle centre (NOTES: O = B is a typo).
+#: The paper's points A, B, C (Sec. 4) in m, and the circle's centre through them (the printed
+#: O = (396.5, 20, 331) mm equals B, a typo; docs/trajectories.md).
 PAPER_A = np.array([376.5, 0.0, 331.0]) * 1e-3
 PAPER_B = np.array([396.5, 20.0, 331.0]) * 1e-3
 PAPER_C = np.array([416.5, 0.0, 331.0]) * 1e-3
