@@ -2,8 +2,8 @@
 
 Numba's own ``cache=True`` keys a function's cache on its own source file only, but a compiled
 function contains the code of every compiled function it calls: after an edit of a callee in
-another module the caller's cache still holds the old callee (reproduced in issue 7: the robot's
-friction returned 3.0, the plant kernel still 1.0). Here every function of adrcarm compiled with
+another module the caller's cache still holds the old callee (a friction function changed to
+return 3.0 still returns 1.0 inside the cached plant kernel). Here every function of adrcarm compiled with
 :func:`njit` is keyed on a hash of **all** of adrcarm's Python sources, so an edit anywhere in the
 package invalidates every cached function of the package (tests/sim/test_jit_cache.py edits a
 callee in a temporary copy of the package and sees the change in its callers).

@@ -110,7 +110,8 @@ def test_pi_feedforward_optional():
 
 def test_clamping_judges_saturation_before_the_low_pass_filter():
     """A current filter's lag is not a saturation: with the limit never reached, clamping must
-    integrate exactly as no anti-windup does (it used to block most steps behind the filter)."""
+    integrate exactly as no anti-windup does (judged on the filtered output, it would block most
+    steps while the filter lags)."""
     N = 6000
     ref = ramp(N)
     errs = {}

@@ -1,7 +1,7 @@
 """The disk cache of the compiled friction and plant kernels cannot serve stale code.
 
-Issue 7 reproduced numba's ``cache=True`` keeping an old Stribeck law inside a cached plant kernel
-after the law was edited (the robot's friction returned 3.0, the plant kernel still 1.0). Here a
+Numba's own ``cache=True`` keeps an old Stribeck law inside a cached plant kernel after the law
+is edited (the robot's friction returns the new 3.0, the plant kernel still the old 1.0). Here a
 copy of the package runs in a subprocess three times: twice unchanged (the second run must load
 from the cache, or the test would prove nothing), then after an edit of the law in
 ``robot/_friction.py``: the robot's friction and the plant's kernel (another module) must both

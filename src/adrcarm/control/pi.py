@@ -22,10 +22,10 @@ Anti-windup of each integrator (``anti_windup``):
   loop output is saturated and the error would drive it further into saturation;
 * ``"none"``.
 
-Back-calculation (``e_int += h (e + k_t (u_sat - u_raw) / beta_int)``) was tried and dropped: when
-the P term alone exceeds the limit (a large speed error through ``beta3 fal(e3, 0.5, 1)``) it
-drives the ``fal(e, 0.25)`` integrator to large values of the opposite sign (measured: e2 ~ -1.9e5
-after 0.3 s of saturation), a windup of its own.
+Back-calculation (``e_int += h (e + k_t (u_sat - u_raw) / beta_int)``) is not offered: when the P
+term alone exceeds the limit (a large speed error through ``beta3 fal(e3, 0.5, 1)``) it drives the
+``fal(e, 0.25)`` integrator to large values of the opposite sign, a windup of its own
+(docs/controllers.md).
 
 The saturation that matters for the velocity integrator is the current limit (``i_peak``); for the
 position integrator the velocity-command limit.

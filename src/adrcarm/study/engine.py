@@ -82,12 +82,8 @@ def row_schema(study: Study) -> pa.Schema:
 # ---------------------------------------------------------------------- on the worker
 #: simulated ticks (summed over its runs) at which a worker makes a compiled call. A call holds
 #: every run's recorded signals, probes, noise, load and reference tables at once (about 1 kB a
-#: tick for a 6-joint arm), and fresh memory costs page faults: on 16 runs of robustness-mc
-#: (3.9 s, 19,459 ticks each) all eight runs of a controller kind in one call touched about
-#: 14 MB of new memory a run (3,450 page faults, against 250 in calls of two) and took 2-3 %
-#: more CPU than calls of two (paired rounds); both are within the noise of the runs one by
-#: one. The shipped study's calls take two runs; short runs (0.2 s of the tests) all the runs
-#: of a kind.
+#: tick for a 6-joint arm), so a call is kept to a few runs' worth: two runs of the 3.9 s circle
+#: of robustness-mc, every run of a kind for short runs (docs/studies.md gives the measurement).
 CALL_TICKS = 32_768
 
 
