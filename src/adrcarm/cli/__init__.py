@@ -35,7 +35,6 @@ from ..errors import AdrcarmError, ConfigError, PlausibilityWarning
 from ._args import W_MAX, W_MIN, one_line
 from ._args import Parser as _Parser
 from ._args import show as _show
-from ._args import workers as _workers
 
 __all__ = ["COMMANDS", "W_MAX", "W_MIN", "build_parser", "entry", "main", "one_line"]
 
