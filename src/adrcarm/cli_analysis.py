@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._infra.jsonable import default
+
 
 def _joints(text: str) -> list[int]:
     try:
@@ -278,11 +280,4 @@ def _jt_dict(x) -> dict:
     return d
 
 
-def _json(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, tuple):
-        return list(o)
-    raise TypeError(type(o))
+_json = default(other=None)

@@ -20,6 +20,7 @@ import control as ct
 import numpy as np
 
 from ..control import load_controller_config
+from .._infra.jsonable import default
 from ..errors import ConfigError
 from ..tick import TICK
 from .margins import frequency_grid, margins_of
@@ -292,11 +293,4 @@ def write_analysis(a: Analysis, out: Path, figures: bool = True) -> list:
     return files
 
 
-def _json(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(type(o))
+_json = default(other=None)

@@ -27,13 +27,13 @@ slope ``beta delta^(alpha-1)`` is largest):
 from __future__ import annotations
 
 import dataclasses
-import difflib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from .._infra.schema import did_you_mean
 from ..errors import ConfigError
 from ..tick import TICK
 from ..tomlfile import read_toml
@@ -250,7 +250,8 @@ def _convert(file, kind, key, value, spec, n, tick):
         if key == "velocity_feedforward" and isinstance(value, bool):
             return vff_mode(value)
         if value not in spec["options"]:
-            raise ConfigError(file, name, value, f"one of {', '.join(map(repr, spec['options']))}")
+            raise ConfigError(file, name, value, f"{did_you_mean(value, spec['options'])}"
+                              f"one of {', '.join(map(repr, spec['options']))}")
         return value
     if k in ("float", "period"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -364,8 +365,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
         known = specs
         for key in table:
             if key not in known:
-                close = difflib.get_close_matches(key, list(known), n=1)
-                hint = f"did you mean {close[0]}? " if close else ""
+                hint = did_you_mean(key, known)
                 raise ConfigError(file, f"{kind}.{key}", table[key], f"a known key; {hint}known: {', '.join(known)}")
     elif path is not None:
         file = Path(path)
@@ -380,10 +380,8 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
             known = _specs(_KINDS[top])
             for key in table:
                 if key not in known:
-                    close = [s for s in known if s.split("_")[0] == key.split("_")[0]]
-                    hint = f" (did you mean {', '.join(close)}?)" if close else ""
                     raise ConfigError(file, f"{top}.{key}", table[key],
-                                      f"a known key{hint}; known: {', '.join(known)}")
+                                      f"a known key; {did_you_mean(key, known)}known: {', '.join(known)}")
     values = {}
     for key, spec in specs.items():
         src, v = (file, user[key]) if key in user else (dpath, raw[key])

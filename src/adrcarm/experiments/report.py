@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .. import metrics as M
+from .._infra.jsonable import jsonable
 from ..scenario import CONTROLLER_LABELS, RunSpec
 from . import paper as P
 from .numbers import MonteCarloNumbers, ReproduceNumbers, RobustnessNumbers
@@ -37,11 +38,7 @@ def summary_json(numbers: ReproduceNumbers, plan: P.Plan) -> dict:
 
 
 def _clean(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, list):
-        return [_clean(x) for x in v]
-    return v
+    return jsonable(v, nonfinite="null")
 
 
 def _ratio_sentence(ours: float, paper: float, what: str) -> str:

@@ -171,11 +171,10 @@ class Robot:
             return fid
         if isinstance(frame, str):
             if not self.model.existFrame(frame):
-                import difflib
+                from .._infra.schema import did_you_mean
 
                 names = [f.name for f in self.model.frames]
-                close = difflib.get_close_matches(frame, names, n=1)
-                hint = f"did you mean '{close[0]}'? " if close else ""
+                hint = did_you_mean(frame, names)
                 raise ConfigError(f"{self.name}", "frame", frame,
                                   f"a frame of the model; {hint}frames: {', '.join(names)}")
             return int(self.model.getFrameId(frame))

@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from .._infra.jsonable import jsonable
+from .._infra.schema import did_you_mean
 from ..tick import TICK
 from .schema import (CONTROLLER_KINDS, LOAD_SCHEMA, Leaf, PATH_SCHEMA, PRESETS, SCHEMA, SEGMENT_SCHEMA,
                      check_keys, check_leaf)
@@ -33,11 +35,7 @@ def _frozen(v):
 
 
 def _plain(v):
-    if isinstance(v, tuple):
-        return [_plain(x) for x in v]
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    return v
+    return jsonable(v)
 
 
 @dataclass(frozen=True)
@@ -259,13 +257,7 @@ def _full_gains(source: str, table: str, gains: tuple, tick: float, n: int) -> s
 
 
 def _jsonable(v):
-    if hasattr(v, "tolist"):
-        return v.tolist()
-    if isinstance(v, tuple):
-        return list(v)
-    if isinstance(v, float) and not math.isfinite(v):
-        return repr(v)
-    return v
+    return jsonable(v, nonfinite="repr", arrays="tolist")
 
 
 # ---------------------------------------------------------------------- resolve
@@ -459,10 +451,7 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
         table = dict(table)
         kind = table.pop("kind", name)
         if kind not in CONTROLLER_KINDS:
-            import difflib
-
-            close = difflib.get_close_matches(str(kind), list(CONTROLLER_KINDS), n=1, cutoff=0.5)
-            hint = f"did you mean '{close[0]}'? " if close else ""
+            hint = did_you_mean(kind, CONTROLLER_KINDS)
             what = "kind" if "kind" in t[name] else "kind (none given, so the table's name)"
             raise ConfigError(src, f"{key}.kind", kind,
                               f"{hint}a controller {what} among {', '.join(CONTROLLER_KINDS)}")

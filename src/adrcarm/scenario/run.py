@@ -19,6 +19,7 @@ from functools import lru_cache
 import numpy as np
 
 from .. import metrics as M
+from .._infra.jsonable import jsonable
 from ..errors import ConfigError, KinematicsError, SimulationDiverged, TrajectoryError
 from .model import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
 
@@ -90,13 +91,7 @@ class Metrics:
 
 
 def _listed(v):
-    if isinstance(v, (tuple, list, np.ndarray)):
-        return [_listed(x) for x in v]
-    if isinstance(v, (float, np.floating)):
-        return float(v) if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
+    return jsonable(v, nonfinite="null")
 
 
 @dataclass

@@ -11,13 +11,11 @@ right (with the closest known key for a misspelt one).
 from __future__ import annotations
 
 import copy
-import difflib
-import math
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .._infra.schema import Leaf, check_leaf, did_you_mean, unknown_key  # noqa: F401 (Leaf, check_leaf: this package's schema API)
 from ..errors import ConfigError
 from ..tomlfile import read_toml
 
@@ -34,19 +32,6 @@ LOAD_KINDS = ("pulse", "step", "sine")
 
 
 # ---------------------------------------------------------------------- leaf specifications
-@dataclass(frozen=True)
-class Leaf:
-    """One value of the schema: its type, range and meaning (the docs table is built from these)."""
-
-    kind: str            # "str", "bool", "int", "float", "vec3", "floats", "points", "matrix", "choice"
-    doc: str
-    lo: float | None = None
-    lo_incl: bool = True
-    hi: float | None = None
-    options: tuple = ()
-    length: int | None = None   # for "points": how many 3-vectors
-
-
 def _S(doc):
     return Leaf("str", doc)
 
@@ -202,115 +187,18 @@ def load_scenario_dict(name_or_path) -> tuple[dict, str]:
             raise ConfigError(p, "<file>", s, "file not found; give a scenario .toml or one of the "
                               f"shipped names: {', '.join(shipped)}")
         return read_toml(p), str(p)
-    close = difflib.get_close_matches(s, list(shipped), n=1, cutoff=0.5)
-    hint = f"did you mean '{close[0]}'? " if close else ""
+    hint = did_you_mean(s, shipped)
     raise ConfigError("<shipped scenarios>", "name", s,
                       f"not a shipped scenario; {hint}shipped: {', '.join(shipped)}; or give a .toml path")
 
 
 # ---------------------------------------------------------------------- checking
-def _where(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}" if prefix else key
-
-
-def unknown_key(source, prefix: str, key: str, value, known) -> ConfigError:
-    """The error for a key that is not in the schema, with the closest known one."""
-    known = list(known)
-    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-    hint = f"did you mean '{_where(prefix, close[0])}'? " if close else ""
-    return ConfigError(source, _where(prefix, key), value,
-                       f"unknown key; {hint}known here: {', '.join(known)}")
-
-
 def check_keys(source, table, prefix: str, known) -> None:
     if not isinstance(table, dict):
         raise ConfigError(source, prefix, table, "a table")
     for key in table:
         if key not in known:
             raise unknown_key(source, prefix, key, table[key], known)
-
-
-def _num(source, key, v, what="a number"):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(source, key, v, what)
-    if not math.isfinite(v):
-        raise ConfigError(source, key, v, f"{what} (finite)")
-    return float(v)
-
-
-def _range_text(leaf: Leaf) -> str:
-    parts = []
-    if leaf.lo is not None:
-        parts.append(f"{'>=' if leaf.lo_incl else '>'} {leaf.lo:g}")
-    if leaf.hi is not None:
-        parts.append(f"<= {leaf.hi:g}")
-    return " and ".join(parts)
-
-
-def _in_range(leaf: Leaf, v: float) -> bool:
-    if leaf.lo is not None and (v < leaf.lo or (v == leaf.lo and not leaf.lo_incl)):
-        return False
-    return leaf.hi is None or v <= leaf.hi
-
-
-def check_leaf(source, key: str, leaf: Leaf, v, n: int | None = None):
-    """``v`` checked against ``leaf``; returns the canonical value (floats, lists)."""
-    rng = _range_text(leaf)
-    if leaf.kind == "str":
-        if not isinstance(v, str):
-            raise ConfigError(source, key, v, "a string")
-        return v
-    if leaf.kind == "bool":
-        if not isinstance(v, bool):
-            raise ConfigError(source, key, v, "true or false")
-        return v
-    if leaf.kind == "choice":
-        if v not in leaf.options:
-            close = difflib.get_close_matches(str(v), [str(o) for o in leaf.options], n=1, cutoff=0.5)
-            hint = f"did you mean '{close[0]}'? " if close else ""
-            raise ConfigError(source, key, v, f"{hint}one of {', '.join(map(repr, leaf.options))}")
-        return v
-    if leaf.kind == "int":
-        if isinstance(v, bool) or not isinstance(v, int):
-            if isinstance(v, float) and v.is_integer():
-                v = int(v)
-            else:
-                raise ConfigError(source, key, v, f"a whole number{' ' + rng if rng else ''}")
-        if not _in_range(leaf, v):
-            raise ConfigError(source, key, v, f"a whole number {rng}")
-        return int(v)
-    if leaf.kind == "float":
-        x = _num(source, key, v, f"a number{' ' + rng if rng else ''}")
-        if not _in_range(leaf, x):
-            raise ConfigError(source, key, v, f"a number {rng}")
-        return x
-    if leaf.kind == "vec3":
-        if not (isinstance(v, list) and len(v) == 3):
-            raise ConfigError(source, key, v, "a point [x, y, z] in m")
-        return [_num(source, key, x, "a point [x, y, z] of numbers in m") for x in v]
-    if leaf.kind == "points":
-        if not (isinstance(v, list) and len(v) == leaf.length and all(isinstance(p, list) and len(p) == 3 for p in v)):
-            raise ConfigError(source, key, v, f"{leaf.length} points [[x, y, z], ...] in m")
-        return [[_num(source, key, x, "points of numbers in m") for x in p] for p in v]
-    if leaf.kind == "floats":
-        what = f"a number or a list of {n} numbers (one per joint)" if n else "a number or a list of numbers"
-        if rng:
-            what += f", each {rng}"
-        vals = v if isinstance(v, list) else [v]
-        if isinstance(v, list) and n is not None and len(v) != n:
-            raise ConfigError(source, key, v, what)
-        out = [_num(source, key, x, what) for x in vals]
-        if not all(_in_range(leaf, x) for x in out):
-            raise ConfigError(source, key, v, what)
-        return out if isinstance(v, list) else out[0]
-    if leaf.kind == "matrix":
-        if not (isinstance(v, list) and len(v) >= 2 and all(isinstance(r, list) for r in v)):
-            raise ConfigError(source, key, v, f"a list of >= 2 joint configurations, each a list of {n} rad")
-        for r in v:
-            if n is not None and len(r) != n:
-                raise ConfigError(source, key, v, f"joint configurations of {n} angles [rad] each")
-        return [[_num(source, key, x, "angles in rad") for x in r] for r in v]
-    raise AssertionError(leaf.kind)
 
 
 def leaf_at(d: dict, key: str, source="<scenario>", value=None) -> Leaf | None:

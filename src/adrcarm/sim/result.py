@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_write
+from .._infra.jsonable import default
 from ..errors import ConfigError
 
 
@@ -101,12 +102,5 @@ class SimResult:
         return path
 
 
-def json_default(obj):
-    """``json.dumps(default=...)`` for NumPy arrays and scalars and paths (anything else: str)."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return str(obj)
+#: ``json.dumps(default=...)`` for NumPy arrays and scalars and paths (anything else: str)
+json_default = default(nonfinite="keep", other=str)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import write_text
+from .._infra.jsonable import default, jsonable
 from ..scenario.schema import CONTROLLER_LABELS
 
 QUANTILES = {"p50": 0.50, "p95": 0.95, "p99": 0.99}
@@ -154,26 +155,11 @@ def sensitivity(study, df, controller: str) -> dict:
 
 
 # ---------------------------------------------------------------------- writing
-def _json_default(o):
-    if isinstance(o, (np.floating,)):
-        return float(o) if math.isfinite(o) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, Path):
-        return str(o)
-    return str(o)
+_json_default = default(nonfinite="null", other=str)
 
 
 def _clean(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, np.generic):
-        return _clean(v.item())
-    return v
+    return jsonable(v, nonfinite="null")
 
 
 def figures(study, out: Path, df, worst: dict, series: dict, sens: dict) -> list[str]:

@@ -26,12 +26,12 @@ be right.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .._infra.schema import did_you_mean, unknown_key
 from ..errors import ConfigError
 from ..tomlfile import read_toml
 from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse_factor
@@ -143,8 +143,7 @@ def load_study(path_or_name, *, samples: int | None = None, worst: int | None = 
     else:
         file = Path(s)
         if not file.is_file():
-            close = difflib.get_close_matches(s, list(shipped), n=1, cutoff=0.5)
-            hint = f"did you mean '{close[0]}'? " if close else ""
+            hint = did_you_mean(s, shipped)
             raise ConfigError(file, "<file>", s, f"not a study file; {hint}give a .toml path or one of the "
                               f"shipped studies: {', '.join(shipped) or 'none'}")
     d = read_toml(file)
@@ -160,9 +159,7 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
 
     for k in d:
         if k not in TOP_KEYS:
-            close = difflib.get_close_matches(k, TOP_KEYS, n=1, cutoff=0.6)
-            hint = f"did you mean '{close[0]}'? " if close else ""
-            raise ConfigError(file, k, d[k], f"unknown key; {hint}known: {', '.join(TOP_KEYS)}")
+            raise unknown_key(file, "", k, d[k], TOP_KEYS, listing="known")
     if "scenario" not in d:
         raise ConfigError(file, "scenario", None, "missing: a shipped scenario name, a .toml path or a "
                           "[scenario] table")
@@ -330,7 +327,6 @@ def _check_metrics(file, metrics, metric, spec) -> None:
     known = metric_columns(spec)
     for m in [metric, *(metrics or [])]:
         if m not in known:
-            close = difflib.get_close_matches(m, known, n=1, cutoff=0.6)
-            hint = f"did you mean '{close[0]}'? " if close else ""
+            hint = did_you_mean(m, known)
             raise ConfigError(file, "metrics" if m != metric or metrics else "metric", m,
                               f"{hint}one of {', '.join(known)}")
