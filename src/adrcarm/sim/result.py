@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import numpy as np
 
 from .._files import atomic_write
 from .._infra.jsonable import default
+from .._infra.npzfile import read_npz
 from ..errors import ConfigError
 
 
@@ -73,15 +73,26 @@ class SimResult:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(path, "result file", str(path), "an existing .npz written by adrcarm")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                time = z["time"]
-                signals = {k[len("signal/"):]: z[k] for k in z.files if k.startswith("signal/")}
-                config = json.loads(str(z["config_json"]))
-                meta = json.loads(str(z["meta_json"]))
-        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-            raise ConfigError(path, "result file", str(path),
-                              f"an .npz written by adrcarm's SimResult.save ({exc})") from None
+        what = "an .npz written by adrcarm's SimResult.save"
+        z = read_npz(path, what)
+        for key in ("time", "config_json", "meta_json"):
+            if key not in z:
+                raise ConfigError(path, key, "missing", f"{what} (it holds {', '.join(sorted(z)) or 'nothing'})")
+        time = z["time"]
+        if time.ndim != 1 or time.dtype.kind not in "iuf":
+            raise ConfigError(path, "time", f"{time.dtype} of shape {time.shape}", "a vector of times [s]")
+        signals = {}
+        for k, a in z.items():
+            if k.startswith("signal/"):
+                if a.dtype.kind not in "biuf" or a.ndim == 0 or a.shape[0] != time.size:
+                    raise ConfigError(path, k, f"{a.dtype} of shape {a.shape}",
+                                      f"real numbers, one row per time sample ({time.size})")
+                signals[k[len("signal/"):]] = a
+            elif k not in ("time", "config_json", "meta_json"):
+                raise ConfigError(path, k, "an array that is not a signal", f"{what}: time, signal/<name>, "
+                                  "config_json and meta_json")
+        config = _json_member(path, z, "config_json", what)
+        meta = _json_member(path, z, "meta_json", what)
         return cls(time=time, signals=signals, config=config, meta=meta)
 
     def to_csv(self, path) -> Path:
@@ -100,6 +111,19 @@ class SimResult:
             w.writerow(header)
             w.writerows(table.tolist())
         return path
+
+
+def _json_member(path, z, key, what) -> dict:
+    a = z[key]
+    if a.dtype.kind != "U" or a.shape != ():
+        raise ConfigError(path, key, f"{a.dtype} of shape {a.shape}", "one JSON text")
+    try:
+        d = json.loads(str(a))
+    except (ValueError, RecursionError) as exc:
+        raise ConfigError(path, key, str(a)[:60], f"{what}: JSON text ({str(exc)[:60]})") from None
+    if not isinstance(d, dict):
+        raise ConfigError(path, key, str(a)[:60], "a JSON object {...}")
+    return d
 
 
 #: ``json.dumps(default=...)`` for NumPy arrays and scalars and paths (anything else: str)
