@@ -138,7 +138,7 @@ def test_urdf_with_zero_joints_is_refused(tmp_path):
                     '<parent link="a"/><child link="b"/></joint></robot>')
     (tmp_path / "weld.drives.toml").write_text("[drives]\nk_m = []\n")
     with pytest.raises(ConfigError, match=r"weld.urdf: joint = 'no movable joints': a URDF with at "
-                                          r"least one revolute or prismatic joint"):
+                                          r"least one revolute joint"):
         load_robot(urdf)
 
 

@@ -66,6 +66,9 @@ BOUNDS: dict[str, Bound] = {
     "qd_max": Bound("rad/s", 0.0, None, 40.0, 1000.0,
                     "the fastest industrial joints (SCARA, delta wrists) turn below 40 rad/s "
                     "(2300 deg/s)"),
+    "joint_torque": Bound("N m", 0.0, None, 1e5, 1e7,
+                          "the strongest joints of the largest arms (2.3 t payload) give some "
+                          "tens of kN m"),
     "motor_speed": Bound("rad/s", None, None, 2100.0, 1.0e5,
                          "eta * qd_max is the motor speed; servo motors run below 20000 rpm "
                          "(2100 rad/s)"),

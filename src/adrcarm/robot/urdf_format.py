@@ -22,8 +22,9 @@ from .toml_format import (_DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED, _arm_size, _
 __all__ = ["load_urdf", "load_builtin_urdf", "example_robot_data_file"]
 
 
-def _read_urdf_model(path: Path) -> pin.Model:
-    """Parse a URDF with Pinocchio after checking it is a readable regular UTF-8 file."""
+def _read_urdf_model(path: Path):
+    """Parse a URDF with Pinocchio after checking it is a readable regular UTF-8 file; returns the
+    model and the XML tree (ElementTree), which the joint checks read as the file wrote it."""
     check_regular_file(path, "URDF file")
     try:
         with open(path, "rb") as fh:
@@ -40,13 +41,13 @@ def _read_urdf_model(path: Path) -> pin.Model:
                           "a UTF-8 XML file (this is binary data or another encoding)") from None
     if "<robot" not in text:
         raise ConfigError(path, "<urdf>", text[:60], "a URDF: an XML file with a <robot> element")
-    _check_urdf_numbers(path, text)
+    root = _check_urdf_numbers(path, text)
     try:
         model = pin.buildModelFromXML(text)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
         raise ConfigError(path, "<urdf>", str(exc).splitlines()[0] if str(exc) else repr(exc),
                           "the URDF does not parse; fix the XML") from None
-    return model
+    return model, root
 
 
 #: URDF attributes that hold numbers: urdfdom reports a bad one on stderr and then builds the
@@ -84,6 +85,7 @@ def _check_urdf_numbers(path, text):
                 if vals is None or len(vals) != n_expected or not all(map(math.isfinite, vals)):
                     raise ConfigError(path, f"{owner}/{el.tag}@{a}", raw,
                                       f"{n_expected} finite number{'s' if n_expected > 1 else ''}")
+    return root
 
 
 def load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
@@ -100,24 +102,28 @@ def load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
         if not isinstance(drives_path, os.PathLike):
             raise ConfigError(path, "drives", repr(drives_path), "the path of the drive TOML")
     drives_path = Path(drives_path)
-    model = _read_urdf_model(path)
+    model, root = _read_urdf_model(path)
     ctx = _Ctx(drives_path)
     doc = read_toml(drives_path)
     check_table(ctx.file, doc, "", _DRIVES_FILE_KEYS, _DRIVES_FILE_REQUIRED)
     ctx.set_accept(doc, accept_unusual)
-    model = _lock_joints(ctx, model, doc.get("locked_joints", []))
+    locked = doc.get("locked_joints", [])
+    model = _lock_joints(ctx, model, locked)
+    _check_urdf_joints(path, root, set(locked), ctx.p.accept_unusual)
     if model.nv == 0:
         raise ConfigError(path, "joint", "no movable joints",
-                          "a URDF with at least one revolute or prismatic joint (fixed joints "
-                          "are merged into their parent link)")
+                          "a URDF with at least one revolute joint (fixed joints are merged "
+                          "into their parent link)")
     for j in model.joints[1:]:
         if j.nq != 1 or j.nv != 1:
             raise ConfigError(path, "joint", j.shortname(),
-                              "only 1-DoF revolute/prismatic joints are supported")
+                              "only 1-DoF revolute joints are supported")
     _check_urdf_inertias(ctx, path, model)
     n = model.nv
     L, A = _units(ctx, doc)
     name = doc.get("name", model.name or path.stem)
+    if not isinstance(name, str) or not name:
+        raise ctx.error("name", name, "a non-empty string, the robot's name")
     tool_frame = doc.get("tool_frame", model.frames[len(model.frames) - 1].name)
     if not isinstance(tool_frame, str) or not model.existFrame(tool_frame):
         names = [f.name for f in model.frames]
@@ -126,6 +132,7 @@ def load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
                         f"frames: {', '.join(names)}")
     parent_frame = model.frames[model.getFrameId(tool_frame)]
     jid = parent_frame.parentJoint
+    _check_tool_chain(ctx, model, tool_frame, jid)
     # a copy: the frame's placement is a view into model.frames, which addFrame below reallocates
     # (the view then reads freed memory: garbage or NaN in the payload's inertia)
     flange_placement = pin.SE3(parent_frame.placement)
@@ -160,6 +167,79 @@ def load_urdf(path: Path, drives_path, accept_unusual: bool = False) -> Robot:
                  flange_joint=jid, flange_placement=flange_placement, tool_frame=TOOL_FRAME,
                  drives=drives, friction_joint=fj, friction_motor=fm, q_home=q_home,
                  q_min=q_min, q_max=q_max, qd_max=qd_max)
+
+
+#: joint types of a URDF that the model represents as the file says
+_JOINT_TYPES = ("revolute", "fixed")
+
+
+def _joint_key(el) -> str:
+    return f"<joint name='{el.get('name')}'>"
+
+
+def _check_urdf_joints(path, root, locked: set, accept_unusual: bool) -> None:
+    """Each joint of the URDF that moves (not locked by the drive file) as adrcarm models it: a
+    revolute joint with an axis that has a direction, no mimic, a placement within the bands of a
+    robot file's lengths and limits that are limits (lower < upper, a speed > 0, an effort within
+    the band of joint torques). Read from the XML, since urdfdom quietly normalises a zero axis to
+    NaN and Pinocchio makes a prismatic joint a 1-DoF joint like any other."""
+    pl = Plausibility(path, accept_unusual)
+    children = {c.get("link") for c in root.iter("child")}
+    for el in root.findall("joint"):
+        name, key, kind = el.get("name"), _joint_key(el), el.get("type")
+        origin = el.find("origin")
+        if origin is not None and origin.get("xyz") is not None:
+            parent = el.find("parent")
+            at_root = parent is not None and parent.get("link") not in children
+            pl.check(f"{key}/origin@xyz", [float(x) for x in origin.get("xyz").split()],
+                     "base_offset" if at_root else "length")
+        if name in locked or kind == "fixed":
+            continue
+        if kind not in _JOINT_TYPES:
+            raise ConfigError(path, f"{key}@type", kind,
+                              "a revolute joint (or fixed, or one the drive file's locked_joints "
+                              "holds): adrcarm's drives, limits and units are those of revolute "
+                              "joints; a continuous joint needs limits (make it revolute with "
+                              "lower/upper), a prismatic, planar or floating one has no model here")
+        if el.find("mimic") is not None:
+            raise ConfigError(path, f"{key}/mimic", el.find("mimic").get("joint"),
+                              "a joint of its own: adrcarm drives every joint with its own motor "
+                              "(a mimic joint would move freely); lock it with locked_joints")
+        axis = el.find("axis")
+        if axis is not None and axis.get("xyz") is not None:
+            a = np.array([float(x) for x in axis.get("xyz").split()])
+            if not np.linalg.norm(a) > 1e-6:
+                raise ConfigError(path, f"{key}/axis@xyz", axis.get("xyz"),
+                                  "a direction (a vector of length > 1e-6, normalised by the "
+                                  "reader; e.g. '0 0 1')")
+        limit = el.find("limit")
+        lo = float(limit.get("lower", 0.0)) if limit is not None else 0.0
+        hi = float(limit.get("upper", 0.0)) if limit is not None else 0.0
+        if not lo < hi:
+            raise ConfigError(path, f"{key}/limit@lower", lo, f"a lower limit below the upper one "
+                              f"({hi} rad); give <limit lower=... upper=...> (or q_min/q_max in "
+                              "the drive file)")
+        for attr in ("lower", "upper"):
+            pl.check(f"{key}/limit@{attr}", lo if attr == "lower" else hi, "angle_limit")
+        v = float(limit.get("velocity", 0.0))
+        if not v > 0:
+            raise ConfigError(path, f"{key}/limit@velocity", v, "a joint speed > 0 rad/s (the most "
+                              "the joint turns; or qd_max in the drive file)")
+        pl.check(f"{key}/limit@velocity", v, "qd_max")
+        pl.check(f"{key}/limit@effort", float(limit.get("effort", 0.0)), "joint_torque")
+
+
+def _check_tool_chain(ctx, model, tool_frame, jid) -> None:
+    """The tool frame moves with every movable joint: it hangs below the last joint of one chain
+    from the base (a tool on the base, or on a branch that some joint does not move, makes the
+    controller drive joints the path does not depend on)."""
+    moved_by = set(int(j) for j in model.supports[jid]) - {0}
+    idle = [str(model.names[j]) for j in range(1, model.njoints) if j not in moved_by]
+    if idle:
+        where = "the base" if jid == 0 else f"the links moved by joint {model.names[jid]}"
+        raise ctx.error("tool_frame", tool_frame, f"a frame every movable joint moves; {tool_frame!r} "
+                        f"is on {where}, which joint(s) {', '.join(idle)} do not move (lock them "
+                        "with locked_joints, or name a frame at the end of the chain)")
 
 
 def _urdf_size(model, T_tool) -> float:
@@ -201,6 +281,9 @@ def _lock_joints(ctx, model, names):
     if not (isinstance(names, list) and all(isinstance(x, str) for x in names)):
         raise ctx.error("locked_joints", names, "a list of joint names of the URDF")
     ids = []
+    dup = sorted({x for x in names if names.count(x) > 1})
+    if dup:
+        raise ctx.error("locked_joints", dup[0], "each joint named once")
     for name in names:
         if not model.existJointName(name):
             known = [str(x) for x in model.names[1:]]
