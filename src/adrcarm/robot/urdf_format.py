@@ -181,8 +181,8 @@ def _check_urdf_joints(path, root, locked: set, accept_unusual: bool) -> None:
     """Each joint of the URDF that moves (not locked by the drive file) as adrcarm models it: a
     revolute joint with an axis that has a direction, no mimic, a placement within the bands of a
     robot file's lengths and limits that are limits (lower < upper, a speed > 0, an effort within
-    the band of joint torques). Read from the XML, since urdfdom quietly normalises a zero axis to
-    NaN and Pinocchio makes a prismatic joint a 1-DoF joint like any other."""
+    the band of joint torques). Read from the XML as the file wrote it: Pinocchio builds a zero
+    axis, a mimic joint or a prismatic joint into a 1-DoF joint like any other."""
     pl = Plausibility(path, accept_unusual)
     children = {c.get("link") for c in root.iter("child")}
     for el in root.findall("joint"):
