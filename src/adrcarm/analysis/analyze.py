@@ -19,6 +19,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from .._infra.jsonable import default
 from ..control import kinds
 from ..errors import ConfigError
 from ..tick import TICK
@@ -289,11 +290,4 @@ def write_analysis(a: Analysis, out: Path, figures: bool = True) -> list:
     return files
 
 
-def _json(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(type(o))
+_json = default(other=None)
