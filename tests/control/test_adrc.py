@@ -24,10 +24,10 @@ def ramp_reference(N, c=0.1, t0=0.2):
 
 def cfg(kind="adrc", **kw):
     """Defaults with changes, validated by the same rules as a file."""
-    from adrcarm.control.config import _check_stability
+    from adrcarm.control.rules import check_stability
 
     c = dataclasses.replace(load_controller_config(None, kind, n=1), **kw)
-    _check_stability(c, "<test>", kind)
+    check_stability(c, "<test>", kind)
     return c
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from adrcarm.control import CascadePI, load_controller_config
-from adrcarm.control.config import _check_stability
+from adrcarm.control.rules import check_stability
 from adrcarm.traj.reference import JointReference
 
 from plants import FakeRobot, MotorPlant, run
@@ -17,7 +17,7 @@ ETA = 100.0
 
 def cfg(**kw):
     c = dataclasses.replace(load_controller_config(None, "pi", n=1), **kw)
-    _check_stability(c, "<test>", "pi")
+    check_stability(c, "<test>", "pi")
     return c
 
 

@@ -29,10 +29,8 @@ from .rules import (
     RHO_MAX,
     ZETA_MAX,
     ZETA_MIN,
-    _check_first,
-    _check_ranges,
-    _check_stability,
-    _first_bad,
+    check_rules,
+    first_bad_joint,
 )
 
 __all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "load_controller_config", "DEFAULT_TICK",
@@ -382,9 +380,7 @@ def load_controller_config(path=None, kind: str = "adrc", tick: float = DEFAULT_
             v = v[:n]          # defaults are for joints 1..6: a smaller arm takes the first n
         values[key] = _convert(src, kind, key, v, spec, n, tick)
     cfg = cls(**values, n=n, tick=tick, source=str(file))
-    _check_first(cfg, file, kind)
-    _check_stability(cfg, file, kind)
-    _check_ranges(cfg, file, kind)
+    check_rules(cfg, file, kind)
     return cfg
 
 
@@ -453,7 +449,7 @@ def check_config_for_robot(config, robot, reference=None, tick=None) -> None:
         r = np.asarray(getattr(config, key, np.inf), float)
         bad = r * config.h0 < vmax
         if np.any(bad):
-            j = _first_bad(bad)
+            j = first_bad_joint(bad)
             raise ConfigError(src, key, r.tolist(),
                               f"r >= max |eta qd_ref| / h0 = {vmax[j - 1] / config.h0:.4g} motor "
                               f"rad/s^2 on joint {j}: the TD must follow the reference's fastest "

@@ -30,6 +30,19 @@ from ..errors import ConfigError
 from .eso import bandwidth_gains, euler_error_matrix
 from .primitives import fal_slope
 
+__all__ = [
+    "DELTA_RANGE",
+    "HK_MIN",
+    "RHO_MAX",
+    "TD_RH_RANGE",
+    "VELOCITY_LIMIT_SCALE_MAX",
+    "ZETA_MAX",
+    "ZETA_MIN",
+    "check_rules",
+    "check_stability",
+    "first_bad_joint",
+]
+
 #: b0 = zeta b: the loops' true gain is beta / zeta, which the h beta rules below do not see. With
 #: the Table 2 gains zeta = 0.45 already gives a sustained 4 A oscillation on an exact motor
 #: (0.6 decays), so smaller values are refused rather than checked loop by loop.
@@ -54,7 +67,8 @@ def _slope(beta, alpha, delta):
     return np.asarray(beta, float) * fal_slope(alpha, delta)
 
 
-def _first_bad(mask):
+def first_bad_joint(mask):
+    """The 1-based joint of the first True entry of ``mask`` (for messages)."""
     return int(np.argmax(mask)) + 1
 
 
@@ -62,7 +76,7 @@ def _check_law(file, key, value, h, k, hname):
     hk = h * k
     bad = hk >= 2.0
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, value.tolist(),
                           f"{hname} * slope < 2 for a stable sampled P loop (joint {j}: "
                           f"{hname} * {k[j - 1]:g} = {hk[j - 1]:g}); lower the gain below "
@@ -72,14 +86,14 @@ def _check_law(file, key, value, h, k, hname):
 def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
     M = euler_error_matrix(h, betas, alphas, deltas)
     if not np.all(np.isfinite(M)):
-        j = _first_bad(~np.all(np.isfinite(M), axis=(1, 2)))
+        j = first_bad_joint(~np.all(np.isfinite(M), axis=(1, 2)))
         raise ConfigError(file, key, np.asarray(value).tolist(),
                           f"observer gains whose linear-zone slopes h beta delta^(alpha-1) are "
                           f"finite (they overflow on joint {j}); lower the gains")
     rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
     bad = rho >= 1.0
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         # which way out: halving the gains helps when they are too high, not when too low
         half = euler_error_matrix(h, [0.5 * np.asarray(b, float) for b in betas], alphas, deltas)
         rho_half = np.max(np.abs(np.linalg.eigvals(half)), axis=-1)
@@ -112,7 +126,9 @@ def _check_pi_integral(file, key, beta_i, beta_p, cfg, h, hname):
                           f"h^2 beta_i > 0 in the linear zone of fal); lower it")
 
 
-def _check_stability(cfg, file, kind):
+def check_stability(cfg, file, kind):
+    """The Euler limits: ``h0 = h2`` (or ``h``) and ``h1`` a multiple of ``h2``, the observers'
+    ``I + h A``, the sampled P, PI and PD laws, and the law fed back into an Euler observer."""
     if kind in ("adrc", "pi"):
         if abs(cfg.h0 - cfg.h2) > 1e-12:
             raise ConfigError(file, f"{kind}.h0", cfg.h0, f"equal to h2 = {cfg.h2:g} (the TD runs "
@@ -148,7 +164,7 @@ def _check_stability(cfg, file, kind):
                                                ("adrc.beta2", cfg.beta2, cfg.h2, b2, k2, "h2", "beta03")):
                 s = h * (bo + k)
                 if np.any(s >= 2.0):
-                    j = _first_bad(s >= 2.0)
+                    j = first_bad_joint(s >= 2.0)
                     raise ConfigError(file, key, val.tolist(),
                                       f"{hn} ({on} + slope) < 2: the law feeds the ESO estimate back "
                                       f"into the Euler observer, whose pole 1 - {hn} ({on} + slope) "
@@ -180,7 +196,7 @@ def _check_stability(cfg, file, kind):
             rho.append(np.max(np.abs(np.linalg.eigvals(A))))
         rho = np.array(rho)
         if np.any(rho >= 1.0):
-            j = _first_bad(rho >= 1.0)
+            j = first_bad_joint(rho >= 1.0)
             fix = "lower kp/kd" if h * max(kd[j - 1], h * kp[j - 1]) > 0.5 else \
                 "raise kp/kd (a loop this slow does not converge)"
             raise ConfigError(file, "adrc2.kp", cfg.kp.tolist(),
@@ -189,16 +205,12 @@ def _check_stability(cfg, file, kind):
 
 
 # ---------------------------------------------------------------------- further rules
-def _where_from(cfg, key, file):
-    return file
-
-
 def _lower_law(file, key, value, h, k, hname):
     """``h k >= HK_MIN``: a P law that corrects at least 0.1 % of its error per sample."""
     hk = h * np.asarray(k, float)
     bad = hk < HK_MIN
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, np.asarray(value).tolist(),
                           f"{hname} * slope >= {HK_MIN:g} (joint {j}: {hname} * {k[j - 1]:g} = "
                           f"{hk[j - 1]:.3g}): a loop this slow has a time constant beyond "
@@ -211,7 +223,7 @@ def _lower_eso(file, key, value, h, betas, alphas, deltas, hname):
     rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
     bad = rho > RHO_MAX
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, np.asarray(value).tolist(),
                           f"an observer that converges: the spectral radius of I + h A at "
                           f"{hname} = {h:g} s is {rho[j - 1]:.6f} on joint {j}, > {RHO_MAX:g} "
@@ -224,14 +236,14 @@ def _check_exact_eso(file, key, w, h, hname):
     w = np.asarray(w, float)
     bad = w * h >= np.pi
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, w.tolist(),
                           f"an observer bandwidth below the Nyquist rate pi / {hname} = "
                           f"{np.pi / h:g} rad/s (joint {j}: {w[j - 1]:g} rad/s); it cannot "
                           "observe faster than it samples")
     bad = w * h < HK_MIN
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, w.tolist(),
                           f"an observer bandwidth of at least {HK_MIN / h:g} rad/s ({hname} omega >="
                           f" {HK_MIN:g}; joint {j}: {w[j - 1]:g}): slower it does not observe")
@@ -247,7 +259,7 @@ def _check_filter(file, key, f_hz, h, loop_k, hname, loop):
     nyq = 0.5 / h
     bad = on & (f >= nyq)
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, f.tolist(),
                           f"0 (off) or a cut-off below the Nyquist frequency 1 / (2 {hname}) = "
                           f"{nyq:g} Hz of the loop that runs it (joint {j}: {f[j - 1]:g} Hz)")
@@ -255,7 +267,7 @@ def _check_filter(file, key, f_hz, h, loop_k, hname, loop):
     k = np.asarray(loop_k, float)
     bad = on & (w < k)
     if np.any(bad):
-        j = _first_bad(bad)
+        j = first_bad_joint(bad)
         raise ConfigError(file, key, f.tolist(),
                           f"0 (off) or a cut-off 2 pi f at or above the {loop} loop's bandwidth "
                           f"{k[j - 1]:g} rad/s (>= {k[j - 1] / (2 * np.pi):.4g} Hz on joint {j}, "
@@ -284,7 +296,7 @@ def _check_first(cfg, file, kind):
             d = np.asarray(getattr(cfg, f.name), float)
             bad = (d < DELTA_RANGE[0]) | (d > DELTA_RANGE[1])
             if np.any(bad):
-                j = _first_bad(bad)
+                j = first_bad_joint(bad)
                 raise ConfigError(file, f"{kind}.{f.name}", d.tolist(),
                                   f"a fal delta in [{DELTA_RANGE[0]:g}, {DELTA_RANGE[1]:g}] "
                                   f"(joint {j}: {d[j - 1]:g}): the width of fal's linear zone, in "
@@ -297,7 +309,7 @@ def _check_ranges(cfg, file, kind):
     n = cfg.n
     zeta = np.asarray(cfg.zeta, float)
     if np.any(zeta > ZETA_MAX):
-        j = _first_bad(zeta > ZETA_MAX)
+        j = first_bad_joint(zeta > ZETA_MAX)
         raise ConfigError(file, f"{kind}.zeta", zeta.tolist(),
                           f"a value in [{ZETA_MIN:g}, {ZETA_MAX:g}] (joint {j}: {zeta[j - 1]:g}): "
                           f"b0 = zeta k_m / J, so the loops' true gain is beta / zeta; Table 2 "
@@ -315,7 +327,7 @@ def _check_ranges(cfg, file, kind):
         # position loop's (docs/controllers.md: the position loop a decade below)
         bad = kv / zeta < k1
         if np.any(bad):
-            j = _first_bad(bad)
+            j = first_bad_joint(bad)
             raise ConfigError(file, f"{kind}.zeta", zeta.tolist(),
                               f"zeta <= {kv_name} / beta1 = {kv[j - 1] / k1[j - 1]:.4g} on joint "
                               f"{j} (got {zeta[j - 1]:g}): the velocity loop's true bandwidth "
@@ -344,8 +356,6 @@ def _check_ranges(cfg, file, kind):
                    [1.0, cfg.eso1_alpha], [1.0, cfg.eso1_delta], "h1")
         _lower_eso(file, "adrc.beta04", cfg.beta04, cfg.h2, [cfg.beta03, cfg.beta04],
                    [1.0, cfg.eso2_alpha], [1.0, cfg.eso2_delta], "h2")
-        _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
-        _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
         if cfg.eso != "linear_euler":
             _check_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1,
                        bandwidth_gains(cfg.omega_o1, 1), None, None, "h1")
@@ -355,8 +365,6 @@ def _check_ranges(cfg, file, kind):
                    bandwidth_gains(cfg.omega_o1, 1), None, None, "h1")
         _lower_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2,
                    bandwidth_gains(cfg.omega_o2, 1), None, None, "h2")
-        _check_exact_eso(file, "adrc.omega_o1", cfg.omega_o1, cfg.h1, "h1")
-        _check_exact_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, "h2")
     if kind == "adrc2":
         h = cfg.h
         b3 = [cfg.beta01, cfg.beta02, cfg.beta03]
@@ -365,13 +373,11 @@ def _check_ranges(cfg, file, kind):
         if cfg.eso != "nonlinear":
             _check_eso(file, "adrc2.beta03", cfg.beta03, h, b3, a3, d3, "h")
         _lower_eso(file, "adrc2.beta03", cfg.beta03, h, b3, a3, d3, "h")
-        _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
         if cfg.eso != "linear_euler":
             _check_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                        None, None, "h")
         _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                    None, None, "h")
-        _check_exact_eso(file, "adrc2.omega_o", cfg.omega_o, h, "h")
         if cfg.law == "nonlinear":
             kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
             kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
@@ -381,7 +387,7 @@ def _check_ranges(cfg, file, kind):
             [[1 - h * h / 2 * kp[j], h - h * h / 2 * kd[j]], [-h * kp[j], 1 - h * kd[j]]]))))
             for j in range(n)])
         if np.any(rho > RHO_MAX):
-            j = _first_bad(rho > RHO_MAX)
+            j = first_bad_joint(rho > RHO_MAX)
             raise ConfigError(file, "adrc2.kp", np.asarray(cfg.kp).tolist(),
                               f"a PD law whose sampled loop converges: spectral radius "
                               f"{rho[j - 1]:.6f} > {RHO_MAX:g} on joint {j} (the error shrinks by "
@@ -399,9 +405,24 @@ def _check_ranges(cfg, file, kind):
             rh = r * cfg.h0
             bad = (rh < TD_RH_RANGE[0]) | (rh > TD_RH_RANGE[1])
             if np.any(bad):
-                j = _first_bad(bad)
+                j = first_bad_joint(bad)
                 raise ConfigError(file, f"{kind}.{key}", r.tolist(),
                                   f"r h0 in [{TD_RH_RANGE[0]:g}, {TD_RH_RANGE[1]:g}] motor rad/s "
                                   f"(joint {j}: r h0 = {rh[j - 1]:.3g}): beyond the speed r h0 the "
                                   "TD lags a ramp of slope c by c^2 / (2 r), and above 1e9 no "
                                   "motor is that fast; Table 2's reading r = 1e6 gives r h0 = 200")
+
+
+def check_rules(cfg, file, kind) -> None:
+    """Every rule of this module on the configuration ``cfg`` of gains table ``kind`` read from
+    ``file``: first the bandwidths and fal deltas whose failure would overflow the Euler matrices,
+    then :func:`check_stability`, then the lower bounds and ranges.
+
+    Raises
+    ------
+    ConfigError
+        The first rule broken, naming the file, the key, the value and what would be right.
+    """
+    _check_first(cfg, file, kind)
+    check_stability(cfg, file, kind)
+    _check_ranges(cfg, file, kind)
