@@ -98,6 +98,20 @@ def test_velocity_loop_radius_by_hand():
     assert velocity_loop_radius(b, 0.0, 500.0, h) == pytest.approx(1.0)
 
 
+def test_the_diagnosis_b0_is_the_controllers_eq13(robot, adrc):
+    """The b0 behind b/b0 is zeta k_m / J (Eq. 13) of the nominal robot, for either J."""
+    from adrcarm.analysis.diagnosis import _true_gain
+
+    d = robot.drives
+    M = robot.mass_matrix(np.asarray(robot.q_home, float))
+    for j in range(robot.n):
+        _, b0 = _true_gain(robot, None, adrc, j, robot.q_home)
+        assert b0 == pytest.approx(adrc.zeta[j] * d.k_m[j] / d.J_m[j], rel=1e-15)
+        link = dataclasses.replace(adrc, b0_inertia="rotor+link")
+        _, b0 = _true_gain(robot, None, link, j, robot.q_home)
+        assert b0 == pytest.approx(adrc.zeta[j] * d.k_m[j] * d.eta[j] ** 2 / M[j, j], rel=1e-13)
+
+
 def test_delays_in_the_velocity_loop_are_named(robot, adrc):
     # four ticks of sensor + command delay put the velocity loop with ESO2 outside the unit
     # circle (the Table 2 gains leave it at |z| = 0.84-0.93 without delay)

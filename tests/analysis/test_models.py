@@ -13,7 +13,7 @@ import pytest
 from adrcarm.analysis.analyze import _rule_plant, arm_models, controller_config, stability_statements
 from adrcarm.analysis.margins import frequency_grid, margins_of
 from adrcarm.analysis.models import (b0_of, eso_block, harmonic_response, joint_loops, joint_plant, lift,
-                                     plant_ss)
+                                     plant_ss, velocity_plant)
 from adrcarm.control import DiscreteESO
 
 warnings.filterwarnings("ignore", message=".*Nyquist.*")
@@ -74,6 +74,24 @@ def test_command_delay_is_a_pure_delay(arm, d):
         ct.frequency_response(plant_ss(p0)[0, 0], w).complex.ravel()
     np.testing.assert_allclose(np.abs(r), 1.0, atol=1e-9)
     np.testing.assert_allclose(np.angle(r), np.angle(np.exp(-1j * w * d * p0.h)), atol=1e-9)
+
+
+@pytest.mark.parametrize("omega_c", [None, 800.0, 6283.0])
+@pytest.mark.parametrize("d", [0, 1, 3])
+def test_velocity_plant_is_c2d_of_the_motor_behind_the_current_loop_then_z_to_the_minus_d(omega_c, d):
+    """velocity_plant: python-control's ZOH of b / s (ideal current loop) or b omega_c /
+    (s (s + omega_c)), times z^-d, as transfer functions on the unit circle."""
+    b, h = 2.7e4, 2e-4
+    s = ct.tf("s")
+    G = b / s if omega_c is None else b * omega_c / (s * (s + omega_c))
+    Gd = ct.c2d(ct.ss(G), h, method="zoh")
+    Ad, Bd, C = velocity_plant(b, omega_c, h, d)
+    assert Ad.shape[0] == (1 if omega_c is None else 2) + d
+    w = np.linspace(10.0, 0.95 * np.pi / h, 40)
+    z = np.exp(1j * w * h)
+    got = ct.frequency_response(ct.ss(Ad, Bd, C, 0, h), w).complex.ravel()
+    expected = ct.frequency_response(Gd, w).complex.ravel() * z ** -d
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
 
 
 def test_lifted_integrator_is_the_integrator_at_the_slow_rate():

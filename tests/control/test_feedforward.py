@@ -50,3 +50,19 @@ def test_feedforward_on_jr605_at_rest_is_the_gravity_current():
     moving = JointReference(t=t, q=Q, qd=np.zeros_like(Q), qdd=QDD)
     i1 = feedforward_current(rob, moving, "full")[1, 0] * rob.drives.eta[0] * rob.drives.k_m[0]
     assert i1 == pytest.approx(1.72, abs=0.02)  # NOTES.md: M11 with rotor inertia ~ 1.72 kg m^2
+
+
+def test_b0_of_the_jr605_is_eq13_from_pinocchios_mass_matrix():
+    """Eq. 13, b0 = zeta k_m / J, with J = J_m (the paper) or the inertia the motor sees at
+    q_home, (M_ii + eta^2 J_m) / eta^2, M from Pinocchio's CRBA on the robot's model."""
+    import pinocchio as pin
+
+    from adrcarm import load_robot
+
+    rob = load_robot("jr605")
+    d = rob.drives
+    zeta = np.array([0.95, 0.95, 0.98, 0.98, 0.98, 0.99])
+    np.testing.assert_allclose(nominal_b0(rob, zeta), zeta * d.k_m / d.J_m, rtol=1e-15)
+    M = pin.crba(rob.model, rob.model.createData(), np.asarray(rob.q_home, float))
+    J = (np.diag(M) + d.eta**2 * d.J_m) / d.eta**2
+    np.testing.assert_allclose(nominal_b0(rob, zeta, "rotor+link"), zeta * d.k_m / J, rtol=1e-12)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from adrcarm.control import TrackingDifferentiator, fal, fhan, fsg
-from adrcarm.control.primitives import fal_slope
+from adrcarm.control.primitives import fal_slope, linear_zone_gain
 
 
 def fhan_han_piecewise(x1, x2, r, h):
@@ -187,3 +187,16 @@ def test_fsg_is_one_inside_zero_outside_and_half_on_the_border():
     x = np.array([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0])
     np.testing.assert_array_equal(fsg(x, 1.0), [0.0, 0.5, 1.0, 1.0, 1.0, 0.5, 0.0])
     assert fsg(0.3, 0.0) == 0.0
+
+
+def test_linear_zone_gain_by_hand_and_as_the_slope_of_beta_fal():
+    """beta delta^(alpha-1) by hand, and the secant of beta fal(e) across zero inside |e| <= delta."""
+    assert linear_zone_gain(100.0, 0.5, 0.01) == pytest.approx(1000.0, rel=1e-15)   # 100 / 0.1
+    assert linear_zone_gain(6.0, 0.25, 16.0) == pytest.approx(6.0 / 8.0, rel=1e-15)  # 16^-0.75
+    assert linear_zone_gain(7.5, 1.0, 3.0) == 7.5                                     # linear term
+    beta = np.array([2.0, 50.0, 4000.0])
+    alpha = np.array([0.5, 0.25, 0.75])
+    delta = np.array([1e-3, 0.2, 1.0])
+    e = 0.5 * delta
+    secant = beta * (fal(e, alpha, delta) - fal(-e, alpha, delta)) / (2 * e)
+    np.testing.assert_allclose(linear_zone_gain(beta, alpha, delta), secant, rtol=1e-13)

@@ -25,6 +25,9 @@ import math
 
 import numpy as np
 
+from ..control.base import nominal_b0
+from ..control.primitives import linear_zone_gain
+from ..control.rules import sampled_pd_matrix
 from ..tick import TICK
 
 __all__ = ["diagnose", "likely_cause", "loop_findings", "signal_findings", "velocity_loop_radius",
@@ -54,12 +57,6 @@ def _kind(cfg) -> str | None:
     return kind_of_config(cfg)
 
 
-def _slope(beta, alpha, delta):
-    from ..control.primitives import fal_slope
-
-    return np.asarray(beta, float) * fal_slope(alpha, delta)
-
-
 def _euler_radius(h, betas, alphas, deltas, j) -> float:
     from ..control.eso import euler_error_matrix
 
@@ -73,8 +70,8 @@ def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: f
     """Spectral radius of a sampled velocity loop through a current loop and a delay.
 
     Motor: ``v' = b i`` [motor rad/s^2 per A]; current loop ``i' = omega_c (u - i)`` (``None``:
-    ideal, ``i = u``); the command ``u`` is applied ``delay`` samples late and held (ZOH). The
-    continuous part is discretised exactly with ``control.c2d``.
+    ideal, ``i = u``); the command ``u`` is applied ``delay`` samples late and held (ZOH): the
+    plant :func:`adrcarm.analysis.models.velocity_plant`, discretised exactly.
 
     Without ``eso`` the law is ``u = -k_over_b0 v``. With ``eso = (beta03, k04)`` it is the
     cascade ADRC's velocity loop (Eq. 20 in the fal linear zone, slope ``k04`` of the z22
@@ -82,20 +79,12 @@ def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: f
     ``z21+ = z21 + h (z22 - beta03 (z21 - v) + u_i)``, ``z22+ = z22 - h k04 (z21 - v)``
     (``k = k_over_b0 * b0``; ``b0`` required).
     """
-    import control
+    from .models import velocity_plant   # python-control and scipy, only when a run diverged
 
-    if omega_c is None or not math.isfinite(omega_c):
-        A, B = np.array([[0.0]]), np.array([[b]])
-    else:
-        A = np.array([[0.0, b], [0.0, -omega_c]])
-        B = np.array([[0.0], [omega_c]])
-    nx = A.shape[0]
-    C = np.zeros((1, nx))
-    C[0, 0] = 1.0
-    sysd = control.c2d(control.ss(A, B, C, np.zeros((1, 1))), h, method="zoh")
-    Ad, Bd = np.asarray(sysd.A), np.asarray(sysd.B)
+    Ad, Bd, C = velocity_plant(b, omega_c, h, delay)
+    nx = Ad.shape[0]                                     # plant and stored commands
     ne = 0 if eso is None else 2
-    N = nx + delay + ne
+    N = nx + ne
     M = np.zeros((N, N))
     M[:nx, :nx] = Ad
     # the command of this sample as a row over the state: u = F x
@@ -107,7 +96,7 @@ def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: f
             raise ValueError("b0 is needed with eso")
         beta03, k04 = eso
         k = k_over_b0 * b0
-        iz1, iz2 = nx + delay, nx + delay + 1
+        iz1, iz2 = nx, nx + 1
         F[iz1], F[iz2] = -k / b0, -1.0 / b0
         # z21+ = (1 - h beta03 - h k) z21 + h beta03 v   (the z22 terms cancel)
         M[iz1, iz1] = 1.0 - h * beta03 - h * k
@@ -116,19 +105,13 @@ def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: f
         M[iz2, iz2] = 1.0
         M[iz2, iz1] = -h * k04
         M[iz2, :nx] = h * k04 * C[0]
-    if delay == 0:
-        M[:nx, :] += Bd @ F[None, :]
-    else:
-        M[:nx, nx + delay - 1] = Bd[:, 0]                # the oldest stored command drives it
-        for i in range(delay - 1, 0, -1):                # shift register of stored commands
-            M[nx + i, nx + i - 1] = 1.0
-        M[nx, :] = F                                     # the newest command enters it
+    M[:nx, :] += Bd @ F[None, :]      # the command drives the plant or enters the delay line
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
 def _true_gain(robot, nominal, cfg, j, q, elastic=False) -> tuple[float, float]:
     """``(b, b0)`` of joint ``j`` [motor rad/s^2 per A]: the plant's true gain and the
-    controller's nominal ``b0 = zeta k_m / J`` (Eq. 13).
+    controller's nominal ``b0 = zeta k_m / J`` (Eq. 13, :func:`~adrcarm.control.nominal_b0`).
 
     Rigid joint: ``b = k_m / (J_m + M_jj(q) / eta^2)`` at posture ``q``. Elastic joint: at the
     velocity loop's frequencies (far above the gear resonance) the link does not follow the
@@ -141,13 +124,8 @@ def _true_gain(robot, nominal, cfg, j, q, elastic=False) -> tuple[float, float]:
         M = robot.mass_matrix(np.asarray(q, float))      # with armature, joint side
         b = float(d.k_m[j]) * eta * eta / float(M[j, j])  # = k_m / (J_m + M_link_jj / eta^2)
     nom = nominal if nominal is not None else robot
-    dn = nom.drives
-    zeta = float(np.asarray(cfg.zeta, float)[j])
-    if getattr(cfg, "b0_inertia", "rotor") == "rotor+link":
-        Jn = float(nom.mass_matrix(np.asarray(nom.q_home, float))[j, j]) / float(dn.eta[j]) ** 2
-    else:
-        Jn = float(dn.J_m[j])
-    return b, zeta * float(dn.k_m[j]) / Jn
+    b0 = nominal_b0(nom, cfg.zeta, getattr(cfg, "b0_inertia", "rotor"))
+    return b, float(b0[j])
 
 
 def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
@@ -182,12 +160,12 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
         h1, h2 = cfg.h1, cfg.h2
         if kind == "adrc":
             a = np.asarray(cfg.law_alpha, float) if cfg.law == "nonlinear" else np.ones(cfg.n)
-            k1 = float(_slope(cfg.beta1, a, cfg.law_delta)[j])
-            kv = float(_slope(cfg.beta2, a, cfg.law_delta)[j])
+            k1 = float(linear_zone_gain(cfg.beta1, a, cfg.law_delta)[j])
+            kv = float(linear_zone_gain(cfg.beta2, a, cfg.law_delta)[j])
             kv_name = "beta2"
         else:
-            k1 = float(_slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta)[j])
-            kv = float(_slope(cfg.beta3, cfg.prop_alpha, cfg.fal_delta)[j])
+            k1 = float(linear_zone_gain(cfg.beta1, cfg.prop_alpha, cfg.fal_delta)[j])
+            kv = float(linear_zone_gain(cfg.beta3, cfg.prop_alpha, cfg.fal_delta)[j])
             kv_name = "beta3"
         add(h2 * kv * g / 2.0,
             f"the velocity loop's sampled P law is beyond the Euler limit: h2 {kv_name} b/b0 = "
@@ -199,7 +177,7 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
             f"{h1 * k1:.3g} >= 2; lower {kind}.beta1 below {2.0 / h1:.4g}")
         eso = None
         if kind == "adrc" and cfg.eso == "nonlinear":
-            k04 = float(_slope(cfg.beta04, cfg.eso2_alpha, cfg.eso2_delta)[j])
+            k04 = float(linear_zone_gain(cfg.beta04, cfg.eso2_alpha, cfg.eso2_delta)[j])
             eso = (float(cfg.beta03[j]), k04)
         elif kind == "adrc" and cfg.eso == "linear_euler":
             w = float(cfg.omega_o2[j])
@@ -253,13 +231,12 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
     else:  # adrc2
         h = cfg.h
         if cfg.law == "nonlinear":
-            kp = float(_slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)[j])
-            kd = float(_slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)[j])
+            kp = float(linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)[j])
+            kd = float(linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)[j])
         else:
             kp, kd = float(cfg.kp[j]), float(cfg.kd[j])
         kp, kd = kp * g, kd * g
-        A = np.array([[1 - h * h / 2 * kp, h - h * h / 2 * kd], [-h * kp, 1 - h * kd]])
-        r = float(np.max(np.abs(np.linalg.eigvals(A))))
+        r = float(np.max(np.abs(np.linalg.eigvals(sampled_pd_matrix(h, kp, kd)))))
         add(r, f"the PD law on the sampled double integrator with the true gain b/b0 = {g:.3g} has "
                f"spectral radius {r:.3g} >= 1 at h = {h:g} s; lower adrc2.kp/kd")
         if cfg.eso == "nonlinear":

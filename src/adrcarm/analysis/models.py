@@ -67,9 +67,11 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..control import kinds as _kinds
+from ..control.primitives import linear_zone_gain
 from ..tick import TICK
 
-__all__ = ["JointPlant", "joint_plant", "plant_ss", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
+__all__ = ["JointPlant", "joint_plant", "plant_ss", "velocity_plant", "current_loop_in_front", "zoh",
+           "delay_line", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
            "joint_loops", "lift", "KINDS"]
 
 #: controller kinds as the experiments name them (a live view of adrcarm.control.kinds); the
@@ -156,6 +158,62 @@ def joint_plant(robot, joint: int, q, *, elastic: bool | None = None, current_lo
                       delay_ticks=int(delay_ticks), h=float(h))
 
 
+def current_loop_in_front(A, B, omega_c: float):
+    """``x' = A x + B [i, w...]`` driven through the first-order current loop ``i' = omega_c
+    (i_cmd - i)``: state ``[i, x]``, inputs ``[i_cmd, w...]`` (the first input of ``B`` is the
+    current). ``omega_c`` infinite: the ideal current loop ``i = i_cmd``, ``(A, B)`` unchanged."""
+    if not np.isfinite(omega_c):
+        return A, B
+    m, r = A.shape[0], B.shape[1]
+    A2 = np.zeros((m + 1, m + 1))
+    A2[0, 0] = -omega_c
+    A2[1:, 1:] = A
+    A2[1:, 0] = B[:, 0]
+    B2 = np.zeros((m + 1, r))
+    B2[0, 0] = omega_c
+    B2[1:, 1:] = B[:, 1:]
+    return A2, B2
+
+
+def zoh(A, B, h: float):
+    """``(Ad, Bd)``: ``x' = A x + B u`` with ``u`` held over each sample of ``h``, exact (the
+    matrix exponential of ``[[A, B], [0, 0]] h``)."""
+    m, r = A.shape[0], B.shape[1]
+    E = expm(np.block([[A, B], [np.zeros((r, m)), np.zeros((r, r))]]) * h)
+    return E[:m, :m], E[:m, m:]
+
+
+def delay_line(Ad, Bd, d: int):
+    """The sampled system ``(Ad, Bd)`` with its first input (the command) applied ``d`` samples
+    late: ``d`` stored commands (a shift register) after the state, the newest entering, the
+    oldest driving the plant; the other inputs act at once. ``d = 0``: unchanged."""
+    if not d:
+        return Ad, Bd
+    m, r = Ad.shape[0], Bd.shape[1]
+    Aa = np.zeros((m + d, m + d))
+    Aa[:m, :m] = Ad
+    Aa[:m, m + d - 1] = Bd[:, 0]
+    for k in range(1, d):
+        Aa[m + k, m + k - 1] = 1.0
+    Ba = np.zeros((m + d, r))
+    Ba[m, 0] = 1.0
+    Ba[:m, 1:] = Bd[:, 1:]
+    return Aa, Ba
+
+
+def velocity_plant(b: float, omega_c: float | None, h: float, delay: int = 0):
+    """The velocity loop's plant sampled at ``h``: the motor ``v' = b i`` [motor rad/s^2 per A]
+    through the current loop (``omega_c`` [rad/s]; ``None`` or infinite: ideal) and ``delay``
+    samples of command delay, the command held (ZOH). Returns ``(Ad, Bd, C)``: state ``[i, v,
+    stored commands]``, input the current command, output ``v``."""
+    wc = float("inf") if omega_c is None else float(omega_c)
+    A, B = current_loop_in_front(np.array([[0.0]]), np.array([[float(b)]]), wc)
+    Ad, Bd = delay_line(*zoh(A, B, h), delay)
+    C = np.zeros((1, Ad.shape[0]))
+    C[0, A.shape[0] - 1] = 1.0
+    return Ad, Bd, C
+
+
 def _plant_continuous(p: JointPlant):
     """Continuous state space, inputs ``[i_cmd, tau]``, outputs ``[y, q]`` (see module doc)."""
     kt = p.eta * p.k_m
@@ -175,18 +233,9 @@ def _plant_continuous(p: JointPlant):
         Bi = np.array([0, kt / J])
         Bt = np.array([0, -1 / J])
         C = np.array([[p.eta, 0], [1, 0.0]])
-    if np.isfinite(p.omega_c):       # current state in front: i' = wc (i_cmd - i)
-        m = A.shape[0]
-        A2 = np.zeros((m + 1, m + 1))
-        A2[0, 0] = -p.omega_c
-        A2[1:, 1:] = A
-        A2[1:, 0] = Bi
-        B = np.zeros((m + 1, 2))
-        B[0, 0] = p.omega_c
-        B[1:, 1] = Bt
-        C2 = np.hstack([np.zeros((2, 1)), C])
-        return A2, B, C2
-    return A, np.column_stack([Bi, Bt]), C
+    A2, B2 = current_loop_in_front(A, np.column_stack([Bi, Bt]), p.omega_c)
+    C2 = np.hstack([np.zeros((2, A2.shape[0] - A.shape[0])), C])
+    return A2, B2, C2
 
 
 @functools.lru_cache(maxsize=256)
@@ -194,22 +243,8 @@ def plant_ss(p: JointPlant) -> ct.StateSpace:
     """Discrete plant at the tick: ZOH of the continuous model, then ``z^-d`` on the current
     command. Inputs ``[i_cmd, tau]``, outputs ``[y, q]`` (motor rad, joint rad)."""
     A, B, C = _plant_continuous(p)
-    m = A.shape[0]
-    # exact ZOH through the matrix exponential of [[A, B], [0, 0]]
-    E = expm(np.block([[A, B], [np.zeros((2, m)), np.zeros((2, 2))]]) * p.h)
-    Ad, Bd = E[:m, :m], E[:m, m:]
-    d = p.delay_ticks
-    if d:
-        # w = the d past commands (shift register); the plant is driven by the oldest
-        Aa = np.zeros((m + d, m + d))
-        Aa[:m, :m] = Ad
-        Aa[:m, m + d - 1] = Bd[:, 0]
-        for r in range(1, d):
-            Aa[m + r, m + r - 1] = 1.0
-        Ba = np.zeros((m + d, 2))
-        Ba[m, 0] = 1.0
-        Ba[:m, 1] = Bd[:, 1]
-        Ad, Bd, C = Aa, Ba, np.hstack([C, np.zeros((2, d))])
+    Ad, Bd = delay_line(*zoh(A, B, p.h), p.delay_ticks)
+    C = np.hstack([C, np.zeros((2, Ad.shape[0] - A.shape[0]))])
     return ct.ss(Ad, Bd, C, np.zeros((2, 2)), p.h, inputs=["i_cmd", "tau"], outputs=["y", "q"])
 
 
@@ -298,14 +333,6 @@ def _td_velocity(cfg, h: float):
     return ct.ss([[0.0]], [[1.0]], [[-1 / h]], [[1 / h]], h, inputs=["y"], outputs=["v"], name="diff")
 
 
-def _slope(beta, alpha, delta, linear: bool):
-    """The gain of ``beta fal(e, alpha, delta)`` linearised (:func:`fal_slope`), or ``beta`` for
-    a law configured linear."""
-    from ..control.primitives import fal_slope
-
-    return np.asarray(beta, float) if linear else np.asarray(beta, float) * fal_slope(alpha, delta)
-
-
 def b0_of(cfg, robot) -> np.ndarray:
     """``b0 = zeta k_m / J`` (Eq. 13) from the controller's (nominal) robot, as the controller does."""
     from ..control import nominal_b0
@@ -339,11 +366,11 @@ def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks
     cfg = k.apply(cfg)
     if k.table == "adrc":
         lin_law = cfg.law == "linear"
-        k1 = float(_slope(cfg.beta1, cfg.law_alpha, cfg.law_delta, lin_law)[j])
-        k2 = float(_slope(cfg.beta2, cfg.law_alpha, cfg.law_delta, lin_law)[j])
+        k1 = float(linear_zone_gain(cfg.beta1, 1.0 if lin_law else cfg.law_alpha, cfg.law_delta)[j])
+        k2 = float(linear_zone_gain(cfg.beta2, 1.0 if lin_law else cfg.law_alpha, cfg.law_delta)[j])
         if cfg.eso == "nonlinear":
-            e1 = eso_block(cfg.h1, 1, slopes=[cfg.beta01[j], _slope(cfg.beta02, cfg.eso1_alpha, cfg.eso1_delta, False)[j]])
-            e2 = eso_block(cfg.h2, 1, slopes=[cfg.beta03[j], _slope(cfg.beta04, cfg.eso2_alpha, cfg.eso2_delta, False)[j]])
+            e1 = eso_block(cfg.h1, 1, slopes=[cfg.beta01[j], linear_zone_gain(cfg.beta02, cfg.eso1_alpha, cfg.eso1_delta)[j]])
+            e2 = eso_block(cfg.h2, 1, slopes=[cfg.beta03[j], linear_zone_gain(cfg.beta04, cfg.eso2_alpha, cfg.eso2_delta)[j]])
         elif cfg.eso == "linear_euler":
             w1, w2 = float(cfg.omega_o1[j]), float(cfg.omega_o2[j])
             e1 = eso_block(cfg.h1, 1, slopes=[2 * w1, w1 * w1])
@@ -359,10 +386,10 @@ def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks
         return ControllerBlocks(kind, V, Cp, int(round(cfg.h1 / cfg.h2)), e1, e2)
     if k.table == "pi":
         # fal(e, 0.5, 1) and fal(e, 0.25, 1): slope 1 for |e| <= 1 (fal_delta = 1)
-        kp1 = float(_slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta, False)[j])
-        ki1 = float(_slope(cfg.beta0, cfg.int_alpha, cfg.fal_delta, False)[j])
-        kp2 = float(_slope(cfg.beta3, cfg.prop_alpha, cfg.fal_delta, False)[j])
-        ki2 = float(_slope(cfg.beta2, cfg.int_alpha, cfg.fal_delta, False)[j])
+        kp1 = float(linear_zone_gain(cfg.beta1, cfg.prop_alpha, cfg.fal_delta)[j])
+        ki1 = float(linear_zone_gain(cfg.beta0, cfg.int_alpha, cfg.fal_delta)[j])
+        kp2 = float(linear_zone_gain(cfg.beta3, cfg.prop_alpha, cfg.fal_delta)[j])
+        ki2 = float(linear_zone_gain(cfg.beta2, cfg.int_alpha, cfg.fal_delta)[j])
         h1, h2 = cfg.h1, cfg.h2
         # Eq. 37: u1 = beta1 e1 + beta0 e0, e0 += h1 e1, e1 = -y
         if ki1 > 0:
@@ -381,12 +408,12 @@ def controller_blocks(kind: str, cfg, b0: float, joint: int) -> ControllerBlocks
         return ControllerBlocks(kind, V, Cp, int(round(h1 / h2)))
     if k.table == "adrc2":
         lin = cfg.law == "linear"
-        kp = float(_slope(cfg.kp, cfg.law_alpha1, cfg.law_delta, lin)[j])
-        kd = float(_slope(cfg.kd, cfg.law_alpha2, cfg.law_delta, lin)[j])
+        kp = float(linear_zone_gain(cfg.kp, 1.0 if lin else cfg.law_alpha1, cfg.law_delta)[j])
+        kd = float(linear_zone_gain(cfg.kd, 1.0 if lin else cfg.law_alpha2, cfg.law_delta)[j])
         if cfg.eso == "nonlinear":
             e = eso_block(cfg.h, 2, slopes=[cfg.beta01[j],
-                                            _slope(cfg.beta02, cfg.eso_alpha2, cfg.eso_delta, False)[j],
-                                            _slope(cfg.beta03, cfg.eso_alpha3, cfg.eso_delta, False)[j]])
+                                            linear_zone_gain(cfg.beta02, cfg.eso_alpha2, cfg.eso_delta)[j],
+                                            linear_zone_gain(cfg.beta03, cfg.eso_alpha3, cfg.eso_delta)[j]])
         elif cfg.eso == "linear_euler":
             w = float(cfg.omega_o[j])
             e = eso_block(cfg.h, 2, slopes=[3 * w, 3 * w * w, w**3])

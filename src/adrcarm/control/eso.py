@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._jit import njit
-from .primitives import fal, fal_slope
+from .primitives import fal, linear_zone_gain
 
 __all__ = [
     "eso_error",
@@ -78,11 +78,6 @@ def bandwidth_gains(omega_o: ArrayLike, order: int) -> list[np.ndarray]:
     raise ValueError("order must be 1 or 2")
 
 
-def _linear_slopes(betas, alphas, deltas):
-    """Largest slope of each ``beta fal(e, alpha, delta)``: ``beta delta^(alpha-1)`` (linear zone)."""
-    return [np.asarray(b, dtype=float) * fal_slope(a, d) for b, a, d in zip(betas, alphas, deltas)]
-
-
 def euler_error_matrix(h: float, betas, alphas=None, deltas=None) -> np.ndarray:
     """Error matrices ``I + h A`` of the Euler ESO linearised in the fal linear zone, ``(n, s, s)``.
 
@@ -94,7 +89,8 @@ def euler_error_matrix(h: float, betas, alphas=None, deltas=None) -> np.ndarray:
         alphas = [1.0] * s
     if deltas is None:
         deltas = [1.0] * s
-    ks = np.broadcast_arrays(*[np.atleast_1d(k) for k in _linear_slopes(betas, alphas, deltas)])
+    ks = np.broadcast_arrays(*[np.atleast_1d(linear_zone_gain(b, a, d))
+                              for b, a, d in zip(betas, alphas, deltas)])
     n = ks[0].shape[0]
     M = np.zeros((n, s, s))
     for i in range(s):

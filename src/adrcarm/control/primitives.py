@@ -19,7 +19,7 @@ from numba import vectorize
 
 from .._jit import njit
 
-__all__ = ["fal", "fal_slope", "fsg", "fhan", "td_step", "TrackingDifferentiator"]
+__all__ = ["fal", "fal_slope", "linear_zone_gain", "fsg", "fhan", "td_step", "TrackingDifferentiator"]
 
 
 @vectorize(["float64(float64, float64, float64)"], nopython=True)
@@ -49,6 +49,14 @@ def fal_slope(alpha, delta):
     a = np.asarray(alpha, dtype=float)
     d = np.asarray(delta, dtype=float)
     return np.where(a >= 1.0, 1.0, np.power(np.maximum(d, 1e-300), a - 1.0))
+
+
+def linear_zone_gain(beta, alpha, delta):
+    """``beta delta^(alpha-1)``: the gain of the term ``beta fal(e, alpha, delta)`` (Eq. 16) in
+    fal's linear zone ``|e| <= delta``, where it is largest (``beta`` times :func:`fal_slope`).
+    A gain ``beta`` with ``alpha = 1`` is linear and its gain is ``beta``. The slope every
+    stability rule, linear model and diagnosis uses; NumPy, per-joint arrays broadcast."""
+    return np.asarray(beta, dtype=float) * fal_slope(alpha, delta)
 
 
 @njit

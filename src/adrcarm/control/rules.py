@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from .eso import bandwidth_gains, euler_error_matrix
-from .primitives import fal_slope
+from .primitives import linear_zone_gain
 
 __all__ = [
     "DELTA_RANGE",
@@ -41,6 +41,7 @@ __all__ = [
     "check_rules",
     "check_stability",
     "first_bad_joint",
+    "sampled_pd_matrix",
 ]
 
 #: b0 = zeta b: the loops' true gain is beta / zeta, which the h beta rules below do not see. With
@@ -62,9 +63,29 @@ RHO_MAX = 1.0 - HK_MIN
 VELOCITY_LIMIT_SCALE_MAX = 10.0
 
 
-def _slope(beta, alpha, delta):
-    """``beta fal(e, alpha, delta)``'s gain in its linear zone (:func:`fal_slope`)."""
-    return np.asarray(beta, float) * fal_slope(alpha, delta)
+def sampled_pd_matrix(h: float, kp, kd) -> np.ndarray:
+    """The closed loop of the PD law ``u = -kp x1 - kd x2`` on the double integrator ``x1' = x2,
+    x2' = u`` sampled at ``h`` with a zero-order hold: ``Phi - Gamma [kp kd]`` with ``Phi = [[1,
+    h], [0, 1]]``, ``Gamma = [h^2 / 2, h]``::
+
+        [[1 - h^2/2 kp,  h - h^2/2 kd],
+         [    -h kp,       1 - h kd  ]]
+
+    (the second-order ADRC's position loop, Fig. 4, in fal's linear zone: ``kp``, ``kd`` are
+    :func:`~adrcarm.control.primitives.linear_zone_gain` of the law's gains). ``kp``, ``kd``
+    scalars or per-joint arrays; returns ``(..., 2, 2)``."""
+    kp, kd = np.broadcast_arrays(np.asarray(kp, float), np.asarray(kd, float))
+    M = np.empty(kp.shape + (2, 2))
+    M[..., 0, 0] = 1 - h * h / 2 * kp
+    M[..., 0, 1] = h - h * h / 2 * kd
+    M[..., 1, 0] = -h * kp
+    M[..., 1, 1] = 1 - h * kd
+    return M
+
+
+def _radius(M) -> np.ndarray:
+    """Largest eigenvalue magnitude of each matrix of a stack ``(..., s, s)``."""
+    return np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
 
 
 def first_bad_joint(mask):
@@ -90,13 +111,13 @@ def _check_eso(file, key, value, h, betas, alphas, deltas, hname):
         raise ConfigError(file, key, np.asarray(value).tolist(),
                           f"observer gains whose linear-zone slopes h beta delta^(alpha-1) are "
                           f"finite (they overflow on joint {j}); lower the gains")
-    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    rho = _radius(M)
     bad = rho >= 1.0
     if np.any(bad):
         j = first_bad_joint(bad)
         # which way out: halving the gains helps when they are too high, not when too low
         half = euler_error_matrix(h, [0.5 * np.asarray(b, float) for b in betas], alphas, deltas)
-        rho_half = np.max(np.abs(np.linalg.eigvals(half)), axis=-1)
+        rho_half = _radius(half)
         fix = "lower the gains" if rho_half[j - 1] < rho[j - 1] else \
             "raise the gains (an observer this slow does not converge)"
         raise ConfigError(file, key, np.asarray(value).tolist(),
@@ -116,7 +137,7 @@ def _check_pi_integral(file, key, beta_i, beta_p, cfg, h, hname):
     M = euler_error_matrix(h, [np.asarray(beta_p)[on], np.asarray(beta_i)[on]],
                            [np.asarray(cfg.prop_alpha)[on], np.asarray(cfg.int_alpha)[on]],
                            [np.asarray(cfg.fal_delta)[on]] * 2)
-    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    rho = _radius(M)
     if np.any(rho >= 1.0):
         j = int(np.flatnonzero(on)[np.argmax(rho >= 1.0)]) + 1
         raise ConfigError(file, key, np.asarray(beta_i).tolist(),
@@ -151,8 +172,8 @@ def check_stability(cfg, file, kind):
             _check_eso(file, "adrc.omega_o2", cfg.omega_o2, cfg.h2, bandwidth_gains(cfg.omega_o2, 1),
                        None, None, "h2")
         a = cfg.law_alpha if cfg.law == "nonlinear" else np.ones(cfg.n)
-        k1 = _slope(cfg.beta1, a, cfg.law_delta)
-        k2 = _slope(cfg.beta2, a, cfg.law_delta)
+        k1 = linear_zone_gain(cfg.beta1, a, cfg.law_delta)
+        k2 = linear_zone_gain(cfg.beta2, a, cfg.law_delta)
         _check_law(file, "adrc.beta1", cfg.beta1, cfg.h1, k1, "h1")
         _check_law(file, "adrc.beta2", cfg.beta2, cfg.h2, k2, "h2")
         if cfg.eso != "linear_exact":
@@ -171,9 +192,9 @@ def check_stability(cfg, file, kind):
                                       f"is {1 - s[j - 1]:g} <= -1 on joint {j}; lower the gain")
     elif kind == "pi":
         _check_law(file, "pi.beta1", cfg.beta1, cfg.h1,
-                   _slope(cfg.beta1, cfg.prop_alpha, cfg.fal_delta), "h1")
+                   linear_zone_gain(cfg.beta1, cfg.prop_alpha, cfg.fal_delta), "h1")
         _check_law(file, "pi.beta3", cfg.beta3, cfg.h2,
-                   _slope(cfg.beta3, cfg.prop_alpha, cfg.fal_delta), "h2")
+                   linear_zone_gain(cfg.beta3, cfg.prop_alpha, cfg.fal_delta), "h2")
         _check_pi_integral(file, "pi.beta0", cfg.beta0, cfg.beta1, cfg, cfg.h1, "h1")
         _check_pi_integral(file, "pi.beta2", cfg.beta2, cfg.beta3, cfg, cfg.h2, "h2")
     else:
@@ -185,16 +206,11 @@ def check_stability(cfg, file, kind):
             _check_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                        None, None, "h")
         if cfg.law == "nonlinear":
-            kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
-            kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
+            kp = linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)
+            kd = linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)
         else:
             kp, kd = cfg.kp, cfg.kd
-        # sampled double integrator x+ = Phi x + Gam u, u = -kp x1 - kd x2
-        rho = []
-        for j in range(cfg.n):
-            A = np.array([[1 - h * h / 2 * kp[j], h - h * h / 2 * kd[j]], [-h * kp[j], 1 - h * kd[j]]])
-            rho.append(np.max(np.abs(np.linalg.eigvals(A))))
-        rho = np.array(rho)
+        rho = _radius(sampled_pd_matrix(h, kp, kd))
         if np.any(rho >= 1.0):
             j = first_bad_joint(rho >= 1.0)
             fix = "lower kp/kd" if h * max(kd[j - 1], h * kp[j - 1]) > 0.5 else \
@@ -220,7 +236,7 @@ def _lower_law(file, key, value, h, k, hname):
 
 def _lower_eso(file, key, value, h, betas, alphas, deltas, hname):
     M = euler_error_matrix(h, betas, alphas, deltas)
-    rho = np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
+    rho = _radius(M)
     bad = rho > RHO_MAX
     if np.any(bad):
         j = first_bad_joint(bad)
@@ -318,9 +334,9 @@ def _check_ranges(cfg, file, kind):
         a = (cfg.law_alpha if cfg.law == "nonlinear" else np.ones(n)) if kind == "adrc" \
             else cfg.prop_alpha
         d = cfg.law_delta if kind == "adrc" else cfg.fal_delta
-        k1 = _slope(cfg.beta1, a, d)
+        k1 = linear_zone_gain(cfg.beta1, a, d)
         kv_name = "beta2" if kind == "adrc" else "beta3"
-        kv = _slope(getattr(cfg, kv_name), a, d)
+        kv = linear_zone_gain(getattr(cfg, kv_name), a, d)
         _lower_law(file, f"{kind}.beta1", cfg.beta1, cfg.h1, k1, "h1")
         _lower_law(file, f"{kind}.{kv_name}", getattr(cfg, kv_name), cfg.h2, kv, "h2")
         # cascade: the velocity loop's true bandwidth kv / zeta must not fall below the
@@ -379,13 +395,11 @@ def _check_ranges(cfg, file, kind):
         _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                    None, None, "h")
         if cfg.law == "nonlinear":
-            kp = _slope(cfg.kp, cfg.law_alpha1, cfg.law_delta)
-            kd = _slope(cfg.kd, cfg.law_alpha2, cfg.law_delta)
+            kp = linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)
+            kd = linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)
         else:
             kp, kd = np.asarray(cfg.kp, float), np.asarray(cfg.kd, float)
-        rho = np.array([np.max(np.abs(np.linalg.eigvals(np.array(
-            [[1 - h * h / 2 * kp[j], h - h * h / 2 * kd[j]], [-h * kp[j], 1 - h * kd[j]]]))))
-            for j in range(n)])
+        rho = _radius(sampled_pd_matrix(h, kp, kd))
         if np.any(rho > RHO_MAX):
             j = first_bad_joint(rho > RHO_MAX)
             raise ConfigError(file, "adrc2.kp", np.asarray(cfg.kp).tolist(),
