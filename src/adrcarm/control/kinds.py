@@ -24,7 +24,7 @@ from ..errors import ConfigError
 from ..sim import engine as _engine
 from .adrc import (CascadeADRC, CascadeADRCParams, SecondOrderADRC, SecondOrderADRCParams,
                    adrc2_update, adrc_position, adrc_velocity)
-from .config import DEFAULT_TICK, ADRC2Config, ADRCConfig, PIConfig, load_controller_config
+from .config import DEFAULT_TICK, ADRC2Config, ADRCConfig, PIConfig, load_controller_config, set_table_source
 from .pi import CascadePI, CascadePIParams, pi_position, pi_velocity
 
 __all__ = ["ControllerKind", "register", "unregister", "get", "names", "tables", "table_class",
@@ -160,6 +160,8 @@ class _Names(Sequence):
     def __repr__(self):
         return repr(names())
 
+
+set_table_source(tables)        # the gains files read the tables of the registered kinds
 
 #: kind -> the gains table it reads
 TABLE_OF = _View(lambda k: k.table)
