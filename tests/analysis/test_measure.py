@@ -7,10 +7,11 @@ import warnings
 import numpy as np
 import pytest
 
-from adrcarm.analysis.analyze import arm_models, controller_config
+from adrcarm.analysis.analyze import controller_config
 from adrcarm.analysis.measure import Excitation, measure_loop, stepped_sine
 from adrcarm.analysis.models import b0_of, joint_loops, joint_plant
 from adrcarm.control import CascadeADRC
+from adrcarm.experiments import arm_models
 from adrcarm.plant import Plant, PlantConfig, SensorConfig
 
 warnings.filterwarnings("ignore", message=".*Nyquist.*")

@@ -10,11 +10,12 @@ import control as ct
 import numpy as np
 import pytest
 
-from adrcarm.analysis.analyze import _rule_plant, arm_models, controller_config, stability_statements
+from adrcarm.analysis.analyze import _rule_plant, controller_config, stability_statements
 from adrcarm.analysis.margins import frequency_grid, margins_of
 from adrcarm.analysis.models import (b0_of, eso_block, harmonic_response, joint_loops, joint_plant, lift,
                                      plant_ss)
 from adrcarm.control import DiscreteESO
+from adrcarm.experiments import arm_models
 
 warnings.filterwarnings("ignore", message=".*Nyquist.*")
 

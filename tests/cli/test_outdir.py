@@ -210,7 +210,7 @@ def test_a_tune_whose_file_fails_its_own_check_leaves_out_as_it_was(out_with_a_p
 def test_a_tune_whose_circle_fails_leaves_out_as_it_was(out_with_a_previous_run, monkeypatch):
     """tuned.toml passed its check and sits in the staging folder; the circle's failure takes it away."""
     import adrcarm.analysis.tune as T
-    import adrcarm.cli_analysis as C
+    import adrcarm.cli.tune as C
 
     out = out_with_a_previous_run
     before = snapshot(out)

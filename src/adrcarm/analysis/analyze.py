@@ -27,7 +27,7 @@ from .margins import frequency_grid, margins_of
 from .models import JointPlant, b0_of, joint_loops, joint_plant
 
 __all__ = ["analyze_joint", "analyze", "Analysis", "stability_statements", "write_analysis",
-           "controller_config", "arm_models", "summary_markdown"]
+           "controller_config", "summary_markdown"]
 
 #: each controller kind's name in the tables and plots (a live view of adrcarm.control.kinds)
 LABELS = kinds.ANALYSIS_LABEL_OF
@@ -37,19 +37,6 @@ def controller_config(kind: str, path=None, n: int = 6):
     """The configuration the experiments would use for ``kind`` (``path``: a controller TOML):
     its table's values with the kind's changes (:meth:`~adrcarm.control.kinds.ControllerKind.load_config`)."""
     return kinds.get(kind, path).load_config(path, tick=TICK, n=n)
-
-
-def arm_models(robot_name: str = "jr605", plant: str = "paper"):
-    """``(true robot, nominal robot, plant options)`` of a scenario's plant preset: the controller's
-    ``b0`` comes from its nominal model, the plant model from the true one."""
-    from ..experiments.experiment import Experiment, preset_plant_config
-    from ..scenario.run import nominal_robot, true_robot
-
-    spec = Experiment(robot=robot_name, plant=plant).spec()
-    pc = preset_plant_config(plant)
-    opts = {"elastic": pc.elastic, "current_loop": pc.current_loop, "friction": pc.friction,
-            "delay_ticks": pc.command_delay_ticks}
-    return true_robot(spec), nominal_robot(spec.robot, spec.nominal), opts
 
 
 def analyze_joint(kind: str, cfg, b0: float, plant: JointPlant, n_freq: int = 400) -> dict:
@@ -123,12 +110,15 @@ class Analysis:
                     "delay_margin_s": "phase margin [rad] / gain crossover [rad/s]"}}
 
 
-def analyze(robot: str = "jr605", controllers=("adrc", "pi"), joints=None, q=None, plant: str = "paper",
-            config_path=None, statements: bool = True) -> Analysis:
+def analyze(true, nominal, plant_options: dict, controllers=("adrc", "pi"), joints=None, q=None,
+            plant: str = "paper", config_path=None, statements: bool = True) -> Analysis:
     """Analyse ``joints`` (0-based, default all) at pose ``q`` (default the robot's ``q_home``, the
-    paper's point A for the JR605) on the ``plant`` preset."""
+    paper's point A for the JR605) of the plant model ``true`` with ``plant_options`` (elastic,
+    current_loop, friction, delay_ticks), each controller's ``b0`` from the ``nominal`` robot;
+    ``plant`` names the preset in the summary. :func:`adrcarm.experiments.arm_models` gives
+    ``(true, nominal, plant_options)`` of a robot name and plant preset."""
     t0 = time.perf_counter()
-    true, nominal, opts = arm_models(robot, plant)
+    opts = plant_options
     n = true.n
     q = np.asarray(true.q_home if q is None else q, float)
     if q.shape != (n,):

@@ -310,16 +310,16 @@ class _JointTuner:
                            r1 * beta1 if adrc else None, mv, mpw, mlw, worst, why_v, why_p), cfg
 
 
-def tune(robot_name: str = "jr605", targets: TuneTargets | None = None, plant: str = "paper",
-         kinds=("adrc", "pi"), joints=None, robot=None, nominal=None, plant_options=None) -> Tuning:
-    """Tune ``kinds`` on every joint (see the module doc). ``robot``/``nominal``/``plant_options``
-    override the scenario preset (e.g. a URDF robot)."""
-    from .analyze import arm_models, controller_config
+def tune(robot, targets: TuneTargets | None = None, kinds=("adrc", "pi"), joints=None, nominal=None,
+         plant_options=None) -> Tuning:
+    """Tune ``kinds`` on every joint of the plant model ``robot`` (see the module doc): ``b0`` from
+    ``nominal`` (default ``robot``), the joint plants with ``plant_options`` (default rigid, current
+    loop, friction, one tick of command delay). :func:`adrcarm.experiments.arm_models` gives the
+    robots and options of a robot name and plant preset."""
+    from .analyze import controller_config
 
     t0 = time.perf_counter()
     targets = targets or TuneTargets()
-    if robot is None:
-        robot, nominal, plant_options = arm_models(robot_name, plant)
     nominal = robot if nominal is None else nominal
     opts = plant_options or {"elastic": None, "current_loop": True, "friction": True, "delay_ticks": 1}
     sample = _poses(robot, targets)

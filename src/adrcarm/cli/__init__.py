@@ -6,7 +6,8 @@ with a chosen controller, speed, plant or gains file, or a scenario file (:mod:`
 ``adrcarm plot RESULT.npz``  redraw the figures of a saved run (:mod:`.plot`);
 ``adrcarm robot [NAME|FILE]``  check and describe a robot file (:mod:`.robot`);
 ``adrcarm config --template``  a documented gains file to start from (:mod:`.config`);
-``adrcarm analyze`` / ``adrcarm tune``  loop margins and Bode plots / tuning from margins;
+``adrcarm analyze`` / ``adrcarm tune``  loop margins and Bode plots / tuning from margins (:mod:`.analyze`,
+:mod:`.tune`);
 ``adrcarm show NAME``  a scenario resolved (:mod:`.show`);
 ``adrcarm study FILE|NAME --out DIR``  Monte Carlo studies and sweeps on Dask (:mod:`.study`).
 
@@ -40,7 +41,7 @@ __all__ = ["COMMANDS", "W_MAX", "W_MIN", "build_parser", "entry", "main", "one_l
 
 #: The subcommands' modules, in the order ``adrcarm --help`` lists them; each holds
 #: ``add_parser(subparsers)`` and ``run(args)``.
-COMMANDS: tuple[str, ...] = ("reproduce", "run", "plot", "robot", "config", "adrcarm.cli_analysis", "show", "study")
+COMMANDS: tuple[str, ...] = ("reproduce", "run", "plot", "robot", "config", "analyze", "tune", "show", "study")
 
 
 def build_parser():
@@ -53,7 +54,7 @@ def build_parser():
     sub.required = True
     commands = {}
     for mod_name in COMMANDS:
-        mod = importlib.import_module(mod_name if "." in mod_name else f".{mod_name}", __package__)
+        mod = importlib.import_module(f".{mod_name}", __package__)
         before = set(sub.choices)
         mod.add_parser(sub)
         for name in set(sub.choices) - before:

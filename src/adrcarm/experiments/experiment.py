@@ -59,6 +59,19 @@ def preset_plant_config(kind: str, seed: int = 0):
     return _plant_config(dataclasses.replace(spec.plant, encoder_bits=None), builtin_robot("jr605").n, seed)
 
 
+def arm_models(robot_name: str = "jr605", plant: str = "paper"):
+    """``(true robot, nominal robot, plant options)`` of a robot (name or file) on a plant preset, as
+    :func:`adrcarm.analysis.analyze.analyze` and :func:`adrcarm.analysis.tune.tune` take them: the
+    controller's ``b0`` comes from its nominal model, the plant model from the true one."""
+    from ..scenario.run import nominal_robot, true_robot
+
+    spec = Experiment(robot=robot_name, plant=plant).spec()
+    pc = preset_plant_config(plant)
+    opts = {"elastic": pc.elastic, "current_loop": pc.current_loop, "friction": pc.friction,
+            "delay_ticks": pc.command_delay_ticks}
+    return true_robot(spec), nominal_robot(spec.robot, spec.nominal), opts
+
+
 @dataclass(frozen=True)
 class Disturbance:
     """A rectangular joint-side load-torque pulse ``torque`` [N m] from ``t0`` for ``width`` s."""
@@ -217,4 +230,4 @@ def run_experiment(s: Experiment, progress=None) -> Run:
 
 
 __all__ = ["CONTROLLERS", "PAPER_BASES", "PAPER_MODEL_ERROR", "PLANTS", "TICK", "Disturbance", "Run",
-           "Experiment", "preset_plant_config", "run_experiment"]
+           "Experiment", "arm_models", "preset_plant_config", "run_experiment"]

@@ -1,69 +1,25 @@
-"""``adrcarm analyze`` and ``adrcarm tune``: frequency-domain analysis and tuning of the joint loops.
+"""``adrcarm tune --out DIR``: per-joint bandwidths from margin targets at the worst sampled pose;
+writes ``tuned.toml`` (accepted by ``adrcarm run circle --config``), prints it beside Table 2, and
+runs the paper's circle with it.
 
-``adrcarm analyze --out DIR`` : margins, bandwidths and Bode plots of every joint at a pose (default
-the JR605 at the paper's point A = q_home, all joints, Table 2's ADRC and the paper's PI), and the
-two stability statements of docs/controllers.md; ``--measure J`` adds the stepped-sine measurement
-of joint J on the simulated arm, drawn over the model.
-
-``adrcarm tune --out DIR`` : per-joint bandwidths from margin targets at the worst sampled pose; writes
-``tuned.toml`` (accepted by ``adrcarm run circle --config``), prints it beside Table 2, and runs the
-paper's circle with it.
-
-Both write through :class:`adrcarm._infra.outdir.OutputFolder`: ``--out`` is locked while they run, the
+It writes through :class:`adrcarm._infra.outdir.OutputFolder`: ``--out`` is locked while it runs, the
 files are built in its staging folder and replace the previous run's as a set, and a failed or
 interrupted run (the circle's worker processes are :mod:`adrcarm._infra.process`'s) leaves it as it was.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import time
 from pathlib import Path
 
-import numpy as np
-
-from ._infra.jsonable import default
-
-
-def _joints(text: str) -> list[int]:
-    try:
-        js = [int(x) - 1 for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--joints = {text!r}: joint numbers like 1,2,3") from None
-    if not js or min(js) < 0:
-        raise argparse.ArgumentTypeError(f"--joints = {text!r}: joint numbers from 1, e.g. 1,2,3")
-    return js
-
-
-def _pose(text: str) -> list[float]:
-    try:
-        return [float(x) for x in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--pose = {text!r}: joint angles in rad, comma separated") from None
+from .._infra.jsonable import default
+from . import _args as A
 
 
 def add_parser(sub) -> None:
-    from .analysis.models import KINDS
-    from .experiments import PLANTS
-
-    a = sub.add_parser("analyze", help="margins, bandwidths and Bode plots of every joint loop",
-                       description="Linear models of each joint loop (discrete, multi-rate, command delay, "
-                       "current loop, rigid or elastic joint at a pose): gain, phase and delay margins, peak "
-                       "|S|, velocity and position loop bandwidths, Bode plots of the loops and of S, T, load "
-                       "and noise responses, ADRC against PI. Writes summary.md, summary.json and figures.")
-    a.add_argument("--out", type=Path, default=Path("out/analysis"), help="output folder (default out/analysis)")
-    a.add_argument("--robot", default="jr605", help="robot name or file (default jr605)")
-    a.add_argument("--plant", choices=PLANTS, default="paper", help="plant preset (default paper)")
-    a.add_argument("--controllers", default="adrc,pi",
-                   help=f"comma-separated, from {', '.join(KINDS)} (default adrc,pi)")
-    a.add_argument("--config", type=Path, help="controller TOML overriding the default gains")
-    a.add_argument("--joints", type=_joints, help="joints, e.g. 1,2 (default all)")
-    a.add_argument("--pose", type=_pose, help="joint angles [rad], comma separated (default q_home = point A)")
-    a.add_argument("--measure", type=int, metavar="J", help="also measure joint J's loop on the simulated "
-                   "arm (stepped sine, linear-ESO ADRC and the first controller) and draw it over the model")
-    a.add_argument("--no-figures", action="store_true", help="tables only")
+    from ..experiments import PLANTS
 
     t = sub.add_parser("tune", help="choose per-joint bandwidths from margin targets",
                        description="Choose the controller and observer bandwidths of each loop (ADRC with "
@@ -71,7 +27,7 @@ def add_parser(sub) -> None:
                        "the sampling limits, the current-loop bandwidth and the first gear resonance, at the "
                        "worst pose of a workspace sample; write tuned.toml, print it beside Table 2 and run "
                        "the paper's circle with it.")
-    t.add_argument("--out", type=Path, default=Path("out/tune"), help="output folder (default out/tune)")
+    t.add_argument("--out", type=A.path, default=Path("out/tune"), help="output folder (default out/tune)")
     t.add_argument("--robot", default="jr605", help="robot name or file (default jr605)")
     t.add_argument("--drives", type=Path, help="drive TOML of a URDF robot")
     t.add_argument("--plant", choices=PLANTS, default="paper", help="plant preset (default paper)")
@@ -87,79 +43,8 @@ def add_parser(sub) -> None:
     t.add_argument("--workers", type=int, default=2, help="processes for the circle runs (default 2)")
 
 
-def run(args) -> int:
-    if args.command == "analyze":
-        return _analyze(args)
-    return _tune(args)
-
-
-def _analyze(args) -> int:
-    from ._infra.outdir import OutputFolder
-    from .analysis.analyze import analyze, summary_markdown, write_analysis
-    from .errors import ConfigError
-
-    kinds = [k.strip() for k in args.controllers.split(",") if k.strip()]
-    with OutputFolder(args.out) as st:                   # locked; replaced as a set by commit()
-        a = analyze(args.robot, kinds, args.joints, args.pose, args.plant,
-                    str(args.config) if args.config else None)
-        files = write_analysis(a, st.tmp, figures=not args.no_figures)
-        if args.measure is not None:
-            if not 1 <= args.measure <= len(a.pose):
-                raise ConfigError(None, "--measure", args.measure, f"a joint number 1..{len(a.pose)}")
-            files += _measure(args, a, st.tmp)
-        st.commit()
-    print(summary_markdown(a))
-    print(f"wrote {len(files)} files into {args.out} in {a.wall_time_s:.1f} s (models)")
-    return 0
-
-
-def _measure(args, a, folder: Path) -> list:
-    """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for),
-    written into ``folder``."""
-    import warnings
-
-    from . import plots
-    from .analysis.analyze import LABELS, analyze_joint, arm_models, controller_config
-    from .analysis.measure import measure_loop
-    from .analysis.models import b0_of, joint_plant
-    from .control import kinds as _kinds
-    from .plant import PlantConfig, SensorConfig
-    from .tick import TICK
-
-    j = args.measure - 1
-    true, nominal, opts = arm_models(args.robot, args.plant)
-    q = np.asarray(a.pose, float)
-    omega = np.geomspace(15, 2500, 12)
-    pc = PlantConfig(elastic=opts["elastic"], current_loop=opts["current_loop"], friction=False,
-                     sensors=SensorConfig(quantize=False), command_delay_ticks=opts["delay_ticks"])
-    curves, meas, rows = [], [], []
-    kinds = ["adrc-leso"] + [k for k in a.controllers[:1] if k != "adrc-leso"]
-    for kind in kinds:
-        cfg = controller_config(kind, str(args.config) if args.config else None, true.n)
-        build = _kinds.get(kind).build
-        m = measure_loop(true, lambda ref, cfg=cfg, build=build: build(cfg, nominal, ref), j, omega,
-                         amplitude=0.02, plant_config=pc, q0=q)
-        p = joint_plant(true, j, q, h=TICK, elastic=opts["elastic"], current_loop=opts["current_loop"],
-                        friction=False, delay_ticks=opts["delay_ticks"])
-        r = analyze_joint(kind, cfg, float(b0_of(cfg, nominal)[j]), p)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            Lm = r["loops"].full_response(m.omega)["L"]
-        curves.append({"label": f"{LABELS[kind]} model", "L": r["full"]["L"], "margins": r["margins"]})
-        meas.append({"label": f"{LABELS[kind]} measured", "omega": m.omega, "L": m.L})
-        for w, lm, lmod in zip(m.omega, m.L, Lm):
-            rows.append({"controller": kind, "omega_rad_s": float(w),
-                         "measured_db": float(20 * np.log10(abs(lm))), "model_db": float(20 * np.log10(abs(lmod))),
-                         "diff_db": float(20 * np.log10(abs(lm) / abs(lmod))),
-                         "diff_deg": float(np.degrees(np.angle(lm / lmod)))})
-    fig = plots.loop_bode_figure(r["omega"], curves, f"{a.robot} joint {j + 1}: model (lines), measured (circles)", measured=meas)
-    files = plots.save_figure(fig, folder / f"measured_joint{j + 1}")
-    (folder / f"measured_joint{j + 1}.json").write_text(json.dumps(rows, indent=2))
-    return files + [folder / f"measured_joint{j + 1}.json"]
-
-
 def _table2_rows(tuning) -> list[str]:
-    from .analysis.analyze import controller_config
+    from ..analysis.analyze import controller_config
 
     a = controller_config("adrc", None, len(tuning.by_kind("adrc")) or 6)
     p = controller_config("pi", None, len(tuning.by_kind("pi")) or 6)
@@ -182,10 +67,10 @@ def _table2_rows(tuning) -> list[str]:
     return lines
 
 
-def _tune(args) -> int:
-    from ._infra.outdir import OutputFolder
-    from .analysis.tune import TuneTargets
-    from .errors import ConfigError
+def run(args) -> int:
+    from .._infra.outdir import OutputFolder
+    from ..analysis.tune import TuneTargets
+    from ..errors import ConfigError
 
     for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
         if not math.isfinite(v) or v < 0:
@@ -208,19 +93,22 @@ def _tune(args) -> int:
 def _tune_into(folder: Path, args, targets) -> str:
     """Tune, write tuned.toml (after loading it as `adrcarm run --config` will), run the circle
     with it and write summary.md and summary.json, all into ``folder``; returns summary.md."""
-    from .analysis.tune import tune, tuned_toml
-    from .control import load_controller_config
-    from .errors import ConfigError
+    from ..analysis.tune import tune, tuned_toml
+    from ..control import load_controller_config
+    from ..errors import ConfigError
 
     t0 = time.perf_counter()
-    robot = nominal = opts = None
-    if args.drives is not None or str(args.robot).endswith(".urdf"):
-        from .robot import load_robot
+    urdf = args.drives is not None or str(args.robot).endswith(".urdf")
+    if urdf:                                         # the file's own model, tune's default plant options
+        from ..robot import load_robot
 
         robot = load_robot(str(args.robot), **({"drives": str(args.drives)} if args.drives else {}))
-        nominal = robot
-        opts = {"elastic": None, "current_loop": True, "friction": True, "delay_ticks": 1}
-    tu = tune(args.robot, targets, args.plant, robot=robot, nominal=nominal, plant_options=opts)
+        nominal = opts = None
+    else:
+        from ..experiments import arm_models
+
+        robot, nominal, opts = arm_models(args.robot, args.plant)
+    tu = tune(robot, targets, nominal=nominal, plant_options=opts)
     text = tuned_toml(tu)
     path = folder / "tuned.toml"
     path.write_text(text)
@@ -238,7 +126,7 @@ def _tune_into(folder: Path, args, targets) -> str:
               + (" and a Sobol sample)." if len(tu.poses) > 1 else " alone).")]
     summary = {"robot": tu.robot, "targets": vars(targets) | {}, "tuning_wall_time_s": tu.wall_time_s,
                "joints": [_jt_dict(x) for x in tu.joints]}
-    if not args.no_circle and robot is None:
+    if not args.no_circle and not urdf:
         circ = _circle(path, args.robot, args.workers)
         summary["circle"] = circ
         lines += ["", "## The paper's circle (w = 2 rad/s, paper plant): tuned against Table 2", "",
@@ -259,8 +147,8 @@ def _tune_into(folder: Path, args, targets) -> str:
 
 def _circle_run(args) -> dict:
     """One circle run in a worker process; only its metrics come back."""
-    from .errors import SimulationDiverged
-    from .experiments import Experiment, run_experiment
+    from ..errors import SimulationDiverged
+    from ..experiments import Experiment, run_experiment
 
     ctrl, gains, cfg, robot = args
     try:
@@ -280,7 +168,7 @@ def _circle(path: Path, robot: str, workers: int = 2) -> list:
     """The paper's circle with the tuned gains against Table 2 / the default PI, in ``workers``
     processes (the four runs are independent; Ctrl-C or SIGTERM kills them, :mod:`adrcarm._infra.process`).
     The rows come in the order of the jobs, whichever run ends first."""
-    from ._infra.process import map_unordered
+    from .._infra.process import map_unordered
 
     jobs = [(ctrl, gains, cfg, robot) for ctrl in ("adrc", "pi")
             for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path)))]
