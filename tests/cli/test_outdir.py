@@ -181,6 +181,21 @@ def test_analyze_and_tune_refuse_a_folder_a_live_run_holds_before_any_work(tmp_p
         sleeper.wait()
 
 
+@pytest.mark.parametrize("argv, work", [(ANALYZE, "adrcarm.analysis.analyze.analyze"),
+                                        (TUNE, "adrcarm.analysis.tune.tune")])
+def test_analyze_and_tune_refuse_an_empty_out_with_one_line(tmp_path, capsys, monkeypatch, argv, work):
+    """``--out ''`` is refused as by the other commands, not taken for the current folder."""
+    def started(*a, **k):
+        raise AssertionError("the work started with --out ''")
+
+    monkeypatch.setattr(work, started)
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--out", ""]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "empty path" in err and len(err.strip().splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == [], "the current folder was written to"
+
+
 class _Tuned:
     """What ``tune`` returns, as far as the command reads it before the circle (with the tables
     ``_table2_rows`` draws from it left out)."""
