@@ -54,7 +54,7 @@ def test_an_upward_import_breaks_the_layers(copy):
 
 
 def test_a_circle_inside_a_package_is_refused(copy):
-    _append(copy / "adrcarm" / "scenario" / "robots.py", "from . import model  # noqa")
+    _append(copy / "adrcarm" / "scenario" / "robots.py", "from . import spec  # noqa")
     out = _lint(copy, copy / "pyproject.toml")
     assert out.returncode != 0
     assert "No cycles are allowed in adrcarm.scenario" in out.stdout
