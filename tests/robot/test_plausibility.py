@@ -15,7 +15,7 @@ import tomli_w
 from adrcarm import load_robot
 from adrcarm.errors import ConfigError, PlausibilityWarning
 from adrcarm.robot.plausibility import BOUNDS, inertia_size_bound
-from adrcarm.tomlfile import MAX_NESTING, read_toml
+from adrcarm._infra.toml import MAX_NESTING, read_toml
 from _rbt_util import DATA, JR605_TOML, ur5_urdf
 
 DOC = tomllib.loads(JR605_TOML.read_text())
@@ -138,7 +138,7 @@ def test_urdf_with_zero_joints_is_refused(tmp_path):
                     '<parent link="a"/><child link="b"/></joint></robot>')
     (tmp_path / "weld.drives.toml").write_text("[drives]\nk_m = []\n")
     with pytest.raises(ConfigError, match=r"weld.urdf: joint = 'no movable joints': a URDF with at "
-                                          r"least one revolute or prismatic joint"):
+                                          r"least one revolute joint"):
         load_robot(urdf)
 
 

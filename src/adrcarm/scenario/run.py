@@ -1,4 +1,4 @@
-"""Build and simulate one :class:`~adrcarm.scenario.model.RunSpec`, and measure it.
+"""Build and simulate one :class:`~adrcarm.scenario.spec.RunSpec`, and measure it.
 
 :func:`execute_run` builds the reference (through the robot's IK), the true arm and its plant
 (docs/plant.md), the controller on its nominal model, simulates, and returns a
@@ -19,8 +19,9 @@ from functools import lru_cache
 import numpy as np
 
 from .. import metrics as M
+from .._infra.jsonable import jsonable
 from ..errors import ConfigError, KinematicsError, SimulationDiverged, TrajectoryError
-from .model import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
+from .spec import TICK, NominalSpec, PlantSpec, RobotRef, RunSpec
 
 _NAN = float("nan")
 
@@ -90,13 +91,7 @@ class Metrics:
 
 
 def _listed(v):
-    if isinstance(v, (tuple, list, np.ndarray)):
-        return [_listed(x) for x in v]
-    if isinstance(v, (float, np.floating)):
-        return float(v) if math.isfinite(v) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    return v
+    return jsonable(v, nonfinite="null")
 
 
 @dataclass

@@ -25,7 +25,7 @@ Two ways in:
   stubs :func:`plant_measure` ... and :func:`registered_task0` ..., whose numba ``@overload``
   picks, when the loop is compiled for a signature, the kernels of the model record's class and
   the tasks of the parameter record's class. One function serves every kind, a signature per
-  kind, each disk-cached by :mod:`adrcarm._jit`: a new process loads it in well under a second
+  kind, each disk-cached by :mod:`adrcarm._infra.jit`: a new process loads it in well under a second
   (tests/sim/test_jit_cache.py shows the cache cannot go stale).
 
 The typed lists a batch takes are built by disk-cached functions too (:func:`typed_list`).
@@ -39,7 +39,7 @@ from numba import njit
 from numba.extending import overload
 from numba.typed import List
 
-from .._jit import PACKAGE, njit as cached_njit
+from .._infra.jit import PACKAGE, njit as cached_njit
 
 __all__ = ["register_kernels", "register_tasks", "unregister_tasks", "registered_kernels",
            "serves", "run_loop", "batch_loop", "registered_loop", "registered_batch", "typed_list",

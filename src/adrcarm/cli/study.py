@@ -32,7 +32,7 @@ def _samples(text: str) -> int:
 
 
 def add_parser(subparsers) -> None:
-    from .study import shipped_studies
+    from ..study import shipped_studies
 
     s = subparsers.add_parser(
         "study", help="run a study: a scenario, factors that vary, many runs on Dask",
@@ -53,8 +53,9 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from .errors import ConfigError
-    from .study import load_study, run as run_study
+    from ..errors import ConfigError
+    from ..study import load_study
+    from ..study import run as run_study
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(None, "--workers", args.workers, "left out with --scheduler (the cluster has its own workers)")
@@ -62,7 +63,7 @@ def run(args) -> int:
     out = args.out or Path("out") / study.name
     try:
         s = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
-    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (adrcarm._process.Interrupted)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (adrcarm._infra.process.Interrupted)
         what = "interrupted" if getattr(exc, "signum", signal.SIGINT) == signal.SIGINT else f"stopped by {exc}"
         if any((out / "runs").glob("part-*.parquet")):
             print(f"adrcarm: {what}; the runs finished so far are stored in {out / 'runs'}; "

@@ -1,4 +1,4 @@
-"""The output folder of ``adrcarm reproduce`` / ``run`` / ``plot``: checked, locked, replaced whole.
+"""A command's output folder (``--out`` of reproduce, run, analyze, tune): checked, locked, replaced whole.
 
 * :func:`check_folder` refuses, before any work starts, a path that cannot become a folder
   adrcarm writes into: empty, too long for the file system, a file (or a file on the way), a
@@ -27,9 +27,9 @@ import shutil
 import stat
 from pathlib import Path
 
-from ._files import write_text
-from ._process import deferred_interrupts
-from .errors import ConfigError
+from .files import write_text
+from .process import deferred_interrupts
+from ..errors import ConfigError
 
 LOCK_NAME = ".adrcarm.lock"
 MANIFEST_NAME = ".adrcarm-files"

@@ -17,7 +17,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from .._infra.jsonable import jsonable
+from .._infra.schema import did_you_mean
 from ..tick import TICK
+from .robots import RobotRef
 from .schema import (CONTROLLER_KINDS, LOAD_SCHEMA, Leaf, PATH_SCHEMA, PRESETS, SCHEMA, SEGMENT_SCHEMA,
                      check_keys, check_leaf)
 
@@ -33,45 +36,7 @@ def _frozen(v):
 
 
 def _plain(v):
-    if isinstance(v, tuple):
-        return [_plain(x) for x in v]
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items()}
-    return v
-
-
-@dataclass(frozen=True)
-class RobotRef:
-    """Which robot: a built-in ``name``, or a robot TOML / URDF ``file`` (with ``drives``)."""
-
-    name: str | None = None
-    file: str | None = None
-    drives: str | None = None
-
-    def load(self):
-        """The robot, from the per-process cache (:func:`adrcarm.scenario.robots.robot`)."""
-        from .robots import robot
-
-        return robot(self)
-
-    def label(self) -> str:
-        return self.name or Path(self.file).stem
-
-    def to_dict(self) -> dict:
-        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
-
-    def identity(self) -> dict:
-        """What the run key sees: the name, or the files' contents (a moved file keeps its key)."""
-        if self.name is not None:
-            return {"name": self.name}
-        out = {"file_sha256": _sha_file(self.file)}
-        if self.drives is not None:
-            out["drives_sha256"] = _sha_file(self.drives)
-        return out
-
-
-def _sha_file(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return jsonable(v)
 
 
 @dataclass(frozen=True)
@@ -259,13 +224,7 @@ def _full_gains(source: str, table: str, gains: tuple, tick: float, n: int) -> s
 
 
 def _jsonable(v):
-    if hasattr(v, "tolist"):
-        return v.tolist()
-    if isinstance(v, tuple):
-        return list(v)
-    if isinstance(v, float) and not math.isfinite(v):
-        return repr(v)
-    return v
+    return jsonable(v, nonfinite="repr", arrays="tolist")
 
 
 # ---------------------------------------------------------------------- resolve
@@ -459,16 +418,13 @@ def _resolve_controllers(src, t, n, base_dir: Path) -> tuple[ControllerSpec, ...
         table = dict(table)
         kind = table.pop("kind", name)
         if kind not in CONTROLLER_KINDS:
-            import difflib
-
-            close = difflib.get_close_matches(str(kind), list(CONTROLLER_KINDS), n=1, cutoff=0.5)
-            hint = f"did you mean '{close[0]}'? " if close else ""
+            hint = did_you_mean(kind, CONTROLLER_KINDS)
             what = "kind" if "kind" in t[name] else "kind (none given, so the table's name)"
             raise ConfigError(src, f"{key}.kind", kind,
                               f"{hint}a controller {what} among {', '.join(CONTROLLER_KINDS)}")
         gains = {}
         if "config" in table:  # a gains file: its [table] inlined, so the resolved file stands alone
-            from ..tomlfile import read_toml
+            from .._infra.toml import read_toml
 
             p = Path(str(table.pop("config"))).expanduser()
             p = p if p.is_absolute() else base_dir / p

@@ -1,0 +1,191 @@
+"""``adrcarm tune --out DIR``: per-joint bandwidths from margin targets at the worst sampled pose;
+writes ``tuned.toml`` (accepted by ``adrcarm run circle --config``), prints it beside Table 2, and
+runs the paper's circle with it.
+
+It writes through :class:`adrcarm._infra.outdir.OutputFolder`: ``--out`` is locked while it runs, the
+files are built in its staging folder and replace the previous run's as a set, and a failed or
+interrupted run (the circle's worker processes are :mod:`adrcarm._infra.process`'s) leaves it as it was.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from .._infra.jsonable import default
+from . import _args as A
+
+
+def add_parser(sub) -> None:
+    from ..experiments import PLANTS
+
+    t = sub.add_parser("tune", help="choose per-joint bandwidths from margin targets",
+                       description="Choose the controller and observer bandwidths of each loop (ADRC with "
+                       "linear ESOs, and the PI) that maximise the position-loop bandwidth subject to margins, "
+                       "the sampling limits, the current-loop bandwidth and the first gear resonance, at the "
+                       "worst pose of a workspace sample; write tuned.toml, print it beside Table 2 and run "
+                       "the paper's circle with it.")
+    t.add_argument("--out", type=A.path, default=Path("out/tune"), help="output folder (default out/tune)")
+    t.add_argument("--robot", default="jr605", help="robot name or file (default jr605)")
+    t.add_argument("--drives", type=Path, help="drive TOML of a URDF robot")
+    t.add_argument("--plant", choices=PLANTS, default="paper", help="plant preset (default paper)")
+    t.add_argument("--pm", type=float, default=45.0, help="phase margin target [deg] (default 45)")
+    t.add_argument("--gm", type=float, default=6.0, help="gain margin target [dB] (default 6)")
+    t.add_argument("--s-max", type=float, default=6.0, help="peak |S| limit [dB] (default 6)")
+    t.add_argument("--resonance-ratio", type=float, default=0.5,
+                   help="velocity crossover below this x the first anti-resonance, or above 2 x the "
+                   "resonance (default 0.5; 0 = no gear limit)")
+    t.add_argument("--poses", type=int, default=32,
+                   help="Sobol sample size (default 32; 0 = tune at q_home, the circle's pose, alone)")
+    t.add_argument("--no-circle", action="store_true", help="do not run the circle")
+    t.add_argument("--workers", type=int, default=2, help="processes for the circle runs (default 2)")
+
+
+def _table2_rows(tuning) -> list[str]:
+    from ..analysis.analyze import controller_config
+
+    a = controller_config("adrc", None, len(tuning.by_kind("adrc")) or 6)
+    p = controller_config("pi", None, len(tuning.by_kind("pi")) or 6)
+    lines = ["| joint | ADRC beta1 tuned (Table 2) | omega_o1 tuned | ADRC beta2 tuned (Table 2) | omega_o2 tuned "
+             "(Table 2 fal ESO2: beta03) | PI beta1 tuned (default) | PI beta3 tuned (default) | worst PM / GM / "
+             "peak S (ADRC) | position BW ADRC / PI [rad/s] | binding |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    ad, pi = tuning.by_kind("adrc"), tuning.by_kind("pi")
+    for i, x in enumerate(ad):
+        y = pi[i] if i < len(pi) else None
+        m = x.loop_margins
+        lines.append(
+            f"| {x.joint} | {x.beta1:.1f} ({a.beta1[i]:g}) | {x.omega_o1:.1f} | {x.beta2:.0f} ({a.beta2[i]:g}) | "
+            f"{x.omega_o2:.0f} ({a.beta03[i]:g}) | "
+            f"{'-' if y is None else f'{y.beta1:.1f} ({p.beta1[i]:g})'} | "
+            f"{'-' if y is None else f'{y.beta2:.0f} ({p.beta3[i]:g})'} | "
+            f"{m.phase_margin_deg:.1f} / {m.gain_margin_db:.1f} / {m.peak_sensitivity_db:.1f} | "
+            f"{x.position_margins.crossover_rad_s:.1f} / "
+            f"{'-' if y is None else f'{y.position_margins.crossover_rad_s:.1f}'} | {x.binding_position} |")
+    return lines
+
+
+def run(args) -> int:
+    from .._infra.outdir import OutputFolder
+    from ..analysis.tune import TuneTargets
+    from ..errors import ConfigError
+
+    for key, v in (("--pm", args.pm), ("--gm", args.gm), ("--s-max", args.s_max)):
+        if not math.isfinite(v) or v < 0:
+            raise ConfigError(None, key, v, "a finite number >= 0")
+    if args.workers < 1:
+        raise ConfigError(None, "--workers", args.workers, "a whole number >= 1")
+    if args.poses < 0 or args.poses == 1:
+        raise ConfigError(None, "--poses", args.poses, "0 (q_home alone) or a sample of at least 2 poses")
+    targets = TuneTargets(pm_deg=args.pm, gm_db=args.gm, s_max_db=args.s_max,
+                          resonance_ratio=args.resonance_ratio, n_poses=args.poses)
+    with OutputFolder(args.out) as st:                   # locked; replaced as a set by commit()
+        md = _tune_into(st.tmp, args, targets)
+        st.commit()
+    out = Path(args.out)
+    print(md)
+    print(f"wrote {out / 'tuned.toml'}, summary.md, summary.json into {out}")
+    return 0
+
+
+def _tune_into(folder: Path, args, targets) -> str:
+    """Tune, write tuned.toml (after loading it as `adrcarm run --config` will), run the circle
+    with it and write summary.md and summary.json, all into ``folder``; returns summary.md."""
+    from ..analysis.tune import tune, tuned_toml
+    from ..control import load_controller_config
+    from ..errors import ConfigError
+
+    t0 = time.perf_counter()
+    urdf = args.drives is not None or str(args.robot).endswith(".urdf")
+    if urdf:                                         # the file's own model, tune's default plant options
+        from ..robot import load_robot
+
+        robot = load_robot(str(args.robot), **({"drives": str(args.drives)} if args.drives else {}))
+        nominal = opts = None
+    else:
+        from ..experiments import arm_models
+
+        robot, nominal, opts = arm_models(args.robot, args.plant)
+    tu = tune(robot, targets, nominal=nominal, plant_options=opts)
+    text = tuned_toml(tu)
+    path = folder / "tuned.toml"
+    path.write_text(text)
+    n = len(tu.by_kind("adrc")) or len(tu.by_kind("pi"))
+    try:
+        for kind in ("adrc", "pi"):                  # exactly what `adrcarm run --config` will load
+            load_controller_config(path, kind, n=n)
+    except ConfigError as exc:                       # named as the file it would have become
+        raise ConfigError(f"{Path(args.out) / 'tuned.toml'} (not written)", exc.key, exc.value,
+                          exc.expected) from None
+    print(text)
+    lines = [f"# Tuned gains for {tu.robot} (targets PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, "
+             f"peak |S| <= {targets.s_max_db:g} dB)", ""] + _table2_rows(tu)
+    lines += ["", f"Tuning: {tu.wall_time_s:.1f} s over {len(tu.poses)} poses (q_home"
+              + (" and a Sobol sample)." if len(tu.poses) > 1 else " alone).")]
+    summary = {"robot": tu.robot, "targets": vars(targets) | {}, "tuning_wall_time_s": tu.wall_time_s,
+               "joints": [_jt_dict(x) for x in tu.joints]}
+    if not args.no_circle and not urdf:
+        circ = _circle(path, args.robot, args.workers)
+        summary["circle"] = circ
+        lines += ["", "## The paper's circle (w = 2 rad/s, paper plant): tuned against Table 2", "",
+                  "| controller | gains | max Cartesian error [mm] | RMS [mm] |", "|---|---|---|---|"]
+        for c in circ:
+            if "diverged" in c:
+                lines.append(f"| {c['controller']} | {c['gains']} | diverged: {c['diverged']} | |")
+            else:
+                lines.append(f"| {c['controller']} | {c['gains']} | {c['cartesian_max_error_mm']:.4f} | "
+                             f"{c['cartesian_rms_error_mm']:.4f} |")
+    summary["wall_time_s"] = time.perf_counter() - t0
+    lines += ["", f"Total {summary['wall_time_s']:.1f} s."]
+    md = "\n".join(lines) + "\n"
+    (folder / "summary.md").write_text(md)
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
+    return md
+
+
+def _circle_run(args) -> dict:
+    """One circle run in a worker process; only its metrics come back."""
+    from ..errors import SimulationDiverged
+    from ..experiments import Experiment, run_experiment
+
+    ctrl, gains, cfg, robot = args
+    try:
+        r = run_experiment(Experiment(controller=ctrl, robot=robot, controller_config=cfg))
+    except SimulationDiverged as exc:      # a result to report, not a crash of the tool
+        return {"controller": ctrl, "gains": gains, "cartesian_max_error_mm": math.nan,
+                "cartesian_rms_error_mm": math.nan, "diverged": str(exc)}
+    m = r.summary()
+    return {"controller": ctrl, "gains": gains,
+            "cartesian_max_error_mm": m["cartesian_max_error_mm"],
+            "cartesian_rms_error_mm": m["cartesian_rms_error_mm"],
+            "joint_max_error_rad": m["joint_max_error_rad"],
+            "peak_current_A": m["peak_current_A"]}
+
+
+def _circle(path: Path, robot: str, workers: int = 2) -> list:
+    """The paper's circle with the tuned gains against Table 2 / the default PI, in ``workers``
+    processes (the four runs are independent; Ctrl-C or SIGTERM kills them, :mod:`adrcarm._infra.process`).
+    The rows come in the order of the jobs, whichever run ends first."""
+    from .._infra.process import map_unordered
+
+    jobs = [(ctrl, gains, cfg, robot) for ctrl in ("adrc", "pi")
+            for gains, cfg in (("Table 2" if ctrl == "adrc" else "default", None), ("tuned", str(path)))]
+    if workers <= 1:
+        return [_circle_run(j) for j in jobs]
+    rows = {}
+    map_unordered(_circle_run, jobs, workers, rows.__setitem__)
+    return [rows[j] for j in jobs]
+
+
+def _jt_dict(x) -> dict:
+    d = {"joint": x.joint, "controller": x.kind, "beta2": x.beta2, "omega_o2": x.omega_o2, "beta1": x.beta1,
+         "omega_o1": x.omega_o1, "binding_velocity": x.binding_velocity, "binding_position": x.binding_position,
+         "worst_pose_rad": x.worst_pose}
+    for name in ("velocity_margins", "position_margins", "loop_margins"):
+        d[name] = getattr(x, name).as_dict()
+    return d
+
+
+_json = default(other=None)
