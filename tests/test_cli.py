@@ -198,3 +198,16 @@ def test_a_plausibility_warning_is_one_line_each(tmp_path, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines and all(line.startswith("adrcarm: warning: ") for line in lines), lines
     assert any("drives.eta[0] = 2000.0" in line for line in lines)
+
+
+def test_config_defaults_prints_the_builtin_defaults(capsys):
+    """``adrcarm config --defaults`` (which the gains template tells a user to run) prints
+    data/controllers.toml: every gains table with its reasons."""
+    import tomllib
+    from importlib import resources
+
+    assert main(["config", "--defaults"]) == 0
+    out = capsys.readouterr().out
+    shipped = resources.files("adrcarm").joinpath("data", "controllers.toml").read_text(encoding="utf-8")
+    assert tomllib.loads(out) == tomllib.loads(shipped)
+    assert {"adrc", "pi", "adrc2"} <= set(tomllib.loads(out))

@@ -30,12 +30,10 @@ class _Bytes(bytes):
 
 
 @pytest.fixture(scope="module")
-def saved_run(tmp_path_factory) -> bytes:
-    """The bytes of a real run's ``.npz`` (``adrcarm run circle --quick``, PI on the rigid plant)."""
-    out = tmp_path_factory.mktemp("run") / "out"
-    assert main(["run", "circle", "--quick", "--controller", "pi", "--plant", "rigid", "--out",
-                 str(out), "--no-progress"]) == 0
-    (npz,) = sorted(out.rglob("*.npz"))
+def saved_run(quick_out) -> bytes:
+    """The bytes of a real run's ``.npz``: the smallest run file of the quick reproduce (shared
+    with the other tests that read it, so no run is simulated for this module alone)."""
+    npz = min((quick_out / "runs").glob("*.npz"), key=lambda f: (f.stat().st_size, f.name))
     return _Bytes(npz.read_bytes())
 
 

@@ -42,7 +42,7 @@ def test_a_kinds_changes_are_made_by_one_function_for_every_use():
     assert same(kinds.get("adrc-leso").load_config(), dataclasses.replace(adrc, eso="linear_exact"))
     assert same(kinds.get("pi").load_config(), pi)
     from adrcarm.analysis.analyze import controller_config
-    assert controller_config("pi+ff").feedforward == "full"      # analyze too (it used to drop it)
+    assert controller_config("pi+ff").feedforward == "full"      # analyze applies the same changes
 
 
 def test_a_registered_kind_is_seen_by_run_show_config_and_analyze(toy_kind, tmp_path, capsys):

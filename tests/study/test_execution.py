@@ -207,8 +207,7 @@ def dask_setup(worker):
 @pytest.mark.parametrize("folder, how", [("new", "Ctrl-C"), ("a user's", "Ctrl-C"), ("new", "SIGTERM")])
 def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(study_file, tmp_path, folder, how):
     """Ctrl-C to the process group (or SIGTERM to the study process alone) while the LocalCluster's
-    workers start (held up by a slow preload): the study stops within 2 s with one line (it used
-    to ignore SIGINT until the cluster was up, then run the whole study; SIGTERM exited 130), the
+    workers start (held up by a slow preload): the study stops within 2 s with one line (not after the cluster is up), the
     starting workers go with it, --out is as it was."""
     import json
 

@@ -37,7 +37,7 @@ def run(args) -> int:
         print(template_text(), end="")
         return 0
     if args.defaults:
-        from .control.config import defaults_text
+        from ..control.config import defaults_text
 
         print(defaults_text(), end="")
         return 0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -73,16 +72,6 @@ def _sequential_colors(n: int) -> list:
     if n == 1:
         return [ADRC_COLOR]
     return [cmap(x) for x in np.linspace(0.05, 0.82, n)]
-
-
-def _fmt_k(k: float) -> str:
-    """A magnification as text: 200, 5000, 2x10^4 (mathtext)."""
-    if k < 1e4:
-        return f"{k:g}"
-    exp = int(math.floor(math.log10(k) + 1e-9))
-    mant = k / 10**exp
-    mant_s = f"{mant:g}"
-    return rf"$10^{{{exp}}}$" if mant_s == "1" else rf"${mant_s}\times10^{{{exp}}}$"
 
 
 def _finite_max(*arrays) -> float:

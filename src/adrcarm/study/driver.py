@@ -13,7 +13,7 @@ whose workers must have adrcarm installed; otherwise a ``LocalCluster`` of one s
 process per core is started and closed at the end.
 
 Ctrl-C reaches the whole process group of a terminal. The study process alone answers it, also
-while its LocalCluster starts (:func:`_start_local_cluster`: the start runs in a thread of its
+while its LocalCluster starts (:func:`~adrcarm.study.executors._start_local_cluster`: the start runs in a thread of its
 own, so this one stays interruptible, and is stopped at once); the worker processes start with
 SIGINT blocked and then ignore it (:class:`~adrcarm.study._dask_worker.StudyWorker`).
 """

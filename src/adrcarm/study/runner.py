@@ -9,10 +9,9 @@ import numpy as np
 
 from .driver import StudyRun, run_study
 from .executors import make_executor
-from .worker import run_batch
 from .spec import Study, load_study
 
-__all__ = ["run", "run_batch", "keep_worst_series", "worst_runs", "robustness_mc"]
+__all__ = ["run", "keep_worst_series", "worst_runs", "robustness_mc"]
 
 #: the worst runs' series are saved at this period (metrics were computed at the full tick rate)
 SERIES_PERIOD = 1e-3
