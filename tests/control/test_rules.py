@@ -7,7 +7,7 @@ import pytest
 from scipy.signal import cont2discrete
 
 from adrcarm.control import load_controller_config
-from adrcarm.control.rules import check_rules, sampled_pd_matrix
+from adrcarm.control.rules import check_rules, pd_gains, sampled_pd_matrix
 from adrcarm.errors import ConfigError
 
 
@@ -34,3 +34,17 @@ def test_check_rules_refuses_an_exact_observer_beyond_nyquist():
     with pytest.raises(ConfigError, match="Nyquist"):
         check_rules(bad, "<test>", "adrc")
     check_rules(cfg, "<test>", "adrc")
+
+
+def test_pd_gains_are_the_linear_zone_gains_of_the_nonlinear_law():
+    """Eq. 16: fal(e, alpha, delta) = e delta^(alpha - 1) for |e| <= delta, so the nonlinear PD law
+    acts on small errors with k delta^(alpha - 1); the linear law keeps its gains."""
+    cfg = load_controller_config(None, "adrc2")
+    lin = dataclasses.replace(cfg, law="linear")
+    kp, kd = pd_gains(lin)
+    np.testing.assert_array_equal(kp, np.asarray(cfg.kp, float))
+    np.testing.assert_array_equal(kd, np.asarray(cfg.kd, float))
+    nl = dataclasses.replace(cfg, law="nonlinear", law_alpha1=0.5, law_alpha2=0.25, law_delta=0.01)
+    kp, kd = pd_gains(nl)
+    np.testing.assert_allclose(kp, np.asarray(cfg.kp, float) * 0.01 ** -0.5, rtol=1e-13)
+    np.testing.assert_allclose(kd, np.asarray(cfg.kd, float) * 0.01 ** -0.75, rtol=1e-13)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..control.base import nominal_b0
 from ..control.primitives import linear_zone_gain
-from ..control.rules import sampled_pd_matrix
+from ..control.rules import pd_gains, sampled_pd_matrix
 from ..tick import TICK
 
 __all__ = ["diagnose", "likely_cause", "loop_findings", "signal_findings", "velocity_loop_radius",
@@ -230,12 +230,7 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
                     f"beta2) = {1 - h2 * (bo2 + kv):.3g} <= -1; lower adrc.beta2 or {n2}")
     else:  # adrc2
         h = cfg.h
-        if cfg.law == "nonlinear":
-            kp = float(linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)[j])
-            kd = float(linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)[j])
-        else:
-            kp, kd = float(cfg.kp[j]), float(cfg.kd[j])
-        kp, kd = kp * g, kd * g
+        kp, kd = (float(k[j]) * g for k in pd_gains(cfg))
         r = float(np.max(np.abs(np.linalg.eigvals(sampled_pd_matrix(h, kp, kd)))))
         add(r, f"the PD law on the sampled double integrator with the true gain b/b0 = {g:.3g} has "
                f"spectral radius {r:.3g} >= 1 at h = {h:g} s; lower adrc2.kp/kd")

@@ -63,6 +63,15 @@ RHO_MAX = 1.0 - HK_MIN
 VELOCITY_LIMIT_SCALE_MAX = 10.0
 
 
+def pd_gains(cfg):
+    """The second-order ADRC's PD gains ``(kp, kd)`` per joint as the sampled loop sees them: the
+    nonlinear law's linear-zone gains ``k delta^(alpha - 1)`` (Eq. 16), or the linear law's own."""
+    if cfg.law == "nonlinear":
+        return (linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta),
+                linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta))
+    return np.asarray(cfg.kp, float), np.asarray(cfg.kd, float)
+
+
 def sampled_pd_matrix(h: float, kp, kd) -> np.ndarray:
     """The closed loop of the PD law ``u = -kp x1 - kd x2`` on the double integrator ``x1' = x2,
     x2' = u`` sampled at ``h`` with a zero-order hold: ``Phi - Gamma [kp kd]`` with ``Phi = [[1,
@@ -205,11 +214,7 @@ def check_stability(cfg, file, kind):
         elif cfg.eso == "linear_euler":
             _check_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                        None, None, "h")
-        if cfg.law == "nonlinear":
-            kp = linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)
-            kd = linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)
-        else:
-            kp, kd = cfg.kp, cfg.kd
+        kp, kd = pd_gains(cfg)
         rho = _radius(sampled_pd_matrix(h, kp, kd))
         if np.any(rho >= 1.0):
             j = first_bad_joint(rho >= 1.0)
@@ -394,11 +399,7 @@ def _check_ranges(cfg, file, kind):
                        None, None, "h")
         _lower_eso(file, "adrc2.omega_o", cfg.omega_o, h, bandwidth_gains(cfg.omega_o, 2),
                    None, None, "h")
-        if cfg.law == "nonlinear":
-            kp = linear_zone_gain(cfg.kp, cfg.law_alpha1, cfg.law_delta)
-            kd = linear_zone_gain(cfg.kd, cfg.law_alpha2, cfg.law_delta)
-        else:
-            kp, kd = np.asarray(cfg.kp, float), np.asarray(cfg.kd, float)
+        kp, kd = pd_gains(cfg)
         rho = _radius(sampled_pd_matrix(h, kp, kd))
         if np.any(rho > RHO_MAX):
             j = first_bad_joint(rho > RHO_MAX)
