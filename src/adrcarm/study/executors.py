@@ -77,17 +77,35 @@ class DaskExecutor:
                 except Exception as exc:  # noqa: BLE001 -- e.g. KilledWorker after Dask's retries
                     yield b, None, f"{type(exc).__name__}: {exc}"
                 fut.release()
+        except KeyboardInterrupt:      # Ctrl-C or SIGTERM (Interrupted) while waiting on the cluster
+            self._quiet_event_loop()
+            raise
         finally:
             for f in futs:
                 f.cancel()
+
+    def _quiet_event_loop(self) -> None:
+        """Silence the event loop's error log until :meth:`close`: an interrupt that lands while
+        ``distributed.utils.sync`` waits can make sync's own cancel callback fail on the loop
+        thread (a NameError it logs with a traceback); the interruption is reported by the caller."""
+        log = logging.getLogger("tornado.application")
+        if getattr(self, "_loop_log_level", None) is None:
+            self._loop_log_level = log.level
+            log.setLevel(logging.CRITICAL + 1)
 
     def close(self):
         try:
             if getattr(self, "client", None) is not None:
                 self.client.close()
         finally:
-            if self.cluster is not None:
-                self.cluster.close()
+            try:
+                if self.cluster is not None:
+                    self.cluster.close()
+            finally:
+                level = getattr(self, "_loop_log_level", None)
+                if level is not None:
+                    logging.getLogger("tornado.application").setLevel(level)
+                    self._loop_log_level = None
 
 
 #: how long an interrupted cluster start may take to stop before this process goes on without it [s]
