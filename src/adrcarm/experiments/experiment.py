@@ -63,13 +63,12 @@ def arm_models(robot_name: str = "jr605", plant: str = "paper"):
     """``(true robot, nominal robot, plant options)`` of a robot (name or file) on a plant preset, as
     :func:`adrcarm.analysis.analyze.analyze` and :func:`adrcarm.analysis.tune.tune` take them: the
     controller's ``b0`` comes from its nominal model, the plant model from the true one."""
-    from ..scenario.run import nominal_robot, true_robot
+    from ..scenario.run import nominal_robot, plant_options, true_robot
 
+    if plant not in PLANTS:
+        raise ConfigError(None, "plant", plant, f"one of {', '.join(PLANTS)}")
     spec = Experiment(robot=robot_name, plant=plant).spec()
-    pc = preset_plant_config(plant)
-    opts = {"elastic": pc.elastic, "current_loop": pc.current_loop, "friction": pc.friction,
-            "delay_ticks": pc.command_delay_ticks}
-    return true_robot(spec), nominal_robot(spec.robot, spec.nominal), opts
+    return true_robot(spec), nominal_robot(spec.robot, spec.nominal), plant_options(spec.plant)
 
 
 @dataclass(frozen=True)

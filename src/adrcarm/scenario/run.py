@@ -232,6 +232,14 @@ def plant_config(plant: PlantSpec, n: int, seed: int):
                        integrator=plant.integrator, substeps=plant.substeps)
 
 
+def plant_options(plant: PlantSpec) -> dict:
+    """The keyword options of :func:`adrcarm.analysis.models.joint_plant` for a resolved plant table:
+    what the linear models take from the plant beyond its arm (:func:`true_robot` carries the arm's
+    payload, friction and gear changes)."""
+    return {"elastic": plant.elastic, "current_loop": plant.current_loop, "friction": plant.friction,
+            "delay_ticks": plant.command_delay_ticks}
+
+
 def load_function(plant: PlantSpec, n: int):
     """The plant's load torque ``tau_load(t)`` (None when there is none)."""
     from ..plant import loads
