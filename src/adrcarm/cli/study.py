@@ -71,6 +71,8 @@ def run(args) -> int:
         else:
             print(f"adrcarm: {what} before any run was stored; {out} is left as it was", file=sys.stderr)
         return getattr(exc, "exit_status", 130)
+    if s.get("kind") == "history-matching":
+        return _report_history(s, out)
     lab = {c: c for c in study.controllers}
     for c, d in s["controllers"].items():
         if d["ok"]:
@@ -86,4 +88,21 @@ def run(args) -> int:
         print(f"adrcarm: {len(s['failed'])} runs failed (not stored; rerun to retry): {s['failed'][0]['diagnosis']}",
               file=sys.stderr)
         return 1
+    return 0
+
+
+def _report_history(s: dict, out: Path) -> int:
+    """The counts of a history match: per observation, together, per wave."""
+    t = s["total"]
+    for o in s["observations"]:
+        c = t["observations"][o["name"]]
+        print(f"{o['name']:10s} consistent {c['consistent']:5d} of {c['evaluated']:5d} evaluated plants")
+    print("together: " + "; ".join(f"{k}: {v}" for k, v in t["cumulative"].items()))
+    for w in s["waves"]:
+        print(f"wave {w['wave']}: {w['plants']} plants, {w['ruled_out_by_linear']} ruled out by the linear checks, "
+              f"{w['simulated']} simulated, {w['all']} non-implausible ({w['wall_s']:.1f} s)")
+    for c in s["conflicts"]:
+        print(f"cannot be met: {' with '.join(c['observations'])}: {c['reason']}")
+    print(f"{t['all']} of {t['plants']} plants non-implausible; wrote summary.md, summary.json, "
+          f"{len(s['files'])} figure files and runs/ into {out} in {s['execution']['total_s']:.1f} s")
     return 0

@@ -35,7 +35,7 @@ from .paper import (
                     robustness_figure,
                     speeds_figure,
 )
-from .studies import study_distribution_figure, study_factors_figure, study_sensitivity_figure
+from .studies import history_region_figure, study_distribution_figure, study_factors_figure, study_sensitivity_figure
 from .style import save_figure
 from .traces import ErrorTrace, FactorValues, JointTrace, PathTrace, SensitivityIndices
 
@@ -56,4 +56,4 @@ __all__ = [
 ]
 
 __all__ += ["loop_bode_figure", "closed_loop_figure", "study_distribution_figure", "study_factors_figure",
-            "study_sensitivity_figure"]
+            "study_sensitivity_figure", "history_region_figure"]

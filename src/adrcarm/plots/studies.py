@@ -159,3 +159,53 @@ def study_sensitivity_figure(indices: Sequence[SensitivityIndices], method: str,
     axes[0].invert_yaxis()
     axes[1].legend(fontsize=LEGEND_SIZE, loc="lower right", framealpha=0.9)
     return fig
+
+
+def history_region_figure(region: Mapping, title: str) -> Figure:
+    """The non-implausible region of a history match: every pair of unknowns (lower triangle), each
+    plant a point coloured by its class (ruled out by the linear checks, ruled out by a simulated
+    observation, non-implausible in wave k), the non-implausible plants drawn on top.
+
+    ``region``: ``{"factors": {name: values}, "classes": [class per plant]}``.
+    """
+    names = list(region["factors"])
+    cls = np.asarray(region["classes"], dtype=object)
+    if not names:
+        raise ValueError("history_region_figure: no numeric factor")
+    X = np.array([np.asarray(region["factors"][k], dtype=float) for k in names]).T
+    d = len(names)
+    panels = max(1, d - 1)
+    fig = _new_figure(2.6 * panels + 0.8, 2.6 * panels + 1.0, title)
+    axes = np.atleast_2d(fig.subplots(panels, panels, squeeze=False))
+    order = sorted(set(cls), key=lambda c: (c.startswith("non-implausible"), c))
+    style = {"ruled out by the linear checks": ("#c8c8c8", 2.0), "ruled out by a simulated observation": ("#808080", 3.0)}
+    good = [c for c in order if c not in style]
+    palette = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
+    for k, c in enumerate(good):
+        style[c] = (palette[k % len(palette)], 5.0)
+    for i in range(panels):
+        for j in range(panels):
+            ax = axes[i, j]
+            if j > i:
+                ax.set_visible(False)
+                continue
+            xi, yi = j, i + 1
+            for c in order:
+                m = cls == c
+                if not m.any():
+                    continue
+                col, ms = style[c]
+                ax.plot(X[m, xi], X[m, yi], ".", ms=ms, color=col, alpha=0.8 if c in good else 0.5,
+                        label=f"{c} ({int(m.sum())})" if (i, j) == (0, 0) else None, rasterized=int(m.sum()) > 500)
+            _style(ax)
+            _label(ax, names[xi] if i == panels - 1 else None, names[yi] if j == 0 else None)
+            if d == 1:
+                ax.set_ylabel("")
+    if d == 1:
+        axes[0, 0].cla()
+        for c in order:
+            m = cls == c
+            axes[0, 0].plot(X[m, 0], np.zeros(int(m.sum())), ".", color=style[c][0], label=f"{c} ({int(m.sum())})")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=2, fontsize=LEGEND_SIZE,
+               markerscale=2)
+    return fig

@@ -21,9 +21,11 @@ class SerialExecutor:
     workers = 0
     description = "in this process"
 
-    def map_unordered(self, batches):
+    def map_unordered(self, batches, fn=None):
+        """``fn(*batch)`` for each batch (default :func:`~adrcarm.study.worker.run_batch`)."""
+        fn = fn or run_batch
         for b in batches:
-            yield b, run_batch(*b), None
+            yield b, fn(*b), None
 
     def close(self):
         pass
@@ -62,12 +64,15 @@ class DaskExecutor:
             self.description = f"a LocalCluster of {n} worker process{'es' if n > 1 else ''}"
         self.workers = len(self.client.nthreads()) if not self.cluster else n
 
-    def map_unordered(self, batches):
+    def map_unordered(self, batches, fn=None):
+        """``fn(*batch)`` for each batch on the cluster (default :func:`~adrcarm.study.worker.run_batch`),
+        yielded as they finish."""
         from dask.distributed import as_completed
 
+        fn = fn or run_batch
         futs = {}
         for i, b in enumerate(batches):
-            f = self.client.submit(run_batch, *b, pure=False, key=f"adrcarm-batch-{i}-{os.urandom(4).hex()}")
+            f = self.client.submit(fn, *b, pure=False, key=f"adrcarm-batch-{i}-{os.urandom(4).hex()}")
             futs[f] = b
         try:
             for fut in as_completed(list(futs)):

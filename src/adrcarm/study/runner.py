@@ -37,8 +37,8 @@ class LazyExecutor:
     def description(self):
         return self.get().description
 
-    def map_unordered(self, batches):
-        return self.get().map_unordered(batches)
+    def map_unordered(self, batches, fn=None):
+        return self.get().map_unordered(batches, fn)
 
     def close(self):
         if self._ex is not None:
@@ -105,8 +105,12 @@ def run(study_or_path, out, *, workers: int | None = None, scheduler: str | None
     """
     from .analysis import analyse
 
+    from .history import HistoryMatch, run_history_match
+
     t0 = time.perf_counter()
-    study = study_or_path if isinstance(study_or_path, Study) else load_study(study_or_path, samples=samples, worst=worst)
+    study = study_or_path if isinstance(study_or_path, (Study, HistoryMatch)) else load_study(study_or_path, samples=samples, worst=worst)
+    if isinstance(study, HistoryMatch):
+        return run_history_match(study, out, workers=workers, scheduler=scheduler, progress=progress)
     t_plan = time.perf_counter() - t0
     out = Path(out)
     ex = LazyExecutor(workers, scheduler)

@@ -83,6 +83,15 @@ class Study:
     engine: str | None
     design: Design = field(repr=False, compare=False)
     runs: tuple[PlannedRun, ...] = field(repr=False, compare=False)
+    #: the scenario with the fixed settings and the compared controllers, before any factor is set
+    base: dict | None = field(default=None, repr=False, compare=False)
+
+    def plan_values(self, values: list[dict]) -> list[PlannedRun]:
+        """The runs of further design points (factor key -> value each; sample ``i`` of them runs
+        with noise seed ``scenario seed + i``), planned and checked as the file's own samples."""
+        design = Design(self.factors, self.sampler, len(values), tuple(values), None,
+                        tuple([0] * len(values)), tuple(range(len(values))))
+        return _plan(self.source, self.base, self.scenario_source, design, self.controllers, self.engine)
 
     def describe(self) -> dict:
         """The study as plain data (for summary.json and study.md)."""
@@ -149,6 +158,15 @@ def load_study(path_or_name, *, samples: int | None = None, worst: int | None = 
     d = read_toml(file)
     if engine is not None:
         d = {**d, "engine": engine}
+    kind = d.get("kind", "runs")
+    if kind == "history-matching":  # a HistoryMatch (adrcarm.study.history), run by the same command
+        from .history import parse_history_match
+
+        return parse_history_match(d, str(file), samples=samples)
+    if kind != "runs":
+        raise ConfigError(file, "kind", kind, '"runs" (the default: every sample of the design) or '
+                          '"history-matching" (waves of plants judged by observations)')
+    d = {k: v for k, v in d.items() if k != "kind"}
     return parse_study(d, str(file), samples=samples, worst=worst)
 
 
@@ -261,7 +279,8 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
     return Study(name=str(name), description=str(d.get("description", "")), source=file,
                  scenario_source=scen_source, factors=factors, sampler=sampler, samples=n, seed=seed,
                  controllers=tuple(ctrls), metrics=tuple(metrics) if metrics else None, metric=metric,
-                 tolerance=float(tol), worst=worst, engine=engine, design=design, runs=tuple(runs))
+                 tolerance=float(tol), worst=worst, engine=engine, design=design, runs=tuple(runs),
+                 base=base_dict)
 
 
 def _blame(file, where: str, value, fn):
