@@ -1,0 +1,142 @@
+"""History matching (adrcarm.study.history): implausibility, the linear check, refocusing, rows."""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+
+from adrcarm.errors import ConfigError
+from adrcarm.study import load_study
+from adrcarm.study.history import (HistoryMatch, Observation, implausibility, linear_radius, refocus,
+                                   row_schema, run_history_match)
+
+#: a tiny history match: 0.2 s of the circle, two plants, one seed, one wave
+TINY = """
+name = "tiny-hm"
+kind = "history-matching"
+scenario = "circle"
+controllers = ["adrc", "pi"]
+samples = {samples}
+sampler = "sobol"
+seed = 3
+[set]
+duration = 0.2
+"path.w" = 8.0
+[history_matching]
+seeds = {seeds}
+waves = {waves}
+next_samples = 2
+candidates = 64
+hold_window_s = 0.05
+min_fit = 2
+[factors]
+"plant.command_delay_ticks" = {{ dist = "choice", values = [0, 1] }}
+"plant.friction_scale" = {{ dist = "log-uniform", low = 0.5, high = 2.0 }}
+[observations.E1]
+kind = "below"
+output = "spectral_radius"
+controllers = ["adrc", "pi"]
+value = 1.0
+source = "stable"
+[observations.E2]
+output = "cartesian_max_error_mm"
+controllers = ["adrc"]
+value = 0.015
+sd = 0.005
+discrepancy = 0.005
+source = "Fig. 10"
+"""
+
+
+def _write(tmp_path, samples=2, seeds=1, waves=1, extra=""):
+    p = tmp_path / "tiny.toml"
+    p.write_text(textwrap.dedent(TINY.format(samples=samples, seeds=seeds, waves=waves)) + extra)
+    return p
+
+
+def test_implausibility_by_hand():
+    # |0.015 - 0.027| / sqrt(0.005^2 + 0.002^2 + 0.005^2) = 0.012 / sqrt(5.4e-5) = 1.63299...
+    assert implausibility(0.015, 0.027, 0.005 ** 2, 0.002 ** 2, 0.005 ** 2) == pytest.approx(0.012 / math.sqrt(5.4e-5))
+    assert implausibility(0.015, 0.027, 0.005 ** 2, 0.002 ** 2, 0.005 ** 2) == pytest.approx(1.6329932, rel=1e-6)
+    assert implausibility(1.0, float("nan"), 1.0) == math.inf
+    # an observation's score: the median over seeds, their sample sd in the denominator
+    o = Observation("E3", "value", "cartesian_max_error_mm", ("pi",), 0.3, 0.05, 0.05, "src")
+    f, sd, I = o.score({"pi": [0.10, 0.12, 0.14]})
+    assert f == pytest.approx(0.12) and sd == pytest.approx(0.02)
+    assert I == pytest.approx(0.18 / math.sqrt(0.05 ** 2 + 0.02 ** 2 + 0.05 ** 2))
+    c = Observation("E1", "below", "spectral_radius", ("adrc", "pi"), 1.0)
+    assert c.score({"adrc": [0.98], "pi": [0.99]})[2] == 0.0
+    assert c.score({"adrc": [0.98], "pi": [1.2]}) == (1.2, 0.0, math.inf)
+
+
+def test_linear_check_rules_out_the_delayed_paper_plant(tmp_path):
+    hm = load_study(_write(tmp_path, samples=4))
+    assert isinstance(hm, HistoryMatch)
+    by_delay = {}
+    for r in hm.study.runs:
+        by_delay.setdefault(r.factors["plant.command_delay_ticks"], r.spec)
+    assert set(by_delay) == {0, 1}
+    # today's paper preset (one tick of command delay) is unstable with Table 2's ADRC; without it, stable
+    assert linear_radius(by_delay[1]) > 1.0
+    assert linear_radius(by_delay[0]) < 1.0
+
+
+def test_tiny_study_rows_round_trip(tmp_path):
+    import pandas as pd
+
+    hm = load_study(_write(tmp_path, samples=2))
+    out = tmp_path / "out"
+    s = run_history_match(hm, out, workers=0, progress=False)
+    df = pd.read_parquet(out / "runs")
+    assert len(df) == 2 == s["total"]["plants"]
+    schema = row_schema(hm)
+    assert list(df.columns) == schema.names
+    for _, r in df.iterrows():
+        delayed = r["plant.command_delay_ticks"] == 1
+        assert (r["status"] == "ruled-out-linear") == delayed
+        assert (r["ruled_out_by"] == "E1") == delayed
+        assert (r["runs"] > 0) == (not delayed)          # simulated only when the linear check keeps it
+        if not delayed:
+            assert r["E2.I"] == pytest.approx(implausibility(0.015, r["E2.value"], 0.005 ** 2, 0.0, 0.005 ** 2))
+    assert (out / "summary.md").is_file() and (out / "hm_region.png").is_file()
+    # rerunning reads the stored rows back (nothing is simulated again)
+    s2 = run_history_match(hm, out, workers=0, progress=False)
+    assert s2["total"] == s["total"]
+
+
+def test_wave_two_lies_inside_the_region_wave_one_found(tmp_path):
+    """Refocusing on rows of a known function: E1's output rho(u) = 0.5 + u0 (below 1 for u0 < 0.5),
+    E2's f(u) = u1 (z = 0.2 +- 0.05): wave 2's points are those the emulators keep, all inside
+    (up to the emulators' own uncertainty) the region where both hold."""
+    hm = load_study(_write(tmp_path, samples=2))
+    import dataclasses
+
+    hm = dataclasses.replace(hm, candidates=1024, next_samples=64, min_fit=8, observations=(
+        Observation("E1", "below", "spectral_radius", ("adrc", "pi"), 1.0),
+        Observation("E2", "value", "cartesian_max_error_mm", ("adrc",), 0.2, 0.05, 0.0, "src")))
+    rng = np.random.default_rng(0)
+    U = rng.uniform(size=(60, 2))
+    keys = [f"u.{f.key}" for f in hm.study.factors]
+    rows = [{keys[0]: u[0], keys[1]: u[1], "status": "ok", "E1.value": 0.5 + u[0], "E1.seed_sd": 0.0,
+             "E2.value": u[1], "E2.seed_sd": 0.0} for u in U]
+    W, info = refocus(hm, rows, 2)
+    assert info["emulators"]["E1"]["fitted"] and info["emulators"]["E2"]["fitted"]
+    assert 10 <= len(W) <= 64
+    assert np.all(W[:, 0] < 0.5 + 0.05)               # rho < 1
+    assert np.all(np.abs(W[:, 1] - 0.2) <= 3 * 0.05 + 0.05)
+
+
+def test_bad_observation_is_one_config_error(tmp_path):
+    p = _write(tmp_path)
+    p.write_text(p.read_text().replace('output = "cartesian_max_error_mm"', 'output = "cartesian_max_eror_mm"'))
+    with pytest.raises(ConfigError) as e:
+        load_study(p)
+    assert "observations.E2.output" in str(e.value) and "cartesian_max_error_mm" in str(e.value)
+
+
+def test_shipped_paper_plants_loads():
+    hm = load_study("paper-plants", samples=4)
+    assert isinstance(hm, HistoryMatch) and len(hm.study.runs) == 8
+    assert {o.group for o in hm.observations} >= {"E1", "E2", "E3", "E4"}
+    assert all(o.source for o in hm.observations)
