@@ -10,7 +10,8 @@ from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse
 from .driver import run_study
 from .worker import run_batch
 from .runner import robustness_mc, run
-from .spec import PlannedRun, Study, load_study, parse_study, shipped_studies
+from .load import load_study
+from .spec import PlannedRun, Study, parse_study, shipped_studies
 
 __all__ = ["DISTRIBUTIONS", "SAMPLERS", "Design", "Factor", "PlannedRun", "Study", "build_design", "load_study",
            "parse_factor", "parse_study", "robustness_mc", "run", "run_batch", "run_study", "shipped_studies"]

@@ -9,7 +9,8 @@ import numpy as np
 
 from .driver import StudyRun, run_study
 from .executors import make_executor
-from .spec import Study, load_study
+from .load import load_study
+from .spec import Study
 
 __all__ = ["run", "keep_worst_series", "worst_runs", "robustness_mc"]
 

@@ -137,14 +137,8 @@ def _scenario_dict(file, value, base: Path) -> tuple[dict, str]:
     return load_scenario_dict(value)
 
 
-def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None,
-               engine: str | None = None) -> Study:
-    """Read, check and plan a study (a file or a shipped name such as ``robustness-mc``).
-
-    ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
-    its number of worst runs per controller whose series are kept, ``engine`` the simulation
-    engine every run is passed to (``simulate(engine=...)``; default: the file's, else simulate's).
-    """
+def read_study_file(path_or_name) -> tuple[Path, dict]:
+    """The file and parsed TOML of a study (a file or a shipped name such as ``robustness-mc``)."""
     s = str(path_or_name)
     shipped = shipped_studies()
     if s in shipped:
@@ -155,17 +149,23 @@ def load_study(path_or_name, *, samples: int | None = None, worst: int | None = 
             hint = did_you_mean(s, shipped)
             raise ConfigError(file, "<file>", s, f"not a study file; {hint}give a .toml path or one of the "
                               f"shipped studies: {', '.join(shipped) or 'none'}")
-    d = read_toml(file)
+    return file, read_toml(file)
+
+
+def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None,
+               engine: str | None = None) -> Study:
+    """Read, check and plan a study of runs (a file or a shipped name such as ``robustness-mc``);
+    :func:`adrcarm.study.load.load_study` also reads the other kinds.
+
+    ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
+    its number of worst runs per controller whose series are kept, ``engine`` the simulation
+    engine every run is passed to (``simulate(engine=...)``; default: the file's, else simulate's).
+    """
+    file, d = read_study_file(path_or_name)
     if engine is not None:
         d = {**d, "engine": engine}
-    kind = d.get("kind", "runs")
-    if kind == "history-matching":  # a HistoryMatch (adrcarm.study.history), run by the same command
-        from .history import parse_history_match
-
-        return parse_history_match(d, str(file), samples=samples)
-    if kind != "runs":
-        raise ConfigError(file, "kind", kind, '"runs" (the default: every sample of the design) or '
-                          '"history-matching" (waves of plants judged by observations)')
+    if d.get("kind", "runs") != "runs":
+        raise ConfigError(file, "kind", d["kind"], '"runs" here (adrcarm.study.load.load_study reads every kind)')
     d = {k: v for k, v in d.items() if k != "kind"}
     return parse_study(d, str(file), samples=samples, worst=worst)
 
