@@ -83,6 +83,15 @@ class Study:
     engine: str | None
     design: Design = field(repr=False, compare=False)
     runs: tuple[PlannedRun, ...] = field(repr=False, compare=False)
+    #: the scenario with the fixed settings and the compared controllers, before any factor is set
+    base: dict | None = field(default=None, repr=False, compare=False)
+
+    def plan_values(self, values: list[dict]) -> list[PlannedRun]:
+        """The runs of further design points (factor key -> value each; sample ``i`` of them runs
+        with noise seed ``scenario seed + i``), planned and checked as the file's own samples."""
+        design = Design(self.factors, self.sampler, len(values), tuple(values), None,
+                        tuple([0] * len(values)), tuple(range(len(values))))
+        return _plan(self.source, self.base, self.scenario_source, design, self.controllers, self.engine)
 
     def describe(self) -> dict:
         """The study as plain data (for summary.json and study.md)."""
@@ -128,14 +137,8 @@ def _scenario_dict(file, value, base: Path) -> tuple[dict, str]:
     return load_scenario_dict(value)
 
 
-def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None,
-               engine: str | None = None) -> Study:
-    """Read, check and plan a study (a file or a shipped name such as ``robustness-mc``).
-
-    ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
-    its number of worst runs per controller whose series are kept, ``engine`` the simulation
-    engine every run is passed to (``simulate(engine=...)``; default: the file's, else simulate's).
-    """
+def read_study_file(path_or_name) -> tuple[Path, dict]:
+    """The file and parsed TOML of a study (a file or a shipped name such as ``robustness-mc``)."""
     s = str(path_or_name)
     shipped = shipped_studies()
     if s in shipped:
@@ -146,9 +149,24 @@ def load_study(path_or_name, *, samples: int | None = None, worst: int | None = 
             hint = did_you_mean(s, shipped)
             raise ConfigError(file, "<file>", s, f"not a study file; {hint}give a .toml path or one of the "
                               f"shipped studies: {', '.join(shipped) or 'none'}")
-    d = read_toml(file)
+    return file, read_toml(file)
+
+
+def load_study(path_or_name, *, samples: int | None = None, worst: int | None = None,
+               engine: str | None = None) -> Study:
+    """Read, check and plan a study of runs (a file or a shipped name such as ``robustness-mc``);
+    :func:`adrcarm.study.load.load_study` also reads the other kinds.
+
+    ``samples`` replaces the file's sample count (a quick version of a shipped study), ``worst``
+    its number of worst runs per controller whose series are kept, ``engine`` the simulation
+    engine every run is passed to (``simulate(engine=...)``; default: the file's, else simulate's).
+    """
+    file, d = read_study_file(path_or_name)
     if engine is not None:
         d = {**d, "engine": engine}
+    if d.get("kind", "runs") != "runs":
+        raise ConfigError(file, "kind", d["kind"], '"runs" here (adrcarm.study.load.load_study reads every kind)')
+    d = {k: v for k, v in d.items() if k != "kind"}
     return parse_study(d, str(file), samples=samples, worst=worst)
 
 
@@ -261,7 +279,8 @@ def parse_study(d: dict, file: str, *, samples: int | None = None, worst: int | 
     return Study(name=str(name), description=str(d.get("description", "")), source=file,
                  scenario_source=scen_source, factors=factors, sampler=sampler, samples=n, seed=seed,
                  controllers=tuple(ctrls), metrics=tuple(metrics) if metrics else None, metric=metric,
-                 tolerance=float(tol), worst=worst, engine=engine, design=design, runs=tuple(runs))
+                 tolerance=float(tol), worst=worst, engine=engine, design=design, runs=tuple(runs),
+                 base=base_dict)
 
 
 def _blame(file, where: str, value, fn):
