@@ -26,7 +26,7 @@ from ..tick import TICK
 from .margins import frequency_grid, margins_of
 from .models import JointPlant, b0_of, joint_loops, joint_plant
 
-__all__ = ["analyze_joint", "analyze", "Analysis", "stability_statements", "write_analysis",
+__all__ = ["analyze_joint", "analyze", "loop_check", "Analysis", "stability_statements", "write_analysis",
            "controller_config", "summary_markdown"]
 
 #: each controller kind's name in the tables and plots (a live view of adrcarm.control.kinds)
@@ -39,16 +39,39 @@ def controller_config(kind: str, path=None, n: int = 6):
     return kinds.get(kind, path).load_config(path, tick=TICK, n=n)
 
 
+def _full_loop(loops, n_freq: int):
+    """``(omega, responses, margins)`` of the loop at the current command with every loop closed
+    (:meth:`~adrcarm.analysis.models.JointLoops.full_response` on ``n_freq`` frequencies, the
+    margins with the loop's value at the Nyquist frequency)."""
+    h = loops.h
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        w = frequency_grid(h, n_freq)
+        full = loops.full_response(np.append(w, math.pi / h))
+    Lny = full["L"][-1]
+    full = {k: v[:-1] for k, v in full.items()}
+    return w, full, margins_of(full["L"], w, nyquist=(math.pi / h, Lny))
+
+
+def loop_check(kind: str, cfg, b0: float, plant: JointPlant, n_freq: int = 200) -> dict:
+    """The part of :func:`analyze_joint` that says whether a loop is stable, and cheaply (tens of
+    ms): the spectral radius of the whole sampled closed loop and the phase and gain margins of
+    the loop at the current command (``spectral_radius``, ``phase_margin_deg``, ``gain_margin_db``)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loops = joint_loops(kind, cfg, b0, plant)
+    _, _, m = _full_loop(loops, n_freq)
+    m = m.as_dict()
+    return {"spectral_radius": loops.spectral_radius(), "phase_margin_deg": m["phase_margin_deg"],
+            "gain_margin_db": m["gain_margin_db"]}
+
+
 def analyze_joint(kind: str, cfg, b0: float, plant: JointPlant, n_freq: int = 400) -> dict:
     """Margins, bandwidths, spectral radius and responses of one joint under one controller."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         loops = joint_loops(kind, cfg, b0, plant)
-        w = frequency_grid(plant.h, n_freq)
-        full = loops.full_response(np.append(w, math.pi / plant.h))
-    Lny = full["L"][-1]
-    full = {k: v[:-1] for k, v in full.items()}
-    m_full = margins_of(full["L"], w, nyquist=(math.pi / plant.h, Lny))
+    w, full, m_full = _full_loop(loops, n_freq)
     out = {"kind": kind, "label": LABELS.get(kind, kind), "omega": w, "full": full,
            "spectral_radius": loops.spectral_radius(), "stable": loops.spectral_radius() < 1.0,
            "margins": m_full.as_dict()}

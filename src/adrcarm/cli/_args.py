@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 from pathlib import Path
 
 from ..errors import ConfigError  # noqa: F401  (raised by the checks below)
@@ -92,3 +93,9 @@ def check_config(path) -> None:
         from .._infra.files import check_input_file
 
         check_input_file(path, "--config", "a gains TOML file (start from: adrcarm config --template)")
+
+
+def warn(line: str | None) -> None:
+    """Print a summary's warning (a loop that is unstable or limit-cycling) as one line on stderr."""
+    if line:
+        print(line, file=sys.stderr)

@@ -33,4 +33,5 @@ def run(args) -> int:
                   progress=not args.no_progress)
     print(f"wrote {len(s['files'])} figure files, summary.md, summary.json, config.json and the "
           f"runs/ of every simulation into {A.show(args.out)} in {s['wall_time_s']:.1f} s")
+    A.warn(s.get("warning"))
     return 0

@@ -221,8 +221,9 @@ class MonteCarloNumbers:
 @dataclass(frozen=True)
 class ReproduceNumbers:
     """What summary.json and summary.md report of one ``adrcarm reproduce``: the single-revolution
-    runs, Fig. 9, Table 3, the robustness cases, the figure files, the Monte Carlo and the wall
-    time [s]."""
+    runs, Fig. 9, Table 3, the robustness cases, the figure files, the Monte Carlo, the wall
+    time [s] and the stability of each controller's loop on each plant preset (``(plant,
+    controller kind, LoopStability)`` triples, :mod:`adrcarm.scenario.stability`)."""
 
     circle: CircleRuns
     fig9: Fig9Numbers
@@ -231,6 +232,18 @@ class ReproduceNumbers:
     files: tuple[str, ...]
     monte_carlo: MonteCarloNumbers | None = None
     wall_time_s: float = float("nan")
+    stability: tuple = ()
+
+    def stability_checked(self) -> list:
+        """``(label, LoopStability)`` pairs: "Table 2 ADRC on the paper plant", ..."""
+        return [(f"{CONTROLLER_LABELS[c]} on the {p} plant", st) for p, c, st in self.stability]
+
+    def stability_json(self) -> dict:
+        """summary.json's ``stability``: by plant preset, then controller kind."""
+        out: dict = {}
+        for p, c, st in self.stability:
+            out.setdefault(p, {})[c] = st.to_json()
+        return out
 
 
 __all__ = ["CircleRuns", "Fig9Numbers", "MonteCarloNumbers", "PairedNumbers", "PaperTable3Numbers",

@@ -15,6 +15,7 @@ import numpy as np
 from .. import metrics as M
 from .._infra.jsonable import jsonable
 from ..scenario import CONTROLLER_LABELS, RunSpec
+from ..scenario.stability import markdown_table, warning_line
 from . import paper as P
 from .numbers import MonteCarloNumbers, ReproduceNumbers, RobustnessNumbers
 
@@ -34,7 +35,14 @@ def summary_json(numbers: ReproduceNumbers, plan: P.Plan) -> dict:
         "files": list(numbers.files),
         "robustness_mc": None if mc is None else mc.to_json(),
         "wall_time_s": numbers.wall_time_s,
+        "stability": numbers.stability_json(),
+        "warning": stability_warning(numbers),
     }
+
+
+def stability_warning(numbers: ReproduceNumbers) -> str | None:
+    """The one line naming every loop that is linearly unstable or limit-cycling (None if none)."""
+    return warning_line(numbers.stability_checked())
 
 
 def _clean(v):
@@ -61,6 +69,10 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     adrc, pi, piff, leso = (circle.get("paper", c, w) for c in ("adrc", "pi", "pi+ff", "adrc-leso"))
     L = []
     a = L.append
+    warning = stability_warning(numbers)
+    if warning:
+        a(f"**{warning}**")
+        a("")
     a("# adrcarm reproduction of Cheng et al., ADRC based on dynamic feedforward")
     a("")
     paper_run, rigid_run = plan.base("circle").spec(), plan.base("circle", plant="rigid").spec()
@@ -241,6 +253,11 @@ def summary_markdown(numbers: ReproduceNumbers, plan: P.Plan) -> str:
     if numbers.monte_carlo:
         for line in _monte_carlo_lines(numbers.monte_carlo):
             a(line)
+        a("")
+    if numbers.stability:
+        a("## Stability")
+        a("")
+        L.extend(markdown_table(numbers.stability_checked()))
         a("")
     centre = ", ".join(f"{round(float(v), 3) + 0.0:g}" for v in circle_mm(paper_run)[0])
     a("## What differs from the paper, and why")

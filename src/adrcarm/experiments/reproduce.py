@@ -144,7 +144,7 @@ def reproduce(out, quick: bool = False, workers: int = 2, controller_config: str
         nums = renderer.numbers
         numbers = ReproduceNumbers(circle=CircleRuns.from_runs(runs), fig9=nums["fig9"], table3=nums["table3"],
                                    robustness=nums["robustness"], files=tuple(renderer.files), monte_carlo=mc,
-                                   wall_time_s=t3 - t0)
+                                   wall_time_s=t3 - t0, stability=renderer.stability or stability_checks(plan))
         summary = summary_json(numbers, plan)
         summary["timings_s"] = {"simulate_measure_and_draw": t1 - t0, "figures_after_the_last_run": t2 - t1,
                                 "robustness_mc": t3 - t2,
@@ -227,18 +227,34 @@ def figure_jobs(plan: P.Plan) -> list[tuple[str, list[Experiment], object]]:
     ]
 
 
+def stability_checks(plan: P.Plan) -> tuple:
+    """The loop of every controller compared on each plant preset checked once
+    (:func:`adrcarm.scenario.stability.loop_stability` at the circle's start pose, point A):
+    ``((plant, controller kind, LoopStability), ...)``, paper plant first. The runs of a
+    controller on a plant differ in speed, revolutions and robustness case, not in the loop."""
+    from ..scenario.stability import loop_stability
+
+    return tuple((p, c, loop_stability(plan.base(controller=c, plant=p).spec()))
+                 for p in ("paper", "rigid") for c in P.COMPARED)
+
+
 class _Renderer:
     """Draws each figure as soon as all its runs are in, so drawing overlaps the simulations still
-    running in the workers (the 20-cycle repeatability run is much the longest)."""
+    running in the workers (the 20-cycle repeatability run is much the longest); the stability
+    checks run here too, when the first run arrives."""
 
     def __init__(self, plan: P.Plan, folder: Path):
         self.jobs = figure_jobs(plan)
         self.folder = folder
+        self.plan = plan
         #: the figure files written, and each section's numbers record by section name
         self.files: list[str] = []
         self.numbers: dict[str, object] = {}
+        self.stability: tuple | None = None
 
     def __call__(self, runs: dict[str, Run]) -> None:
+        if self.stability is None:
+            self.stability = stability_checks(self.plan)
         for job in list(self.jobs):
             name, scens, render = job
             if all(s.key() in runs for s in scens):
