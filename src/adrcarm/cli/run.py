@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
 
     w_full, w_quick = Plan().w_main, Plan(quick=True).w_main
     u = sub.add_parser("run", help="run one experiment", description="Run one experiment and write its figure, "
-                       "summary.json, config.json and the raw time series (NPZ and CSV) into --out.")
+                       "summary.md, summary.json, config.json and the raw time series (NPZ and CSV) into --out.")
     u.add_argument("experiment", metavar="EXPERIMENT|SCENARIO", type=_nonempty_scenario,
                    help=f"an experiment ({', '.join(EXPERIMENTS)}), a shipped scenario or a scenario .toml")
     u.add_argument("--controller", choices=CONTROLLERS, help="controller (default: the experiment's own)")
@@ -55,7 +55,8 @@ def run(args) -> int:
         print(f"{m['plant']:6s} {m['controller']:6s} w = {m['w']:g} rad/s: max Cartesian error "
               f"{m['cartesian_max_error_mm']:.4f} mm, RMS {m['cartesian_rms_error_mm']:.4f} mm")
     print(f"scenario file: {', '.join(s['scenario_files'])}")
-    print(f"wrote {', '.join(s['files'])} and the run data into {A.show(args.out)}")
+    print(f"wrote {', '.join(s['files'])} and the run data into {A.show(args.out)} in {s['wall_time_s']:.1f} s")
+    A.warn(s.get("warning"))
     return 0
 
 
@@ -78,5 +79,7 @@ def _run_scenario_file(args) -> int:
             continue
         print(f"{r['controller']:10s} max Cartesian error {r['cartesian_max_error_mm']:.4f} mm, RMS "
               f"{r['cartesian_rms_error_mm']:.4f} mm, max joint error {max(r['joint_max_error_rad']):.3g} rad")
-    print(f"wrote {', '.join(s['files'])}, summary.json, config.json and runs/ into {args.out}")
+    print(f"wrote {', '.join(s['files'])}, summary.md, summary.json, config.json and runs/ into {args.out} "
+          f"in {s['wall_time_s']:.1f} s")
+    A.warn(s.get("warning"))
     return 0 if all(r["status"] == "ok" for r in s["runs"]) else 1

@@ -167,8 +167,10 @@ class Experiment:
                            ("path.dwell", float(self.dwell)), ("plant.preset", self.plant), ("seed", int(self.seed)),
                            ("record_every", int(self.record_every))):
             d = set_dotted(d, key, value)
-        if self.payload_mass is not None:
+        if self.payload_mass is not None:   # the plant's payload; the model keeps the robot file's
             d = set_dotted(d, "plant.payload.mass", float(self.payload_mass))
+            if "payload_mass" not in d.get("nominal", {}):
+                d = set_dotted(d, "nominal.payload_mass", float(_robot_payload(self.robot)))
         if self.plant_friction_scale != 1.0:
             d = set_dotted(d, "plant.friction_scale", float(self.plant_friction_scale))
         if self.model_mass_scale is not None:
@@ -183,6 +185,14 @@ class Experiment:
     def spec(self) -> RunSpec:
         """The resolved run (the scenario layer's :class:`~adrcarm.scenario.RunSpec`)."""
         return _spec(self)
+
+
+def _robot_payload(robot: str) -> float:
+    """The payload [kg] of a robot name or file."""
+    from ..scenario.robots import RobotRef
+
+    ref = RobotRef(file=str(Path(robot).resolve())) if robot.endswith((".toml", ".urdf")) else RobotRef(name=robot)
+    return float(ref.load().payload.mass)
 
 
 @lru_cache(maxsize=256)

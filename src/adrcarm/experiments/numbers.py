@@ -98,7 +98,7 @@ class SpeedNumbers:
     cartesian_max_error_mm: tuple[float, ...]
 
     def to_json(self) -> dict:
-        return {f"{w:g}": e for w, e in zip(self.w, self.cartesian_max_error_mm)}
+        return {"w_rad_s": list(self.w), "cartesian_max_error_mm": list(self.cartesian_max_error_mm)}
 
 
 @dataclass(frozen=True)

@@ -16,18 +16,11 @@ import numpy as np
 from .. import metrics as M
 from ..errors import ConfigError
 from ..scenario import CONTROLLER_LABELS, load_scenario_dict
+from ..scenario.paper import PAPER  # the paper's numbers, where a scenario's run reads them too
 from ..scenario.run import trajectory
 from .experiment import CONTROLLERS, PLANTS, Disturbance, Experiment, Run
 from .numbers import Fig9Numbers, PaperTable3Numbers, PathNumbers, RobustnessNumbers, SpeedNumbers, Table3Numbers
 
-#: The paper's numbers, as printed (Sec. 4 text and Table 3).
-PAPER = {
-    "fig9_pi_joint2_error_rad": 0.005,     # "about 0.005 rad" (Fig. 9b)
-    "fig10_adrc_cartesian_mm": 0.015,      # "up to 0.015 mm" (Fig. 10c,d)
-    "fig11_pi_cartesian_mm": 0.3,          # "0.3 mm" (Fig. 11c,d)
-    "table3_delta_mm": 0.0079,
-    "table3_three_delta_mm": 0.0237,
-}
 
 SPEEDS = (2.0, 4.0, 6.0, 8.0)   # Fig. 12's sweep of path.w
 EXPERIMENTS = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "circle")
@@ -202,7 +195,9 @@ def render_fig12(runs: list[Run]):
     runs = sorted(runs, key=lambda r: r.scenario.w)
     data = [plots.PathTrace(f"w = {r.scenario.w:g} rad/s", _mm(r.result["x_meas"]), ref_xyz_mm=_mm(r.result["x_ref"]))
             for r in runs]
-    title = f"Fig. 12: end-point path with {_label(runs[0])} at several speeds ({runs[0].scenario.plant} plant)"
+    speeds = (f"w = {runs[0].scenario.w:g} rad/s" if len(runs) == 1
+              else "w = " + ", ".join(f"{r.scenario.w:g}" for r in runs) + " rad/s")
+    title = f"Fig. 12: end-point path with {_label(runs[0])} at {speeds} ({runs[0].scenario.plant} plant)"
     fig = plots.speeds_figure(_mm(runs[0].result["x_ref"]), data, title)
     return {"fig12": fig}, SpeedNumbers(tuple(float(r.scenario.w) for r in runs),
                                         tuple(r.metrics.cartesian_max_error_mm for r in runs))

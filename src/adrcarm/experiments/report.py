@@ -503,3 +503,80 @@ def _monte_carlo_lines(mc: MonteCarloNumbers) -> list[str]:
             f"{_lbl(p.other)} / {_lbl(p.first)} {p.median_ratio_other_to_first:.2f})" for p in pairs) +
             (f". With {n} samples these shares are coarse (one sample is {1 / n:.0%})." if n < 64 else "."))
     return out
+
+
+# ---------------------------------------------------------------------- adrcarm run
+def run_summary(entries, title: str) -> tuple[dict, str]:
+    """``adrcarm run``'s additions to summary.json and its summary.md, from ``entries``: ``(label,
+    outcome)`` pairs (a :class:`~adrcarm.scenario.RunOutcome` each, with its spec). Per run the
+    paper's number beside ours where the paper prints one (:func:`adrcarm.scenario.paper.paper_numbers`)
+    and how its model differs from its plant beyond the preset's stated model error; per distinct
+    loop its stability (:func:`adrcarm.scenario.stability.loop_stability`), flagged on the first
+    line. Returns ``(json additions, markdown)``; the markdown ends before the wall time, which
+    the caller measures once and appends."""
+    from ..scenario.paper import paper_numbers
+    from ..scenario.spec import model_error_beyond_preset
+    from ..scenario.stability import loop_stability
+
+    loops, seen = [], {}
+    rows = []
+    for label, o in entries:
+        st = loop_stability(o.spec)
+        if id(st) not in seen:
+            seen[id(st)] = f"{_lbl(o.spec.controller.kind)} ({o.controller}) on the {o.spec.plant.preset} plant" \
+                if o.controller != o.spec.controller.kind else f"{_lbl(o.controller)} on the {o.spec.plant.preset} plant"
+            loops.append((seen[id(st)], st))
+        ours = o.metrics.to_row() if o.ok else {}
+        paper = {k: {"paper": v, "ours": _clean(ours.get(k)), "where": where}
+                 for k, (v, where) in paper_numbers(o.spec).items()}
+        rows.append({"label": label, "outcome": o, "paper": paper, "loop": seen[id(st)], "flagged": st.flagged,
+                     "model_error": model_error_beyond_preset(o.spec.plant, o.spec.nominal)})
+    warning = warning_line(loops)
+    js = {"warning": warning,
+          "stability": [{"loop": label, **st.to_json()} for label, st in loops],
+          "paper_beside_ours": {r["label"]: r["paper"] for r in rows if r["paper"]},
+          "model_error_beyond_preset": {r["label"]: r["model_error"] for r in rows if r["model_error"]}}
+    L = []
+    a = L.append
+    if warning:
+        a(f"**{warning}**")
+        a("")
+    a(f"# {title}")
+    a("")
+    a("Errors are measured as the paper measures them: encoders through forward kinematics. \"paper\": "
+      "the paper's number where it prints one for this run (the JR605 on the circle A, B, C at 2 rad/s).")
+    a("")
+    a("| run | status | max Cartesian error [mm] | paper [mm] | RMS [mm] | max joint error [rad] | loop |")
+    a("|---|---|---|---|---|---|---|")
+    for r in rows:
+        o, m = r["outcome"], r["outcome"].metrics
+        p = r["paper"].get("cartesian_max_error_mm")
+        paper = "" if p is None else f"{p['paper']:g}"
+        a(f"| {r['label']} | {o.status} | {_cell(m.cartesian_max_error_mm)} | {paper} | "
+          f"{_cell(m.cartesian_rms_error_mm)} | {_cell(max(m.joint_max_error_rad), '{:.3g}')} | "
+          f"{'FLAGGED' if r['flagged'] else 'stable'} |")
+    a("")
+    others = [(r["label"], k, v) for r in rows for k, v in r["paper"].items() if k != "cartesian_max_error_mm"]
+    if others:
+        a("The paper's other numbers beside ours:")
+        a("")
+        for label, k, v in others:
+            ours = "-" if v["ours"] is None else f"{v['ours']:.4g}"
+            a(f"- {label}: `{k}` ours {ours}, paper {v['paper']:g} ({v['where']})")
+        a("")
+    for r in rows:
+        if r["model_error"]:
+            a(f"- **{r['label']}**: the controller's model differs from the plant beyond the "
+              f"{r['outcome'].spec.plant.preset} preset's stated model error: " + "; ".join(r["model_error"]) +
+              " (docs/plant.md).")
+    if any(r["model_error"] for r in rows):
+        a("")
+    a("## Stability")
+    a("")
+    L.extend(markdown_table(loops))
+    a("")
+    return js, "\n".join(L) + "\n"
+
+
+def _cell(v, f: str = "{:.4f}") -> str:
+    return "-" if v is None or not math.isfinite(v) else f.format(v)

@@ -23,7 +23,7 @@ from ..sim.result import json_default
 from . import paper as P
 from .experiment import Experiment, Run, run_experiment
 from .numbers import CircleRuns, MonteCarloNumbers, PairedNumbers, ReproduceNumbers, SpreadNumbers
-from .report import summary_json, summary_markdown
+from .report import run_summary, summary_json, summary_markdown
 
 
 def execute(scens: list[Experiment], workers: int = 2, progress: bool = True, on_run=None) -> dict[str, Run]:
@@ -270,6 +270,7 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
             plant: str | None = None, controller_config: str | None = None, quick: bool = False,
             workers: int = 2, progress: bool = True, csv: bool = True) -> dict:
     """One experiment (``adrcarm run``): its runs, its figure and a summary of its numbers."""
+    t0 = time.perf_counter()
     plan = P.Plan(quick=quick, controller_config=controller_config)
     _validate_config(controller_config)
     scens = P.scenarios(experiment, plan, controller=controller, w=w, plant=plant)
@@ -292,14 +293,28 @@ def run_one(experiment: str, out, controller: str | None = None, w: float | None
             figs.update(P.render_path(lst[0], "path")[0])
             nums = lst[0].summary()
         files = _save_figs(figs, st.tmp)
+        title = f"adrcarm run {experiment}" + (" (quick)" if quick else "")
+        extra, md = run_summary([(r.scenario.key(), r.outcome) for r in unique_runs(lst)], title)
         summary = {"experiment": experiment, "numbers": nums if isinstance(nums, dict) else nums.to_json(),
-                   "files": files,
+                   "files": files + ["summary.md"],
                    "scenario_files": sorted({P.shipped_file(s.base) for s in scens}),
-                   "runs": [r.summary() for r in lst]}
-        _write_json(st.tmp, summary, runs, plan)
+                   "runs": [r.summary() for r in lst], **extra}
         _save_runs(runs, st.tmp, csv=csv)
+        summary["wall_time_s"] = time.perf_counter() - t0
+        (st.tmp / "summary.md").write_text(md + f"Wall time {summary['wall_time_s']:.1f} s (the whole command).\n")
+        _write_json(st.tmp, summary, runs, plan)
         st.commit()
     return summary
+
+
+def unique_runs(runs: list[Run]) -> list[Run]:
+    """``runs`` without repeats (an experiment may list a run twice), in order."""
+    seen, out = set(), []
+    for r in runs:
+        if r.scenario.key() not in seen:
+            seen.add(r.scenario.key())
+            out.append(r)
+    return out
 
 
 def _run_kept(spec):
@@ -315,6 +330,7 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
     from .. import plots
     from ..scenario import execute_run
 
+    t0 = time.perf_counter()
     specs = scenario.runs()
     with _Staging(out) as st:
         _check_runs(specs)
@@ -358,8 +374,8 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
             files = _save_figs(figs, st.tmp)
         rows = [{"run_key": o.key, "controller": o.controller, "kind": o.spec.controller.kind, "status": o.status,
                  "diagnosis": o.diagnosis, "wall_time_s": o.wall_time_s, **o.metrics.to_json()} for o in outcomes]
-        summary = {"scenario": scenario.name, "source": scenario.source, "runs": rows, "files": files}
-        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+        extra, md = run_summary([(o.controller, o) for o in outcomes], f"adrcarm run {scenario.name}")
+        summary = {"scenario": scenario.name, "source": scenario.source, "runs": rows, "files": files, **extra}
         (st.tmp / "config.json").write_text(json.dumps(
             {"scenario": scenario.to_dict(), "runs": {o.key: o.result.config for o in done}}, indent=2,
             default=json_default))
@@ -372,6 +388,10 @@ def run_file(scenario, out, workers: int = 2, progress: bool = True, csv: bool =
             saved.save(st.tmp / "runs" / f"{o.spec.label}.npz")
             if csv:
                 saved.to_csv(st.tmp / "runs" / f"{o.spec.label}.csv")
+        summary["wall_time_s"] = time.perf_counter() - t0
+        (st.tmp / "summary.md").write_text(md + f"Source: {scenario.source}. Wall time {summary['wall_time_s']:.1f} s "
+                                           "(the whole command; each run's own in summary.json).\n")
+        (st.tmp / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
         st.commit()
     return summary
 

@@ -129,7 +129,7 @@ SCHEMA: dict[str, Any] = {
         "inertia_scale": _F("the controller's link inertias times this", 0.0),
         "friction_scale": _F("the controller's friction times this", 0.0),
         "J_m_scale": _F("the controller's rotor inertias times this", 0.0),
-        "payload_mass": _F("the controller's payload [kg] (default: the robot file's)", 0.0),
+        "payload_mass": _F("the controller's payload [kg], or \"plant\": the plant's payload (the default)", 0.0),
     },
     "controllers": Leaf("controllers", "[controllers.NAME] tables: kind and gains"),
 }

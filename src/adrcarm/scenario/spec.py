@@ -96,16 +96,54 @@ class PlantSpec:
 
 @dataclass(frozen=True)
 class NominalSpec:
-    """The controller's model against the plant's true one (Robot.with_changes)."""
+    """The controller's model against the plant's true one (Robot.with_changes).
+
+    ``payload_mass`` is the model's payload [kg]; ``payload_follows_plant`` says it was not set
+    and is the plant's (``nominal.payload_mass = "plant"``, the default), so a resolved file
+    writes the reference, not the number, and a user who edits ``plant.payload.mass`` moves the
+    model with it."""
 
     mass_scale: float
     inertia_scale: float
     friction_scale: float
     J_m_scale: float
     payload_mass: float
+    payload_follows_plant: bool = False
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The ``[nominal]`` table of a resolved file (the payload as ``"plant"`` when it follows)."""
+        d = self.key_dict()
+        if self.payload_follows_plant:
+            d["payload_mass"] = PAYLOAD_OF_PLANT
+        return d
+
+    def key_dict(self) -> dict:
+        """The model as numbers (what a run's key is made of)."""
+        return {k: getattr(self, k) for k in ("mass_scale", "inertia_scale", "friction_scale", "J_m_scale",
+                                              "payload_mass")}
+
+
+#: the value of ``nominal.payload_mass`` that means "the plant's payload" (its default)
+PAYLOAD_OF_PLANT = "plant"
+
+
+def model_error_beyond_preset(plant: PlantSpec, nominal: NominalSpec) -> list[str]:
+    """How the controller's model differs from the plant beyond what its preset states, in words
+    (``[]`` when it does not). The preset's stated model error (docs/plant.md) is its
+    ``[nominal]`` scales (``PRESETS[preset]["nominal"]``) with the model carrying the plant's
+    payload and the plant's friction as the robot file gives it; beyond it is a nominal scale
+    other than the preset's, a model payload other than the plant's, or a plant friction scale
+    other than 1."""
+    stated = PRESETS[plant.preset]["nominal"]
+    out = []
+    for k in ("mass_scale", "inertia_scale", "friction_scale", "J_m_scale"):
+        if getattr(nominal, k) != stated[k]:
+            out.append(f"nominal.{k} = {getattr(nominal, k):g} (the {plant.preset} preset states {stated[k]:g})")
+    if nominal.payload_mass != plant.payload_mass:
+        out.append(f"the model's payload is {nominal.payload_mass:g} kg, the plant's {plant.payload_mass:g} kg")
+    if plant.friction_scale != 1.0:
+        out.append(f"plant.friction_scale = {plant.friction_scale:g} (the model knows the robot file's friction)")
+    return out
 
 
 @dataclass(frozen=True)
@@ -192,7 +230,7 @@ class RunSpec(_Common):
         gains = json.loads(_full_gains(self.source, self.controller.table, self.controller.gains, self.tick,
                                        self.load_robot().n))
         d = {"robot": self.robot.identity(), "path": self.path_dict(), "plant": self.plant.to_dict(),
-             "nominal": self.nominal.to_dict(), "duration": self.duration, "seed": self.seed,
+             "nominal": self.nominal.key_dict(), "duration": self.duration, "seed": self.seed,
              "tick": self.tick, "controller": {"kind": self.controller.kind, "gains": gains}}
         if self.record_every != 1:
             d["record_every"] = self.record_every
@@ -378,9 +416,18 @@ def _resolve_plant(src, t, tn, robot) -> tuple[PlantSpec, NominalSpec]:
     plant = PlantSpec(preset=preset, **vals, payload_mass=mass, payload_com=tuple(com), loads=loads)
     nom = dict(PRESETS[preset]["nominal"])
     for k, v in tn.items():
-        nom[k] = check_leaf(src, f"nominal.{k}", SCHEMA["nominal"][k], v)
-    nom.setdefault("payload_mass", float(robot.payload.mass))
-    return plant, NominalSpec(**nom)
+        if k == "payload_mass" and v == PAYLOAD_OF_PLANT:
+            continue
+        try:
+            nom[k] = check_leaf(src, f"nominal.{k}", SCHEMA["nominal"][k], v)
+        except ConfigError as exc:
+            if k != "payload_mass":
+                raise
+            raise ConfigError(src, exc.key, exc.value, f"{exc.expected}, or \"{PAYLOAD_OF_PLANT}\" (the plant's "
+                              "payload, the default)") from None
+    follows = "payload_mass" not in nom
+    nom.setdefault("payload_mass", mass)
+    return plant, NominalSpec(**nom, payload_follows_plant=follows)
 
 
 def _resolve_loads(src, v, n) -> tuple[LoadSpec, ...]:
