@@ -153,3 +153,13 @@ def test_three_delta_row_is_three_times_delta(quick_out):
     assert abs(three[0] - 3 * delta[0]) <= 2e-5         # ours (both printed to 5 decimals)
     assert abs(three[-1] - 3 * delta[-1]) <= 2e-5       # the paper's own table, Eq. 40
     assert three[-1] > 2.5 * delta[-1]
+
+
+def test_the_unstable_table2_loops_are_flagged_first(quick_out):
+    s = json.loads((quick_out / "summary.json").read_text())
+    adrc, leso = s["stability"]["paper"]["adrc"], s["stability"]["rigid"]["adrc-leso"]
+    assert adrc["flagged"] and all(j["linearly_unstable"] for j in adrc["joints"])
+    assert not leso["flagged"] and all(j["spectral_radius"] < 1 for j in leso["joints"])
+    md = (quick_out / "summary.md").read_text()
+    assert md.splitlines()[0].startswith("**WARNING: ADRC on the paper plant is linearly unstable on joints 1-6")
+    assert md.splitlines()[0].strip("*") == s["warning"] and "## Stability" in md

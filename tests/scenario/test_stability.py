@@ -1,0 +1,58 @@
+"""A run's loop checked before its errors are reported: rho, margins and the hold test."""
+
+import numpy as np
+import pytest
+
+from adrcarm.analysis.analyze import analyze_joint
+from adrcarm.analysis.models import b0_of, joint_plant
+from adrcarm.control import kinds
+from adrcarm.experiments import Experiment
+from adrcarm.scenario.run import nominal_robot, plant_options, trajectory, true_robot
+from adrcarm.scenario.stability import joint_list, loop_stability, rated_current, warning_line
+
+
+def test_joint_list_in_words():
+    assert joint_list((1, 2, 3, 4, 5, 6)) == "joints 1-6"
+    assert joint_list((5, 1, 2, 4)) == "joints 1-2, 4-5"
+    assert joint_list((3,)) == "joint 3"
+
+
+def test_rated_current_is_the_peak_over_three():
+    robot = Experiment().spec().load_robot()
+    assert np.allclose(rated_current(robot) * 3, [20.0, 20.0, 13.5, 7.0, 7.0, 4.2])
+
+
+def test_table2_adrc_on_the_paper_plant_is_flagged_with_amperes_of_ripple():
+    st = loop_stability(Experiment(controller="adrc", plant="paper").spec())
+    assert st.flagged and st.unstable_joints == (1, 2, 3, 4, 5, 6)
+    assert max(j.rho for j in st.joints) > 1.5
+    assert max(j.hold_ripple_A for j in st.joints) > 0.5     # A: a limit cycle, not encoder noise
+    line = warning_line([("Table 2 ADRC", st)])
+    assert line.startswith("WARNING: Table 2 ADRC is linearly unstable on joints 1-6")
+
+
+def test_a_stable_loop_passes_and_holds_still():
+    st = loop_stability(Experiment(controller="adrc-leso", plant="rigid").spec())
+    assert not st.flagged and st.problem() is None
+    assert all(j.rho < 1 and j.hold_ripple_A < 1e-6 for j in st.joints)
+    assert all(j.phase_margin_deg > 20 and j.gain_margin_db > 6 for j in st.joints)
+    assert warning_line([("ADRC, linear ESO", st)]) is None
+
+
+def test_rho_and_margins_are_analyze_s_at_the_start_pose():
+    spec = Experiment(controller="pi", plant="paper").spec()
+    st = loop_stability(spec)
+    true, nominal = true_robot(spec), nominal_robot(spec.robot, spec.nominal)
+    cfg = kinds.get("pi").load_config(spec.source, tick=spec.tick, n=true.n, table=spec.controller.gains_dict())
+    q = trajectory(spec)[1].q[0]
+    j = 2
+    r = analyze_joint("pi", cfg, float(b0_of(cfg, nominal)[j]), joint_plant(true, j, q, h=spec.tick,
+                                                                          **plant_options(spec.plant)))
+    assert st.joints[j].rho == pytest.approx(r["spectral_radius"], rel=1e-12)
+    assert st.joints[j].phase_margin_deg == pytest.approx(r["margins"]["phase_margin_deg"], abs=0.5)
+
+
+def test_runs_that_differ_only_in_speed_share_one_check():
+    a = loop_stability(Experiment(controller="pi+ff", plant="rigid", w=2.0).spec())
+    b = loop_stability(Experiment(controller="pi+ff", plant="rigid", w=8.0).spec())
+    assert a is b
