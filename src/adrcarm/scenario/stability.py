@@ -100,7 +100,8 @@ class LoopStability:
         parts = []
         if self.unstable_joints:
             rho = max(j.rho for j in self.joints if j.unstable)
-            parts.append(f"linearly unstable on {joint_list(self.unstable_joints)} (rho up to {rho:.3g})")
+            shown = f"{rho:.2f}" if rho >= 1.005 else f"{rho:.4f}"    # 1.0003 is not "1.00"
+            parts.append(f"linearly unstable on {joint_list(self.unstable_joints)} (rho up to {shown})")
         if self.limit_cycling_joints:
             worst = max(self.joints, key=lambda j: j.hold_ripple_A / j.ripple_limit_A)
             parts.append(f"limit-cycling at rest on {joint_list(self.limit_cycling_joints)} (current "
