@@ -27,7 +27,6 @@ import math
 from os import PathLike
 from typing import Any, Callable, Literal
 
-import numpy as np
 
 __all__ = ["jsonable", "default"]
 
@@ -42,6 +41,7 @@ def _float(v: float, nonfinite: Nonfinite):
 
 def jsonable(v: Any, *, nonfinite: Nonfinite = "keep", arrays: Literal["values", "tolist"] = "values"):
     """``v`` as plain JSON values (see the module's docstring for ``nonfinite`` and ``arrays``)."""
+    import numpy as np
     if isinstance(v, np.ndarray):
         out = v.tolist()
         return out if arrays == "tolist" else jsonable(out, nonfinite=nonfinite)
@@ -61,6 +61,7 @@ def jsonable(v: Any, *, nonfinite: Nonfinite = "keep", arrays: Literal["values",
 def default(*, nonfinite: Nonfinite = "keep", other: Callable[[Any], Any] | None = str):
     """A ``json.dumps(default=...)`` hook: NumPy values, tuples and paths as :func:`jsonable`
     converts them; anything else through ``other`` (``None``: ``TypeError``)."""
+    import numpy as np
 
     def hook(o):
         if isinstance(o, (np.ndarray, np.generic, tuple, PathLike)):

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass
 from typing import Any, Iterable
 
-import numpy as np
 
 from ..errors import ConfigError
 
@@ -105,6 +104,7 @@ def numbers(file, table: dict, key: str, path: str, n: int, *, default=None, all
             positive=False, nonneg=False, scale=1.0) -> np.ndarray:
     """``table[key]``: a list of ``n`` numbers (one per joint, or per component when ``n == 3``),
     times ``scale``; ``default`` (broadcast to ``n``) when the key is absent, else required."""
+    import numpy as np
     full = dotted(path, key)
     if key not in table:
         if default is None:

@@ -14,7 +14,6 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
 
 from . import _args as A
 
@@ -37,8 +36,8 @@ def _pose(text: str) -> list[float]:
 
 
 def add_parser(sub) -> None:
-    from ..analysis.models import KINDS
-    from ..experiments import PLANTS
+    from ..control.kinds import NAMES as KINDS          # what analysis.models.KINDS reads
+    from ..scenario.schema import PLANT_PRESETS as PLANTS
 
     a = sub.add_parser("analyze", help="margins, bandwidths and Bode plots of every joint loop",
                        description="Linear models of each joint loop (discrete, multi-rate, command delay, "
@@ -83,6 +82,7 @@ def run(args) -> int:
 def _measure(args, a, models, folder: Path) -> list:
     """Stepped-sine measurement of one joint (linear-ESO ADRC and the first controller asked for)
     of ``models`` = ``(true robot, nominal robot, plant options)``, written into ``folder``."""
+    import numpy as np
     import warnings
 
     from .. import plots

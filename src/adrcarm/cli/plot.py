@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import ConfigError
 from . import _args as A
@@ -38,6 +37,7 @@ def check_signals(res, path) -> int:
     """Refuse a result whose time or needed signals are missing, misshapen or not finite.
 
     Returns the number of joints. The message names the signal (and the first bad sample)."""
+    import numpy as np
     t = np.asarray(res.time)
     if t.ndim != 1 or t.size < 2:
         raise ConfigError(path, "time", f"shape {t.shape}", "a time vector of at least 2 samples")
@@ -72,6 +72,7 @@ def check_signals(res, path) -> int:
 def replot(path, out=None) -> list[Path]:
     """Joint tracking (the joint with the largest error), the Cartesian error along the path and
     against time of a saved run; returns the files written (PNG and SVG of each)."""
+    import numpy as np
     from .. import plots
     from ..sim import SimResult
 

@@ -10,8 +10,9 @@ from . import _args as A
 
 
 def add_parser(sub) -> None:
-    from ..experiments import CONTROLLERS, EXPERIMENTS, PLANTS
-    from ..experiments.paper import Plan
+    from ..control.kinds import NAMES as CONTROLLERS    # the kinds and presets experiments read
+    from ..experiments.plan import EXPERIMENTS, Plan
+    from ..scenario.schema import PLANT_PRESETS as PLANTS
 
     w_full, w_quick = Plan().w_main, Plan(quick=True).w_main
     u = sub.add_parser("run", help="run one experiment", description="Run one experiment and write its figure, "

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 
 def add_parser(subparsers) -> None:
-    from ..scenario import shipped_scenarios
+    from ..scenario.schema import shipped_scenarios
 
     names = ", ".join(shipped_scenarios())
     s = subparsers.add_parser("show", help="print a scenario resolved (every default written out)",

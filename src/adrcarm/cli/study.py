@@ -32,7 +32,7 @@ def _samples(text: str) -> int:
 
 
 def add_parser(subparsers) -> None:
-    from ..study import shipped_studies
+    from ..study.spec import shipped_studies
 
     s = subparsers.add_parser(
         "study", help="run a study: a scenario, factors that vary, many runs on Dask",

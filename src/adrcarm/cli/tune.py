@@ -19,7 +19,7 @@ from . import _args as A
 
 
 def add_parser(sub) -> None:
-    from ..experiments import PLANTS
+    from ..scenario.schema import PLANT_PRESETS as PLANTS
 
     t = sub.add_parser("tune", help="choose per-joint bandwidths from margin targets",
                        description="Choose the controller and observer bandwidths of each loop (ADRC with "
@@ -141,7 +141,7 @@ def _tune_into(folder: Path, args, targets) -> str:
     lines += ["", f"Total {summary['wall_time_s']:.1f} s."]
     md = "\n".join(lines) + "\n"
     (folder / "summary.md").write_text(md)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=_json))
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2, default=default(other=None)))
     return md
 
 
@@ -187,5 +187,3 @@ def _jt_dict(x) -> dict:
         d[name] = getattr(x, name).as_dict()
     return d
 
-
-_json = default(other=None)

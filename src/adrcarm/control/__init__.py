@@ -6,23 +6,6 @@ docs/controllers.md for the equations, units, interpretations of Table 2 and the
 
 from __future__ import annotations
 
-from .adrc import CascadeADRC, SecondOrderADRC
-from .base import nominal_b0
-from .config import ADRC2Config, ADRCConfig, PIConfig, load_controller_config
-from .eso import (
-    DiscreteESO,
-    EulerESO,
-    FirstOrderESO,
-    LinearESO,
-    SecondOrderESO,
-    bandwidth_gains,
-    euler_error_matrix,
-    euler_stable,
-)
-from .feedforward import feedforward_current
-from .pi import CascadePI
-from .primitives import TrackingDifferentiator, fal, fhan, fsg
-
 __all__ = [
     "ADRC2Config", "ADRCConfig", "CascadeADRC", "CascadePI", "DiscreteESO", "EulerESO",
     "FirstOrderESO", "LinearESO", "PIConfig", "SecondOrderADRC", "SecondOrderESO",
@@ -30,4 +13,14 @@ __all__ = [
     "feedforward_current", "fhan", "fsg", "kinds", "load_controller_config", "nominal_b0",
 ]
 
-from . import kinds  # noqa: E402 -- the registry of kinds, after the controllers it names
+from .._infra.lazy import exports as _exports  # noqa: E402
+
+#: each public name -> its module, imported when the name is first read (the registry of kinds,
+#: :mod:`.kinds`, names the controllers' code without importing it)
+_WHERE = {**dict.fromkeys(("CascadeADRC", "SecondOrderADRC"), "adrc"), "nominal_b0": "base",
+          **dict.fromkeys(("ADRC2Config", "ADRCConfig", "PIConfig", "load_controller_config"), "config"),
+          **dict.fromkeys(("DiscreteESO", "EulerESO", "FirstOrderESO", "LinearESO", "SecondOrderESO",
+                           "bandwidth_gains", "euler_error_matrix", "euler_stable"), "eso"),
+          "feedforward_current": "feedforward", "CascadePI": "pi",
+          **dict.fromkeys(("TrackingDifferentiator", "fal", "fhan", "fsg"), "primitives")}
+__getattr__, __dir__ = _exports(__name__, _WHERE)

@@ -174,7 +174,11 @@ class ControllerBase:
         return {name: self.state.probes[i] for i, name in enumerate(self.PROBES)}
 
     def compiled(self) -> CompiledController:
-        """The records and compiled tasks, for the compiled engine."""
+        """The records and compiled tasks, for the compiled engine (the registered kinds' tasks
+        given to its disk-cached loop first, however this controller's class was imported)."""
+        from . import kinds
+
+        kinds.resolve()
         return CompiledController(params=self.params, state=self.state,
                                   tasks=tuple(self._task_fns), reset=self._reset_fn,
                                   probe_names=tuple(self.PROBES))

@@ -186,22 +186,12 @@ class PIConfig:
     source: str = "<defaults>"
 
 
-#: where the gains tables and their configuration classes come from: the registry of controller
-#: kinds (:func:`adrcarm.control.kinds.tables`), which sets it when imported (it imports this
-#: module, so this module cannot import it)
-_table_source = dict
-
-
-def set_table_source(source) -> None:
-    """Read the gains tables (``table -> configuration class``) from ``source()`` at every use."""
-    global _table_source
-    _table_source = source
-
-
 def _tables() -> dict:
-    """Gains table -> configuration class of the registered controller kinds, in alphabetical
-    order as messages list them."""
-    return dict(sorted(_table_source().items()))
+    """Gains table -> configuration class of the registered controller kinds
+    (:func:`adrcarm.control.kinds.tables`), in alphabetical order as messages list them."""
+    from . import kinds
+
+    return dict(sorted(kinds.tables().items()))
 
 
 def vff_mode(value) -> str:

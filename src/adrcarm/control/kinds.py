@@ -16,19 +16,20 @@ every list of kinds in the package reads this registry when it is used: :data:`T
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Callable
 
 from ..errors import ConfigError
-from ..sim import engine as _engine
-from .adrc import (CascadeADRC, CascadeADRCParams, SecondOrderADRC, SecondOrderADRCParams,
-                   adrc2_update, adrc_position, adrc_velocity)
-from .config import DEFAULT_TICK, ADRC2Config, ADRCConfig, PIConfig, load_controller_config, set_table_source
-from .pi import CascadePI, CascadePIParams, pi_position, pi_velocity
+from ..tick import TICK
 
 __all__ = ["ControllerKind", "register", "unregister", "get", "names", "tables", "table_class",
-           "kind_of_config", "TABLE_OF", "LABEL_OF", "ANALYSIS_LABEL_OF", "NAMES"]
+           "kind_of_config", "resolve", "TABLE_OF", "LABEL_OF", "ANALYSIS_LABEL_OF", "NAMES"]
+
+#: the fields of a kind that hold code (a class, the compiled tasks); each may be given as the
+#: name of an adrcarm object, ``"module:attribute"`` relative to this package, imported when first read
+_CODE_FIELDS = ("config_cls", "controller_cls", "params_cls", "tasks")
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,11 @@ class ControllerKind:
     params_cls : the class of its controller's parameter record.
     tasks : its compiled tasks, in list order (what ``controller.compiled().tasks`` runs).
     changes : ``(field, value)`` pairs put over the table's values, defaults and file alike.
+
+    The code fields (``config_cls`` ... ``tasks``) may name their objects instead
+    (``"adrc:CascadeADRC"``, a module of this package and an attribute; ``tasks`` a tuple of such
+    names): the record is then imported when one of them is first read, so that naming the kinds
+    (a parser's choices, a scenario's schema) imports no controller code and no compiler.
     """
 
     name: str
@@ -58,18 +64,65 @@ class ControllerKind:
     tasks: tuple
     changes: tuple = ()
 
+    def __getattribute__(self, attr):
+        value = object.__getattribute__(self, attr)
+        if attr in _CODE_FIELDS and _named(value):
+            _resolve_kind(self)
+            value = object.__getattribute__(self, attr)
+        return value
+
     def apply(self, cfg):
         """``cfg`` (a configuration of :attr:`table`) with this kind's changes."""
         return dataclasses.replace(cfg, **dict(self.changes)) if self.changes else cfg
 
-    def load_config(self, path=None, tick: float = DEFAULT_TICK, n: int = 6, *, table: dict | None = None):
+    def load_config(self, path=None, tick: float = TICK, n: int = 6, *, table: dict | None = None):
         """The configuration this kind runs with: :func:`load_controller_config` of its table,
-        then :meth:`apply`."""
-        return self.apply(load_controller_config(path, self.table, tick=tick, n=n, table=table))
+        then :meth:`apply` (named like the code fields: :mod:`.config` reads this registry)."""
+        load = _import("config:load_controller_config")
+        return self.apply(load(path, self.table, tick=tick, n=n, table=table))
 
     def build(self, cfg, robot, reference, u_ff=None):
         """The controller of ``cfg`` on the (nominal) ``robot`` along ``reference``."""
         return self.controller_cls(cfg, robot, reference, u_ff=u_ff)
+
+
+def _named(value) -> bool:
+    """Whether a code field still holds names (not yet imported)."""
+    return isinstance(value, str) or (isinstance(value, tuple) and any(isinstance(v, str) for v in value))
+
+
+def _import(name: str):
+    module, _, attr = name.partition(":")
+    return getattr(importlib.import_module(f"{__package__}.{module}"), attr)
+
+
+def _raw(kind: ControllerKind, attr: str):
+    """A code field as stored (names or objects), without importing it."""
+    return object.__getattribute__(kind, attr)
+
+
+def _resolve_kind(kind: ControllerKind) -> None:
+    """Import the named code fields of ``kind`` and give its tasks to the simulator's disk-cached
+    loop (:func:`adrcarm.sim.engine.register_tasks`)."""
+    from ..sim import engine
+
+    for attr in _CODE_FIELDS:
+        value = _raw(kind, attr)
+        if isinstance(value, str):
+            object.__setattr__(kind, attr, _import(value))
+        elif _named(value):
+            object.__setattr__(kind, attr, tuple(_import(v) if isinstance(v, str) else v for v in value))
+    engine.register_tasks(_raw(kind, "params_cls"), _raw(kind, "tasks"))
+
+
+def _code_name(value) -> str:
+    """The name of a class, given or named, as ``module:attribute`` of this package where it is one."""
+    if isinstance(value, str):
+        return value
+    module = getattr(value, "__module__", "")
+    prefix = f"{__package__}."
+    module = module[len(prefix):] if module.startswith(prefix) else module
+    return f"{module}:{getattr(value, '__qualname__', value)}"
 
 
 _KINDS: dict[str, ControllerKind] = {}
@@ -77,22 +130,36 @@ _KINDS: dict[str, ControllerKind] = {}
 
 def register(kind: ControllerKind) -> ControllerKind:
     """Add ``kind`` (its name unused, its table read by one configuration class) and give its
-    tasks to the simulator's disk-cached loop."""
+    tasks to the simulator's disk-cached loop (a kind whose code is named: when it is imported)."""
     if kind.name in _KINDS:
         raise ValueError(f"controller kind {kind.name!r} is registered already")
-    other = table_class(kind.table)
-    if other is not None and other is not kind.config_cls:
-        raise ValueError(f"table {kind.table!r} is read by {other.__name__}, not {kind.config_cls.__name__}")
-    _engine.register_tasks(kind.params_cls, kind.tasks)
+    mine = _code_name(_raw(kind, "config_cls"))
+    other = next((_raw(k, "config_cls") for k in _KINDS.values() if k.table == kind.table), None)
+    if other is not None and _code_name(other) != mine:
+        raise ValueError(f"table {kind.table!r} is read by {_code_name(other).rpartition(':')[2]}, "
+                         f"not {mine.rpartition(':')[2]}")
+    if not any(_named(_raw(kind, attr)) for attr in _CODE_FIELDS):
+        _resolve_kind(kind)
     _KINDS[kind.name] = kind
     return kind
+
+
+def resolve() -> None:
+    """Import every registered kind's code and give its tasks to the simulator (what a
+    controller's :meth:`~adrcarm.control.base.ControllerBase.compiled` makes sure of, however
+    its class was imported)."""
+    for kind in list(_KINDS.values()):
+        kind.tasks                              # noqa: B018 -- reading a code field imports it
 
 
 def unregister(name: str) -> None:
     """Remove the kind ``name`` (and its tasks from the simulator, if no other kind shares them)."""
     kind = _KINDS.pop(name, None)
-    if kind is not None and not any(k.params_cls is kind.params_cls for k in _KINDS.values()):
-        _engine.unregister_tasks(kind.params_cls)
+    if kind is not None and not any(_code_name(_raw(k, "params_cls")) == _code_name(_raw(kind, "params_cls"))
+                                    for k in _KINDS.values()):
+        from ..sim import engine
+
+        engine.unregister_tasks(kind.params_cls)
 
 
 def names() -> tuple[str, ...]:
@@ -161,8 +228,6 @@ class _Names(Sequence):
         return repr(names())
 
 
-set_table_source(tables)        # the gains files read the tables of the registered kinds
-
 #: kind -> the gains table it reads
 TABLE_OF = _View(lambda k: k.table)
 #: kind -> its name in figures, tables and reports
@@ -173,19 +238,16 @@ ANALYSIS_LABEL_OF = _View(lambda k: k.analysis_label)
 NAMES = _Names()
 
 
-# --- the package's kinds ----------------------------------------------------------------------
-register(ControllerKind("adrc", "ADRC", "ADRC (Table 2, fal ESO linearised)", "adrc", ADRCConfig,
-                        CascadeADRC, CascadeADRCParams, (adrc_position, adrc_velocity)))
-register(ControllerKind("pi", "PI", "PI (paper)", "pi", PIConfig, CascadePI, CascadePIParams,
-                        (pi_position, pi_velocity)))
+# --- the package's kinds (their code named, imported when first used) --------------------------
+_ADRC = ("config:ADRCConfig", "adrc:CascadeADRC", "adrc:CascadeADRCParams", ("adrc:adrc_position", "adrc:adrc_velocity"))
+_PI = ("config:PIConfig", "pi:CascadePI", "pi:CascadePIParams", ("pi:pi_position", "pi:pi_velocity"))
+register(ControllerKind("adrc", "ADRC", "ADRC (Table 2, fal ESO linearised)", "adrc", *_ADRC))
+register(ControllerKind("pi", "PI", "PI (paper)", "pi", *_PI))
 #: the paper's PI given the ADRC's velocity and current feedforward
-register(ControllerKind("pi+ff", "PI + feedforward", "PI + feedforward", "pi", PIConfig, CascadePI,
-                        CascadePIParams, (pi_position, pi_velocity),
+register(ControllerKind("pi+ff", "PI + feedforward", "PI + feedforward", "pi", *_PI,
                         (("feedforward", "full"), ("velocity_feedforward", True))))
 #: the cascade ADRC with linear, exactly discretised observers
-register(ControllerKind("adrc-leso", "ADRC, linear ESO", "ADRC, linear ESO", "adrc", ADRCConfig,
-                        CascadeADRC, CascadeADRCParams, (adrc_position, adrc_velocity),
+register(ControllerKind("adrc-leso", "ADRC, linear ESO", "ADRC, linear ESO", "adrc", *_ADRC,
                         (("eso", "linear_exact"),)))
-register(ControllerKind("adrc2", "ADRC (2nd order)", "second-order ADRC", "adrc2", ADRC2Config,
-                        SecondOrderADRC, SecondOrderADRCParams, (adrc2_update,)))
-
+register(ControllerKind("adrc2", "ADRC (2nd order)", "second-order ADRC", "adrc2", "config:ADRC2Config",
+                        "adrc:SecondOrderADRC", "adrc:SecondOrderADRCParams", ("adrc:adrc2_update",)))

@@ -18,6 +18,7 @@ from ..errors import ConfigError
 from ..scenario import CONTROLLER_LABELS, load_scenario_dict
 from ..scenario.run import trajectory
 from .experiment import CONTROLLERS, PLANTS, Disturbance, Experiment, Run
+from .plan import EXPERIMENTS, SPEEDS, Plan, shipped_file  # noqa: F401 (this module's API)
 from .numbers import Fig9Numbers, PaperTable3Numbers, PathNumbers, RobustnessNumbers, SpeedNumbers, Table3Numbers
 
 #: The paper's numbers, as printed (Sec. 4 text and Table 3).
@@ -28,51 +29,6 @@ PAPER = {
     "table3_delta_mm": 0.0079,
     "table3_three_delta_mm": 0.0237,
 }
-
-SPEEDS = (2.0, 4.0, 6.0, 8.0)   # Fig. 12's sweep of path.w
-EXPERIMENTS = ("fig9", "fig10", "fig11", "fig12", "table3", "robustness", "circle")
-
-
-def shipped_file(name: str) -> str:
-    """The shipped scenario file an experiment starts from."""
-    return load_scenario_dict(name)[1]
-
-
-def _path_value(base: str, key: str):
-    return load_scenario_dict(base)[0]["path"][key]
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What to run: speeds, cycles and cases, full or quick."""
-
-    quick: bool = False
-    controller_config: str | None = None
-    robot: str = "jr605"
-
-    @property
-    def speeds(self):
-        return (2.0, 8.0) if self.quick else SPEEDS
-
-    @property
-    def w_main(self) -> float:
-        """The speed of every experiment but Fig. 12 (the shipped files' path.w; quick: 8)."""
-        return 8.0 if self.quick else float(_path_value("circle", "w"))
-
-    @property
-    def cycles(self) -> int:
-        """Table 3's revolutions (table3.toml; quick: 3)."""
-        return 3 if self.quick else int(_path_value("table3", "cycles"))
-
-    @property
-    def dwell(self) -> float:
-        return 0.1 if self.quick else float(_path_value("table3", "dwell"))
-
-    def base(self, base: str = "circle", **kw) -> Experiment:
-        """A run of the shipped scenario ``base`` with the plan's changes and ``kw``."""
-        kw.setdefault("w", self.w_main)
-        return Experiment.from_base(base, controller_config=self.controller_config, robot=self.robot, **kw)
-
 
 def robustness_cases(plan: Plan, w: float | None = None) -> list[tuple[str, dict]]:
     """The robustness study (the paper's claim: ADRC is more robust to uncertain disturbance).

@@ -6,11 +6,14 @@ worst runs' time series, and writes ``runs/`` (Parquet), ``summary.json``, ``stu
 figures; :func:`robustness_mc` is the shipped Monte Carlo of the paper's robustness claim.
 """
 
-from .design import DISTRIBUTIONS, SAMPLERS, Design, Factor, build_design, parse_factor
-from .driver import run_study
-from .worker import run_batch
-from .runner import robustness_mc, run
-from .spec import PlannedRun, Study, load_study, parse_study, shipped_studies
-
 __all__ = ["DISTRIBUTIONS", "SAMPLERS", "Design", "Factor", "PlannedRun", "Study", "build_design", "load_study",
            "parse_factor", "parse_study", "robustness_mc", "run", "run_batch", "run_study", "shipped_studies"]
+
+from .._infra.lazy import exports as _exports  # noqa: E402
+
+#: each public name -> its module, imported when the name is first read (naming the shipped
+#: studies imports neither Dask nor the simulator)
+_WHERE = {**dict.fromkeys(("DISTRIBUTIONS", "SAMPLERS", "Design", "Factor", "build_design", "parse_factor"), "design"),
+          "run_study": "driver", "run_batch": "worker", "robustness_mc": "runner", "run": "runner",
+          **dict.fromkeys(("PlannedRun", "Study", "load_study", "parse_study", "shipped_studies"), "spec")}
+__getattr__, __dir__ = _exports(__name__, _WHERE)

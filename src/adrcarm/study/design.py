@@ -16,9 +16,6 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
-import numpy as np
-from scipy import stats
-from scipy.stats import qmc
 
 from ..errors import ConfigError
 
@@ -54,6 +51,8 @@ class Factor:
         return True
 
     def _frozen(self):
+        from scipy import stats     # imported when a design is built, not when a study is named
+
         if self.kind == "uniform":
             lo, hi = self.params
             return stats.uniform(loc=lo, scale=hi - lo)
@@ -68,6 +67,7 @@ class Factor:
     def from_unit(self, u: np.ndarray) -> list:
         """The factor's values at unit-cube coordinates ``u`` (inverse CDF; equal-probability
         cells for ``choice``)."""
+        import numpy as np
         u = np.clip(np.asarray(u, dtype=float), _EPS, 1.0 - _EPS)
         if self.kind == "choice":
             idx = np.minimum((u * len(self.params)).astype(int), len(self.params) - 1)
@@ -140,6 +140,8 @@ def parse_factor(file, key: str, spec) -> Factor:
         hi = _bound(file, f"{where}.high", spec.get("high", math.inf))
         if not lo < hi:
             raise ConfigError(file, f"{where}.high", spec.get("high"), f"a bound above low = {lo:g}")
+        from scipy import stats
+
         if stats.norm.cdf((hi - mean) / std) - stats.norm.cdf((lo - mean) / std) < 1e-6:
             raise ConfigError(file, f"{where}.low", spec.get("low"), f"bounds [{lo:g}, {hi:g}] that keep some "
                               f"probability of normal(mean {mean:g}, std {std:g})")
@@ -204,6 +206,8 @@ class Design:
 
 def unit_design(sampler: str, d: int, n: int, seed: int) -> np.ndarray:
     """``n`` points of the ``d``-dimensional unit cube (``n * (d + 2)`` for ``saltelli``)."""
+    from scipy.stats import qmc
+
     if sampler == "sobol":
         with warnings.catch_warnings():
             # a count that is not a power of 2 loses Sobol's balance, not its low discrepancy
@@ -224,6 +228,7 @@ def unit_design(sampler: str, d: int, n: int, seed: int) -> np.ndarray:
 
 def build_design(factors: tuple[Factor, ...], sampler: str, samples: int, seed: int) -> Design:
     """Sample the factors: the sampled design crossed with the grid of the list factors."""
+    import numpy as np
     sampled = [f for f in factors if f.kind != "grid"]
     grid = [f for f in factors if f.kind == "grid"]
     if sampled:
