@@ -18,7 +18,12 @@ __all__ = ["exports"]
 def exports(package: str, names: dict[str, str]):
     """``(__getattr__, __dir__)`` for ``package``: ``names`` maps each public name to the module
     that holds it (``"spec"``), or to ``"module:attribute"`` where the name is an alias. Any
-    other name of a module of the package imports that module."""
+    other name of a module of the package imports that module. A public name that is also the
+    name of a module (``experiments.reproduce``, the function, in ``reproduce.py``) stays the
+    object it names when that module is imported, as it did when ``__init__`` imported it."""
+    module = sys.modules[package]
+    module.__class__ = _Package
+    module._lazy_names = dict(names)
 
     def __getattr__(name: str):
         where = names.get(name)
