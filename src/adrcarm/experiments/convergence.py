@@ -52,7 +52,8 @@ def run_spec(controller: str, plant: str, integrator: str, substeps: int | None,
     spec = Plan(quick=True).base("circle", controller=controller, plant=plant, seed=seed).spec()
     spec = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, integrator=integrator, substeps=substeps))
     if duration is not None:
-        spec = dataclasses.replace(spec, duration=min(float(duration), spec.duration))
+        d = float(duration) if spec.duration is None else min(float(duration), spec.duration)
+        spec = dataclasses.replace(spec, duration=d)
     return spec
 
 
