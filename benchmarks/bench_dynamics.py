@@ -14,14 +14,9 @@ medians over the repetitions:
 3. the first call of each kernel in this process: its compile time, or (a second run of this
    script with unchanged sources) the load from adrcarm's package-hash disk cache.
 
-``--open-loop`` instead prints the open-loop table of docs/plant.md: each integration scheme at
-several substep counts against a fine-step reference (the ABA scheme at 1 us steps) on a PD-held
-trajectory of the JR605 (1 s, all joints moving, friction and current loop on).
-
-``--convergence`` prints the convergence rule (:mod:`adrcarm.experiments.convergence`) for every
-controller kind on both plant presets and each scheme at its automatic substeps: the medians
-over ``--seeds`` paired seeds of the quick circle's RMS and maximum Cartesian and joint errors
-against the ABA scheme at 5 us steps (``--duration`` cuts the runs short).
+``--convergence`` instead prints the convergence table of docs/plant.md: each integration scheme
+at several substep counts against a fine-step reference (the ABA scheme at 1 us steps) on a
+PD-held trajectory of the JR605 (1 s, all joints moving, friction and current loop on).
 """
 
 from __future__ import annotations
@@ -246,51 +241,9 @@ def convergence(reps: int) -> None:
         print()
 
 
-def convergence_rule(seeds: int, duration: float | None, schemes, controllers, plants) -> None:
-    from adrcarm.experiments import convergence as cv
-
-    t0 = time.perf_counter()
-    table = cv.evaluate(controllers, plants, schemes, seeds=seeds, duration=duration)
-    print(f"convergence rule: medians over {seeds} paired seeds, quick circle"
-          + (f" (first {duration:g} s)" if duration else "")
-          + f", against {cv.REFERENCE_INTEGRATOR} at {cv.REFERENCE_STEP * 1e6:g} us steps;")
-    print(f"RMS within {cv.RMS_TOLERANCE:.0%}, max within max({cv.CONFIDENCE:.0%} bootstrap half-width, "
-          f"{cv.RMS_TOLERANCE:.0%}); cells: deviation of the median [%] (tolerance [%]), * = fails\n")
-    head = " | ".join(cv.STATISTICS)
-    print(f"| controller | plant | scheme | {head} | rule |")
-    print("|---|---|---|" + "---|" * len(cv.STATISTICS) + "---|")
-    for (ctrl, plant), row in table.items():
-        ref = row["reference"]
-        cells = " | ".join(f"{np.median(ref[:, c]):.4g}" for c in range(len(cv.STATISTICS)))
-        print(f"| {ctrl} | {plant} | reference | {cells} | |")
-        for scheme in schemes:
-            _, verdicts = row[scheme]
-            cells = " | ".join(f"{100 * v.deviation:+.2f} ({100 * v.tolerance / v.reference:.1f})"
-                               + ("" if v.ok else " *") for v in verdicts)
-            name = scheme[0] + (f" {scheme[1]}" if scheme[1] else "")
-            print(f"| {ctrl} | {plant} | {name} | {cells} | {'ok' if all(v.ok for v in verdicts) else 'FAILS'} |")
-    print(f"\n({time.perf_counter() - t0:.0f} s)")
-
-
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=15)
-    ap.add_argument("--open-loop", action="store_true", help="print the open-loop table of docs/plant.md")
-    ap.add_argument("--convergence", action="store_true", help="print the convergence rule's table")
-    ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--duration", type=float, default=None, help="simulated s per run (default: the whole quick circle)")
-    ap.add_argument("--schemes", default="aba,multirate,frozen",
-                    help="integrators (name or name:substeps), comma-separated")
-    ap.add_argument("--controllers", default=None)
-    ap.add_argument("--plants", default="paper,rigid")
+    ap.add_argument("--convergence", action="store_true", help="print the convergence table of docs/plant.md")
     args = ap.parse_args()
-    if args.convergence:
-        from adrcarm.control.kinds import NAMES
-
-        schemes = [(x.split(":")[0], int(x.split(":")[1]) if ":" in x else None) for x in args.schemes.split(",")]
-        ctrls = args.controllers.split(",") if args.controllers else list(NAMES)
-        convergence_rule(args.seeds, args.duration, schemes, ctrls, args.plants.split(","))
-    elif args.open_loop:
-        convergence(max(3, args.reps // 3))
-    else:
-        main(args.reps)
+    convergence(max(3, args.reps // 3)) if args.convergence else main(args.reps)

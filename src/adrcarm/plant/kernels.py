@@ -52,7 +52,7 @@ SIGNALS = ("q", "qd", "q_motor", "qd_motor", "y_motor", "i_cmd", "i", "tau_load"
 
 
 #: integration schemes (docs/plant.md)
-SCHEME_ABA, SCHEME_MULTIRATE, SCHEME_FROZEN = 0, 1, 2
+SCHEME_ABA, SCHEME_MULTIRATE = 0, 1
 
 #: automatic substeps keep omega h below this for the stiffest gear mode (docs/plant.md); the
 #: multirate scheme halves it (its substeps are cheap)
@@ -82,7 +82,7 @@ class PlantModel(NamedTuple):
     command_delay_ticks: int
     substeps: int             # 0: automatic (omega h <= OMEGA_H_MAX)
     omega_gear_max: float     # stiffest gear mode at the reset pose [rad/s]
-    scheme: int               # SCHEME_ABA, SCHEME_MULTIRATE or SCHEME_FROZEN
+    scheme: int               # SCHEME_ABA or SCHEME_MULTIRATE
 
 
 class PlantState(NamedTuple):
@@ -97,7 +97,7 @@ class PlantState(NamedTuple):
     y_buf: np.ndarray         # (delay_ticks + 1, n) sensor delay line, oldest first
     cmd_buf: np.ndarray       # (command_delay_ticks + 1, n) command delay line, oldest first
     work: rbd.Work            # dynamics workspace
-    consts: np.ndarray        # (6, n) step constants: decay, C = hK + D_g, hC, J_a + hC, [h, dt, nsub], phi
+    consts: np.ndarray        # (5, n) step constants: decay, C = hK + D_g, hC, J_a + hC, [h, dt, nsub]
     i_c: np.ndarray           # the saturated command of this tick
     arm: np.ndarray           # implicit diagonal terms of the substep
     tau: np.ndarray           # ABA input
@@ -107,20 +107,17 @@ class PlantState(NamedTuple):
     M: np.ndarray             # (n, n) multirate scheme: link mass matrix of the tick
     L: np.ndarray             # (n, n) multirate scheme: Cholesky factor of a substep
     nle: np.ndarray           # multirate scheme: the link bias C qd + G
-    i_mean: np.ndarray        # frozen scheme: the mean current over the substep
-    lin: np.ndarray           # (4, n) frozen scheme: friction F ~ a + D v of the tick (a_j, D_j, a_m, D_m)
 
 
 def new_state(model: PlantModel) -> PlantState:
     """A zero state for ``model``."""
     n = model.n
     z = lambda: np.zeros(n)
-    consts = np.zeros((6, n))
+    consts = np.zeros((5, n))
     consts[4, 1] = -1.0  # no dt cached yet
     return PlantState(z(), z(), z(), z(), z(), z(), np.zeros((model.delay_ticks + 1, n)),
                       np.zeros((model.command_delay_ticks + 1, n)), rbd.make_work(model.chain), consts,
-                      z(), z(), z(), z(), z(), z(), np.zeros((n, n)), np.zeros((n, n)), z(), z(),
-                      np.zeros((4, n)))
+                      z(), z(), z(), z(), z(), z(), np.zeros((n, n)), np.zeros((n, n)), z())
 
 
 # ------------------------------------------------------------------------- the equations
@@ -145,41 +142,6 @@ def current_loop(i, i_c, decay):
     ``i <- i_c + (i - i_c) exp(-omega_c h)`` (``decay = exp(-omega_c h)``; 0: an ideal loop). An
     assumption: the paper's Eq. 5 takes the commanded current as the actual one."""
     return i_c + (i - i_c) * decay
-
-
-@njit
-def current_quadrature(i0, i_c, decay, phi):
-    """The first-order current loop ``i' = omega_c (i_c - i)`` over one substep of length ``h``
-    with the command ``i_c`` held, from ``i0`` at its start: ``(mean current, end current)``,
-    ``i_c + (i0 - i_c) phi`` and ``i_c + (i0 - i_c) decay`` with ``decay = exp(-x)`` and
-    ``phi = (1 - exp(-x)) / x`` (``x = omega_c h``; the exact mean of the exponential). An ideal
-    loop (``decay = phi = 0``) has the command at once: both are ``i_c``. The motor torque of a
-    substep is the mean's (Eq. 5): its impulse is the current's exact integral."""
-    d = i0 - i_c
-    return i_c + d * phi, i_c + d * decay
-
-
-@njit
-def current_decay(x):
-    """``(decay, phi)`` of :func:`current_quadrature` for ``x = omega_c h`` (``inf``: an ideal
-    loop; ``x = 0``: no time passes, ``(1, 1)``)."""
-    if not x < math.inf:
-        return 0.0, 0.0
-    if x == 0.0:
-        return 1.0, 1.0
-    return math.exp(-x), -math.expm1(-x) / x
-
-
-@njit
-def current_quadrature_switch(i0, i_a, i_b, f, x):
-    """:func:`current_quadrature` with a command that switches inside the substep: ``i_a`` over
-    its first fraction ``f`` (``0 <= f <= 1``), ``i_b`` after; ``x = omega_c h`` (``inf``: ideal).
-    ``(mean current, end current)`` over the whole substep, each piece exact."""
-    da, pa = current_decay(f * x)
-    db, pb = current_decay((1.0 - f) * x)
-    m_a, i_f = current_quadrature(i0, i_a, da, pa)
-    m_b, i_e = current_quadrature(i_f, i_b, db, pb)
-    return f * m_a + (1.0 - f) * m_b, i_e
 
 
 @njit
@@ -251,7 +213,7 @@ def peek(model, state, y_out):
 def substeps_for(model, dt):
     """Integration steps per tick: ``model.substeps``, or automatically 2 for a rigid arm and for
     an elastic one the fewest with ``omega_gear_max h <= OMEGA_H_MAX`` (``OMEGA_H_MAX / 2`` for
-    the multirate and frozen schemes), at least 2."""
+    the multirate scheme), at least 2."""
     if model.substeps > 0:
         return model.substeps
     if model.elastic:
@@ -282,7 +244,6 @@ def _constants(model, state, dt):
     h = dt / nsub
     for j in range(n):
         c[0, j] = math.exp(-omega_c[j] * h) if current_loop else 0.0
-        c[5, j] = current_decay(omega_c[j] * h if current_loop else math.inf)[1]
         C = h * K[j] + D_g[j]
         c[1, j] = C
         c[2, j] = h * C
@@ -309,42 +270,6 @@ def _rigid_implicit_terms(h, friction, fr, kt, J_a, qd, i, tau_load, arm, tau):
 
 
 @njit
-def _gear_friction(friction, on_link, fr, j, v, w):
-    """Elastic joint ``j``: ``(F_j, dF_j, F_m, dF_m)``, the friction on the link row (the joint law
-    at the link speed ``v``, when it acts on the link side) and on the motor row (the motor law at
-    ``w``, plus the joint law at ``w`` when it acts at the gear), with their derivatives."""
-    Fj = 0.0
-    Dj = 0.0
-    Fm = 0.0
-    Dm = 0.0
-    if friction:
-        Fj, Dj = joint_friction(fr, j, v if on_link else w)
-        Fm, Dm = motor_friction(fr, j, w)
-        if not on_link:  # all friction at the gear: F_j(w) + eta F_m(eta w)
-            Fm += Fj
-            Dm += Dj
-            Fj = 0.0
-            Dj = 0.0
-    return Fj, Dj, Fm, Dm
-
-
-@njit
-def _elastic_row(h, hC, P0, kt, K, D_g, theta, q, w, v, i, Fj, Dj, Fm, Dm, tau_load):
-    """Elastic joint, one linearly implicit substep with the friction ``F_j, F_m`` and its
-    derivatives given: the gear spring-damper backward Euler, the motor row eliminated (a
-    diagonal Schur complement). ``(arm, tau, r, P)``: the link row's implicit diagonal and force
-    (``(M + arm) dv = h (tau - nle)``), the motor-row residual and pivot (``hC = h (h K + D_g)``,
-    ``P0 = J_a + hC``)."""
-    # the spring-damper backward Euler: tau_s at theta + h w, q + h v (first order) ...
-    s = gear_spring(K, D_g, theta, q, w, v) + h * K * (w - v)
-    # ... and at the new speeds through hC = h (h K + D_g) in the pivots below
-    r = motor_torque(kt, i) - s - Fm
-    P = P0 + h * Dm
-    g = hC / P
-    return hC - hC * g + h * Dj, s - Fj - tau_load + g * r, r, P
-
-
-@njit
 def _elastic_implicit_terms(h, friction, on_link, fr, kt, K, D_g, c, q, qd, theta, thetad, i, tau_load,
                             arm, tau, r_m, P_m):
     """Elastic joint, one linearly implicit substep: the gear spring-damper backward Euler and
@@ -352,9 +277,30 @@ def _elastic_implicit_terms(h, friction, on_link, fr, kt, K, D_g, c, q, qd, thet
     leaving ``(M + arm) dv = h (tau - nle)`` for the link; ``r_m, P_m`` give the motor's ``dw``.
     ``c`` holds the step constants (``C = h K + D_g``, ``hC``, ``J_a + hC`` in rows 1-3)."""
     for j in range(q.size):
-        Fj, Dj, Fm, Dm = _gear_friction(friction, on_link, fr, j, qd[j], thetad[j])
-        arm[j], tau[j], r_m[j], P_m[j] = _elastic_row(h, c[2, j], c[3, j], kt[j], K[j], D_g[j], theta[j], q[j],
-                                                      thetad[j], qd[j], i[j], Fj, Dj, Fm, Dm, tau_load[j])
+        hC = c[2, j]
+        w, v = thetad[j], qd[j]
+        # the spring-damper backward Euler: tau_s at theta + h w, q + h v (first order) ...
+        s = gear_spring(K[j], D_g[j], theta[j], q[j], w, v) + h * K[j] * (w - v)
+        # ... and at the new speeds through hC = h (h K + D_g) in the pivots below
+        Fj = 0.0
+        Dj = 0.0
+        Fm = 0.0
+        Dm = 0.0
+        if friction:
+            Fj, Dj = joint_friction(fr, j, v if on_link else w)
+            Fm, Dm = motor_friction(fr, j, w)
+            if not on_link:  # all friction at the gear: F_j(w) + eta F_m(eta w)
+                Fm += Fj
+                Dm += Dj
+                Fj = 0.0
+                Dj = 0.0
+        r = motor_torque(kt[j], i[j]) - s - Fm
+        P = c[3, j] + h * Dm
+        g = hC / P
+        arm[j] = hC - hC * g + h * Dj
+        tau[j] = s - Fj - tau_load[j] + g * r
+        r_m[j] = r
+        P_m[j] = P
 
 
 @njit
@@ -370,9 +316,9 @@ def _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad):
 
 
 @njit
-def _factor(M, arm, L):
-    """``L``: the Cholesky factor of ``M + diag(arm)`` (lower triangle)."""
-    n = arm.size
+def _solve_multirate(M, arm, tau, nle, L, x):
+    """``x = (M + diag(arm))^-1 (tau - nle)`` with the tick's ``M`` and ``nle`` (Cholesky)."""
+    n = x.size
     for r in range(n):
         for s in range(r + 1):
             acc = M[r, s] + (arm[r] if r == s else 0.0)
@@ -382,12 +328,6 @@ def _factor(M, arm, L):
                 L[r, r] = math.sqrt(acc)
             else:
                 L[r, s] = acc / L[s, s]
-
-
-@njit
-def _substitute(L, tau, nle, x):
-    """``x = (L L^T)^-1 (tau - nle)``: the two triangular solves with the factor of :func:`_factor`."""
-    n = x.size
     for r in range(n):
         acc = tau[r] - nle[r]
         for k in range(r):
@@ -401,76 +341,6 @@ def _substitute(L, tau, nle, x):
 
 
 @njit
-def _solve_multirate(M, arm, tau, nle, L, x):
-    """``x = (M + diag(arm))^-1 (tau - nle)`` with the tick's ``M`` and ``nle`` (Cholesky)."""
-    _factor(M, arm, L)
-    _substitute(L, tau, nle, x)
-
-
-@njit
-def _frozen_tick(model, state, nsub, h, c):
-    """One tick of ``SCHEME_FROZEN``: the slow rigid-body terms once, the stiff linear part in
-    cheap substeps on them.
-
-    At the tick's start: the link mass matrix ``M(q)`` (CRBA), the bias ``C qd + G`` (RNEA) and
-    the friction's local linearisation ``F(v) ~ F(v0) + F'(v0) (v - v0)`` at the tick's speeds.
-    Over the tick the rest is linear with constant coefficients: the gear spring-damper, the rotor
-    inertia, the linearised friction and the current loop, stepped linearly implicit (backward
-    Euler on the spring-damper and the friction slope, as :func:`step`'s other schemes) with the
-    link row's matrix ``M + diag(arm)`` factored once (its implicit diagonal is constant over the
-    tick), so a substep is a few scalar operations per joint and two triangular solves. The motor
-    torque of a substep is that of the exact mean current over it (:func:`current_quadrature`):
-    an ideal loop applies the tick's command from its first substep on.
-    """
-    n = model.n
-    q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
-    arm, tau, acc, r_m, P_m, tau_load = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
-    M, L, nle, i_mean, lin = state.M, state.L, state.nle, state.i_mean, state.lin
-    elastic, friction, on_link, fr = model.elastic, model.friction, model.friction_on_link, model.fr
-    kt, K, D_g, J_a = model.kt, model.K, model.D_g, model.J_a
-    ch, wk = model.chain, state.work
-    rbd.crba(ch, wk, q, wk.zero, M)
-    rbd.nonlinear_effects(ch, wk, q, qd, nle)
-    # friction linearised at the tick's speeds: F = a + D x on each row (x the row's speed)
-    for j in range(n):
-        if elastic:
-            Fj, Dj, Fm, Dm = _gear_friction(friction, on_link, fr, j, qd[j], thetad[j])
-            lin[0, j] = Fj - Dj * qd[j]
-            lin[1, j] = Dj
-            lin[2, j] = Fm - Dm * thetad[j]
-            lin[3, j] = Dm
-        else:
-            F = 0.0
-            D = 0.0
-            if friction:
-                F1, D1 = joint_friction(fr, j, qd[j])
-                F2, D2 = motor_friction(fr, j, qd[j])
-                F = F1 + F2
-                D = D1 + D2
-            lin[0, j] = F - D * qd[j]
-            lin[1, j] = D
-    decay, phi = c[0], c[5]
-    for sub in range(nsub):
-        for j in range(n):
-            i_mean[j], i[j] = current_quadrature(i[j], i_c[j], decay[j], phi[j])
-        if elastic:
-            for j in range(n):
-                Dj, Dm = lin[1, j], lin[3, j]
-                arm[j], tau[j], r_m[j], P_m[j] = _elastic_row(
-                    h, c[2, j], c[3, j], kt[j], K[j], D_g[j], theta[j], q[j], thetad[j], qd[j], i_mean[j],
-                    lin[0, j] + Dj * qd[j], Dj, lin[2, j] + Dm * thetad[j], Dm, tau_load[j])
-        else:
-            for j in range(n):
-                D = lin[1, j]
-                arm[j] = J_a[j] + h * D
-                tau[j] = motor_torque(kt[j], i_mean[j]) - (lin[0, j] + D * qd[j]) - tau_load[j]
-        if sub == 0:  # the implicit diagonal is constant over the tick: one factorisation
-            _factor(M, arm, L)
-        _substitute(L, tau, nle, acc)
-        _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad)
-
-
-@njit
 def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     """Advance the plant one tick of ``dt`` with the current command ``i_cmd`` [A] held.
 
@@ -481,9 +351,7 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     state. ``SCHEME_MULTIRATE``: the slow link side at a lower rate -- the mass matrix once per
     tick (CRBA at the tick's start), the bias ``C qd + G`` every :func:`bias_every` substeps
     (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
-    motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``. ``SCHEME_FROZEN``:
-    the mass matrix, the bias and the friction's slope once per tick, the stiff linear rest in
-    cheap substeps on them, the torque from the exact mean current (:func:`_frozen_tick`).
+    motor, friction and current-loop terms are substepped as in ``SCHEME_ABA``.
     """
     n = model.n
     _constants(model, state, dt)
@@ -505,26 +373,6 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
         x = src[j] + current_noise_row[j]
         lim = i_peak[j]
         i_c[j] = min(max(x, -lim), lim)
-    if model.scheme == SCHEME_FROZEN:
-        _frozen_tick(model, state, nsub, h, c)
-    else:
-        _substep_tick(model, state, nsub, h, c)
-    if not model.elastic:
-        for j in range(n):
-            theta[j] = q[j]
-            thetad[j] = qd[j]
-
-
-@njit
-def _substep_tick(model, state, nsub, h, c):
-    """One tick of ``SCHEME_ABA`` or ``SCHEME_MULTIRATE`` (:func:`step`)."""
-    n = model.n
-    q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
-    arm, tau, acc, r_m, P_m, tau_load = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
-    M, L, nle, decay = state.M, state.L, state.nle, c[0]
-    elastic, friction, on_link, fr = model.elastic, model.friction, model.friction_on_link, model.fr
-    kt, K, D_g, J_a = model.kt, model.K, model.D_g, model.J_a
-    ch, wk = model.chain, state.work
     multirate = model.scheme == SCHEME_MULTIRATE
     every = bias_every(model, nsub)
     if multirate:
@@ -544,6 +392,10 @@ def _substep_tick(model, state, nsub, h, c):
         _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad)
         for j in range(n):
             i[j] = current_loop(i[j], i_c[j], decay[j])
+    if not elastic:
+        for j in range(n):
+            theta[j] = q[j]
+            thetad[j] = qd[j]
 
 
 # ------------------------------------------------------------------------- recording, checks

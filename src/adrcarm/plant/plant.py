@@ -51,7 +51,7 @@ from .kernels import OMEGA_H_MAX, SIGNALS
 
 LoadFunction = Callable[[float], np.ndarray]
 
-_INTEGRATORS = {"aba": kernels.SCHEME_ABA, "multirate": kernels.SCHEME_MULTIRATE, "frozen": kernels.SCHEME_FROZEN}
+_INTEGRATORS = {"aba": kernels.SCHEME_ABA, "multirate": kernels.SCHEME_MULTIRATE}
 
 
 @dataclass(frozen=True)
@@ -108,10 +108,8 @@ class PlantConfig:
         from zero current.
     integrator : ``"aba"`` one articulated-body solve per substep; ``"multirate"`` the link mass
         matrix once per tick and its bias twice (elastic; once rigid), each substep a Cholesky
-        solve with them, and automatic substeps at half the ``omega h``; ``"frozen"`` the mass
-        matrix, the bias and the friction's slope once per tick, the stiff linear rest (gear,
-        rotor, current loop) in cheap substeps on them, the torque from the exact mean current
-        (automatic substeps as ``"multirate"``). docs/plant.md compares them on accuracy and cost.
+        solve with them, and automatic substeps at half the ``omega h`` (docs/plant.md compares
+        the two on accuracy and cost).
     """
 
     elastic: bool | None = None

@@ -116,9 +116,8 @@ SCHEMA: dict[str, Any] = {
         "sensor_delay_ticks": _I("the encoder sample is this many ticks old", 0),
         "command_delay_ticks": _I("a current command acts this many ticks after its sample", 0),
         "current_noise": _F("white noise on the current reference [A] (standard deviation)", 0.0),
-        "integrator": _C("how a tick is integrated (docs/plant.md): one ABA per substep, the link "
-                         "mass matrix once per tick, or the rigid-body terms once per tick and the "
-                         "stiff linear rest substepped on them", "aba", "multirate", "frozen"),
+        "integrator": _C("how a tick is integrated (docs/plant.md): one ABA per substep, or the link "
+                         "mass matrix once per tick", "aba", "multirate"),
         "substeps": _I("integration steps per tick (default: automatic from the stiffest gear mode)",
                        1, 1000),
         "payload": {"mass": _F("the plant's payload [kg] (default: the robot file's)", 0.0),
