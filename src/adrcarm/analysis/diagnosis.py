@@ -65,12 +65,12 @@ def _euler_radius(h, betas, alphas, deltas, j) -> float:
 
 
 def velocity_loop_radius(b: float, k_over_b0: float, omega_c: float | None, h: float,
-                         delay: int = 0, eso: tuple[float, float] | None = None,
+                         delay: float = 0, eso: tuple[float, float] | None = None,
                          b0: float | None = None) -> float:
     """Spectral radius of a sampled velocity loop through a current loop and a delay.
 
     Motor: ``v' = b i`` [motor rad/s^2 per A]; current loop ``i' = omega_c (u - i)`` (``None``:
-    ideal, ``i = u``); the command ``u`` is applied ``delay`` samples late and held (ZOH): the
+    ideal, ``i = u``); the command ``u`` is applied ``delay`` samples late (any real >= 0) and held (ZOH): the
     plant :func:`adrcarm.analysis.models.velocity_plant`, discretised exactly.
 
     Without ``eso`` the law is ``u = -k_over_b0 v``. With ``eso = (beta03, k04)`` it is the
@@ -115,11 +115,12 @@ def _true_gain(robot, nominal, cfg, j, q, elastic=False) -> tuple[float, float]:
 
     Rigid joint: ``b = k_m / (J_m + M_jj(q) / eta^2)`` at posture ``q``. Elastic joint: at the
     velocity loop's frequencies (far above the gear resonance) the link does not follow the
-    rotor, so the motor sees its own inertia: ``b = k_m / J_m``."""
+    rotor, so the motor sees its own inertia: ``b = k_m / (J_m + J_extra)`` (``J_extra``: what the
+    motor drives besides its rotor, part of the true gain and never of ``b0``)."""
     d = robot.drives
     eta = float(d.eta[j])
     if elastic:
-        b = float(d.k_m[j]) / float(d.J_m[j])
+        b = float(d.k_m[j]) / (float(d.J_m[j]) + float(d.J_extra[j]))
     else:
         M = robot.mass_matrix(np.asarray(q, float))      # with armature, joint side
         b = float(d.k_m[j]) * eta * eta / float(M[j, j])  # = k_m / (J_m + M_link_jj / eta^2)
@@ -154,7 +155,8 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
     if pc.get("current_loop", True):
         bw = pc.get("current_bandwidth")
         omega_c = float(bw[j]) if bw is not None else float(robot.drives.current_bandwidth[j])
-    delay = int(pc.get("delay_ticks", 0) or 0) + int(pc.get("command_delay_ticks", 0) or 0)
+    delay = float(pc.get("delay_ticks", 0) or 0) + float(pc.get("command_delay_ticks", 0) or 0)
+    delay = int(delay) if delay.is_integer() else delay   # command delays are real (tau_c / tick)
 
     if kind in ("adrc", "pi"):
         h1, h2 = cfg.h1, cfg.h2
@@ -182,7 +184,8 @@ def loop_findings(cfg, robot, plant_config: dict | None, joint: int, q=None,
         elif kind == "adrc" and cfg.eso == "linear_euler":
             w = float(cfg.omega_o2[j])
             eso = (2 * w, w * w)
-        d2 = int(math.ceil(delay * cfg.tick / h2)) if delay else 0
+        d2 = delay * cfg.tick / h2 if delay else 0   # the delay in velocity samples, exact
+        d2 = round(d2) if abs(d2 - round(d2)) < 1e-9 else d2
         rho_v = velocity_loop_radius(b, kv / b0, omega_c, h2, d2, eso, b0)
         velocity_loop = (rho_v,
                          f"the sampled velocity loop{' with ESO2' if eso else ''} through the "

@@ -13,7 +13,9 @@ and the feedforward are constant there and drop out).
 The plant (per joint, the other joints held)
 --------------------------------------------
 Continuous, then discretised exactly with a zero-order hold at the tick ``h2`` (the command is
-held over a tick), then the command delay ``z^-d``::
+held over a tick) and the command delay ``tau_c = d h2``, any real ``d >= 0`` (:func:`zoh_delay`:
+whole ticks a shift register ``z^-m``; a fraction ``f`` more splits each tick's input matrix at
+``t_k + f h2``, ``x+ = Phi x + G1 u_{k-m-1} + G0 u_{k-m}``, exact)::
 
     current loop   i' = omega_c (i_cmd - i)                                (first order)
     rigid          J q'' = eta k_m i - c q' - g_q q - tau,   J = M_ii(q0) (with armature)
@@ -21,7 +23,7 @@ held over a tick), then the command delay ``z^-d``::
                    M_l q''  = K (th - q) + D (th' - q') - g_q q - tau,   M_l = M_ii(q0) - J_a
     encoder        y = eta th   (rigid: th = q)
 
-``J_a = eta^2 J_m``; ``c`` the viscous friction (joint plus ``eta^2`` motor side, the slope of the
+``J_a = eta^2 (J_m + J_extra)`` (the rotor and what the motor drives besides it); ``c`` the viscous friction (joint plus ``eta^2`` motor side, the slope of the
 friction law away from zero speed; Coulomb friction has no linearisation at a standstill);
 ``g_q = dG_i/dq_i`` the gravity stiffness at the pose.
 
@@ -71,7 +73,7 @@ from ..control.primitives import linear_zone_gain
 from ..tick import TICK
 
 __all__ = ["JointPlant", "joint_plant", "plant_ss", "velocity_plant", "current_loop_in_front", "zoh",
-           "delay_line", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
+           "delay_line", "zoh_delay", "eso_block", "controller_blocks", "JointLoops", "b0_of", "harmonic_response", "spectral_radius",
            "joint_loops", "lift", "KINDS"]
 
 #: controller kinds as the experiments name them (a live view of adrcarm.control.kinds); the
@@ -88,14 +90,14 @@ class JointPlant:
     joint: int
     eta: float
     k_m: float
-    J_a: float                 # rotor inertia at the joint, eta^2 J_m [kg m^2]
+    J_a: float                 # rotor inertia at the joint, eta^2 (J_m + J_extra) [kg m^2]
     M_link: float              # link inertia the joint sees at the pose, M_ii - J_a [kg m^2]
     K: float                   # gear stiffness [N m/rad] (inf: rigid)
     D: float                   # gear damping [N m s/rad]
     c: float                   # viscous friction [N m s/rad]
     g_q: float                 # gravity stiffness dG_i/dq_i [N m/rad]
     omega_c: float             # current-loop bandwidth [rad/s] (inf: ideal)
-    delay_ticks: int           # command delay [ticks]
+    delay_ticks: float         # command delay tau_c / h [ticks] (an int when whole)
     h: float                   # tick [s]
 
     @property
@@ -124,18 +126,19 @@ class JointPlant:
 
 
 def joint_plant(robot, joint: int, q, *, elastic: bool | None = None, current_loop: bool = True,
-                friction: bool = True, gravity: bool = True, delay_ticks: int = 1,
+                friction: bool = True, gravity: bool = True, delay_ticks: float = 1,
                 h: float = TICK) -> JointPlant:
     """The channel of ``joint`` (0-based) at the pose ``q``, the other joints held.
 
     ``elastic=None``: elastic when the robot gives a finite stiffness (as :class:`~adrcarm.plant.
     PlantConfig`). The inertia is ``robot.mass_matrix(q)[j, j]``; ``friction`` keeps the viscous
-    slopes; ``gravity`` the gravity stiffness (central difference of ``robot.gravity``).
+    slopes; ``gravity`` the gravity stiffness (central difference of ``robot.gravity``). The rotor
+    inertia is ``eta^2 (J_m + J_extra)``, as the plant's; ``delay_ticks`` any real ``>= 0``.
     """
     d = robot.drives
     j = int(joint)
     q = np.asarray(q, float)
-    eta, k_m, J_m = float(d.eta[j]), float(d.k_m[j]), float(d.J_m[j])
+    eta, k_m, J_m = float(d.eta[j]), float(d.k_m[j]), float(d.J_m[j]) + float(d.J_extra[j])
     J_a = eta**2 * J_m
     M_ii = float(robot.mass_matrix(q)[j, j])
     K = float(d.gear_stiffness[j])
@@ -155,7 +158,15 @@ def joint_plant(robot, joint: int, q, *, elastic: bool | None = None, current_lo
     wc = float(d.current_bandwidth[j]) if current_loop else float("inf")
     return JointPlant(joint=j, eta=eta, k_m=k_m, J_a=J_a, M_link=M_ii - J_a, K=K,
                       D=float(d.gear_damping[j]) if elastic else 0.0, c=c, g_q=g_q, omega_c=wc,
-                      delay_ticks=int(delay_ticks), h=float(h))
+                      delay_ticks=_ticks(delay_ticks), h=float(h))
+
+
+def _ticks(d) -> float:
+    """A command delay in ticks: a real >= 0, an int when whole."""
+    d = float(d)
+    if not (math.isfinite(d) and d >= 0):
+        raise ValueError(f"a command delay must be a number of ticks >= 0, not {d!r}")
+    return int(d) if d.is_integer() else d
 
 
 def current_loop_in_front(A, B, omega_c: float):
@@ -201,14 +212,43 @@ def delay_line(Ad, Bd, d: int):
     return Aa, Ba
 
 
-def velocity_plant(b: float, omega_c: float | None, h: float, delay: int = 0):
+def zoh_delay(A, B, h: float, delay: float = 0):
+    """``x' = A x + B u`` sampled at ``h`` with its first input (the command) applied ``delay``
+    samples late, any real ``delay >= 0``, held (ZOH), exact; the other inputs act at once.
+
+    ``delay = m + f`` (``m`` whole, ``0 <= f < 1``): over each sample ``[t_k, t_k + h]`` the
+    command of ``m + 1`` samples ago acts until ``t_k + f h`` and the one of ``m`` samples ago
+    after, so ``x+ = Phi x + G1 u_{k-m-1} + G0 u_{k-m}`` with ``Phi = e^{A h}``, ``G0`` the ZOH
+    input matrix over ``(1 - f) h`` and ``G1 = Gamma(h) - G0`` (the command's share over the first
+    ``f h``, carried to ``t_k + h``; the modified z-transform's two terms). State: ``x`` then the
+    stored commands of :func:`delay_line`, ``m + 1`` of them with a fraction. ``f = 0`` is
+    :func:`delay_line` on :func:`zoh` (``G1 = 0``)."""
+    delay = float(delay)
+    m = int(math.floor(delay))
+    f = delay - m
+    Ad, Bd = zoh(A, B, h)
+    if f == 0.0:
+        return delay_line(Ad, Bd, m)
+    G0 = zoh(A, B[:, :1], (1.0 - f) * h)[1][:, 0]
+    G1 = Bd[:, 0] - G0
+    n, r = Ad.shape[0], Bd.shape[1]
+    Aa, Ba = delay_line(Ad, Bd, m + 1)          # the oldest stored command drives through G1 ...
+    Aa[:n, n + m] = G1
+    if m == 0:                                  # ... and the one before it through G0
+        Ba[:n, 0] = G0
+    else:
+        Aa[:n, n + m - 1] = G0
+    return Aa, Ba
+
+
+def velocity_plant(b: float, omega_c: float | None, h: float, delay: float = 0):
     """The velocity loop's plant sampled at ``h``: the motor ``v' = b i`` [motor rad/s^2 per A]
     through the current loop (``omega_c`` [rad/s]; ``None`` or infinite: ideal) and ``delay``
-    samples of command delay, the command held (ZOH). Returns ``(Ad, Bd, C)``: state ``[i, v,
-    stored commands]``, input the current command, output ``v``."""
+    samples of command delay (any real >= 0, :func:`zoh_delay`), the command held (ZOH). Returns
+    ``(Ad, Bd, C)``: state ``[i, v, stored commands]``, input the current command, output ``v``."""
     wc = float("inf") if omega_c is None else float(omega_c)
     A, B = current_loop_in_front(np.array([[0.0]]), np.array([[float(b)]]), wc)
-    Ad, Bd = delay_line(*zoh(A, B, h), delay)
+    Ad, Bd = zoh_delay(A, B, h, delay)
     C = np.zeros((1, Ad.shape[0]))
     C[0, A.shape[0] - 1] = 1.0
     return Ad, Bd, C
@@ -240,10 +280,11 @@ def _plant_continuous(p: JointPlant):
 
 @functools.lru_cache(maxsize=256)
 def plant_ss(p: JointPlant) -> ct.StateSpace:
-    """Discrete plant at the tick: ZOH of the continuous model, then ``z^-d`` on the current
-    command. Inputs ``[i_cmd, tau]``, outputs ``[y, q]`` (motor rad, joint rad)."""
+    """Discrete plant at the tick: ZOH of the continuous model with the command delay of
+    ``p.delay_ticks`` ticks on the current command (:func:`zoh_delay`). Inputs ``[i_cmd, tau]``,
+    outputs ``[y, q]`` (motor rad, joint rad)."""
     A, B, C = _plant_continuous(p)
-    Ad, Bd = delay_line(*zoh(A, B, p.h), p.delay_ticks)
+    Ad, Bd = zoh_delay(A, B, p.h, p.delay_ticks)
     C = np.hstack([C, np.zeros((2, Ad.shape[0] - A.shape[0]))])
     return ct.ss(Ad, Bd, C, np.zeros((2, 2)), p.h, inputs=["i_cmd", "tau"], outputs=["y", "q"])
 

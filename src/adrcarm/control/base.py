@@ -45,13 +45,20 @@ def nominal_b0(robot, zeta, inertia: str = "rotor") -> np.ndarray:
     """``b0 = zeta k_m / J`` [motor rad/s^2 per A] (Eq. 13) from the **nominal** robot.
 
     ``inertia="rotor"``: ``J = J_m`` (Eq. 13). ``"rotor+link"``: ``J = M_ii(q_home) / eta^2``,
-    the diagonal of the nominal mass matrix (with armature) seen at the motor in the home posture.
+    the diagonal of the nominal mass matrix (with the rotor's armature ``eta^2 J_m``) seen at the
+    motor in the home posture. Either way the rotor is ``J_m`` alone: the inertia the motor drives
+    besides it (``drives.J_extra``) is never part of ``b0``.
     """
     d = robot.drives
     if inertia == "rotor":
         J = np.asarray(d.J_m, float)
     elif inertia == "rotor+link":
-        J = np.diag(robot.mass_matrix(np.asarray(robot.q_home, float))) / np.asarray(d.eta, float) ** 2
+        eta = np.asarray(d.eta, float)
+        M_ii = np.diag(robot.mass_matrix(np.asarray(robot.q_home, float)))
+        J_extra = getattr(d, "J_extra", None)   # a drives record without it has none
+        if J_extra is not None:
+            M_ii = M_ii - eta**2 * np.asarray(J_extra, float)
+        J = M_ii / eta ** 2
     else:
         raise ConfigError(None, "b0_inertia", inertia, "'rotor' or 'rotor+link'")
     return np.asarray(zeta, float) * np.asarray(d.k_m, float) / J

@@ -79,7 +79,8 @@ class PlantModel(NamedTuple):
     quantize: bool
     resolution: np.ndarray    # encoder resolution [motor rad]
     delay_ticks: int
-    command_delay_ticks: int
+    command_delay_ticks: int  # whole ticks of the command delay tau_c / dt
+    command_delay_frac: float  # its fraction f in [0, 1): the switch to the new command at t_k + f dt
     substeps: int             # 0: automatic (omega h <= OMEGA_H_MAX)
     omega_gear_max: float     # stiffest gear mode at the reset pose [rad/s]
     scheme: int               # SCHEME_ABA or SCHEME_MULTIRATE
@@ -95,10 +96,12 @@ class PlantState(NamedTuple):
     i: np.ndarray             # actual current [A]
     tau_load: np.ndarray      # the load applied over the last step [N m]
     y_buf: np.ndarray         # (delay_ticks + 1, n) sensor delay line, oldest first
-    cmd_buf: np.ndarray       # (command_delay_ticks + 1, n) command delay line, oldest first
+    cmd_buf: np.ndarray       # (command_delay_ticks + 1 (+1 with a fraction), n) command delay line, oldest first
     work: rbd.Work            # dynamics workspace
-    consts: np.ndarray        # (5, n) step constants: decay, C = hK + D_g, hC, J_a + hC, [h, dt, nsub]
-    i_c: np.ndarray           # the saturated command of this tick
+    consts: np.ndarray        # (8, n) step constants: decay, C = hK + D_g, hC, J_a + hC, [h, dt, nsub],
+                              # the decays before / after the switch within its substep, [switch substep]
+    i_c: np.ndarray           # the saturated command of this tick (after the switch)
+    i_c0: np.ndarray          # the saturated command before the switch (a fractional delay)
     arm: np.ndarray           # implicit diagonal terms of the substep
     tau: np.ndarray           # ABA input
     acc: np.ndarray           # ABA output
@@ -113,11 +116,12 @@ def new_state(model: PlantModel) -> PlantState:
     """A zero state for ``model``."""
     n = model.n
     z = lambda: np.zeros(n)
-    consts = np.zeros((5, n))
+    consts = np.zeros((8, n))
     consts[4, 1] = -1.0  # no dt cached yet
+    rows = model.command_delay_ticks + 1 + (1 if model.command_delay_frac > 0.0 else 0)
     return PlantState(z(), z(), z(), z(), z(), z(), np.zeros((model.delay_ticks + 1, n)),
-                      np.zeros((model.command_delay_ticks + 1, n)), rbd.make_work(model.chain), consts,
-                      z(), z(), z(), z(), z(), z(), np.zeros((n, n)), np.zeros((n, n)), z())
+                      np.zeros((rows, n)), rbd.make_work(model.chain), consts,
+                      z(), z(), z(), z(), z(), z(), z(), np.zeros((n, n)), np.zeros((n, n)), z())
 
 
 # ------------------------------------------------------------------------- the equations
@@ -251,6 +255,17 @@ def _constants(model, state, dt):
     c[4, 0] = h
     c[4, 1] = dt
     c[4, 2] = nsub
+    # a fractional command delay: the applied command switches at t_k + f dt, within substep sw,
+    # a into it; the current loop follows the old command over a and the new one over h - a
+    c[7, 0] = -1.0
+    if model.command_delay_frac > 0.0:
+        ts = model.command_delay_frac * dt
+        sw = min(max(int(math.floor(ts / h)), 0), nsub - 1)
+        a = min(max(ts - sw * h, 0.0), h)
+        c[7, 0] = sw
+        for j in range(n):
+            c[5, j] = math.exp(-omega_c[j] * a) if current_loop else 0.0
+            c[6, j] = math.exp(-omega_c[j] * (h - a)) if current_loop else 0.0
 
 
 @njit
@@ -345,9 +360,12 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     """Advance the plant one tick of ``dt`` with the current command ``i_cmd`` [A] held.
 
     The command enters the command delay line (the drive applies the one of
-    ``command_delay_ticks`` ticks ago), gets the current-reference noise, is clipped at
-    ``i_peak``, and is held over ``substeps_for(model, dt)`` linearly implicit Euler substeps
-    (docs/plant.md). ``SCHEME_ABA``: one articulated-body solve per substep at the substep's
+    ``command_delay_ticks`` ticks ago; with a fraction ``f`` of a tick more, the one of
+    ``command_delay_ticks + 1`` ticks ago until ``t_k + f dt`` and the one of ``command_delay_ticks``
+    after), gets the current-reference noise, is clipped at ``i_peak``, and is held over
+    ``substeps_for(model, dt)`` linearly implicit Euler substeps (docs/plant.md). The current loop
+    follows the switch exactly (its exponential over the two parts of the substep that holds it);
+    a substep's torque is that of its starting current, as in every substep. ``SCHEME_ABA``: one articulated-body solve per substep at the substep's
     state. ``SCHEME_MULTIRATE``: the slow link side at a lower rate -- the mass matrix once per
     tick (CRBA at the tick's start), the bias ``C qd + G`` every :func:`bias_every` substeps
     (RNEA) -- and each substep a Cholesky solve of ``M + diag(implicit terms)``; the stiff gear,
@@ -361,13 +379,21 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
     q, qd, theta, thetad, i, i_c = state.q, state.qd, state.theta, state.thetad, state.i, state.i_c
     arm, tau, acc, r_m, P_m, tau_load = state.arm, state.tau, state.acc, state.r_m, state.P_m, state.tau_load
     M, L, nle, decay = state.M, state.L, state.nle, c[0]
+    i_c0, decay_a, decay_b, sw = state.i_c0, c[5], c[6], int(c[7, 0])
     elastic, friction, on_link, fr = model.elastic, model.friction, model.friction_on_link, model.fr
     kt, K, D_g, J_a, i_peak = model.kt, model.K, model.D_g, model.J_a, model.i_peak
     ch, wk = model.chain, state.work
     for j in range(n):
         tau_load[j] = tau_load_row[j]
     src = i_cmd
-    if model.command_delay_ticks > 0:
+    if sw >= 0:                       # a fractional delay: the two commands of this tick
+        old = _push(state.cmd_buf, i_cmd)
+        src = state.cmd_buf[1]
+        for j in range(n):
+            x = old[j] + current_noise_row[j]
+            lim = i_peak[j]
+            i_c0[j] = min(max(x, -lim), lim)
+    elif model.command_delay_ticks > 0:
         src = _push(state.cmd_buf, i_cmd)
     for j in range(n):
         x = src[j] + current_noise_row[j]
@@ -390,8 +416,15 @@ def step(model, state, i_cmd, tau_load_row, current_noise_row, dt):
         else:
             rbd.aba(ch, wk, q, qd, tau, arm, acc)
         _advance(h, elastic, c, acc, r_m, P_m, q, qd, theta, thetad)
-        for j in range(n):
-            i[j] = current_loop(i[j], i_c[j], decay[j])
+        if sub < sw:
+            for j in range(n):
+                i[j] = current_loop(i[j], i_c0[j], decay[j])
+        elif sub == sw:
+            for j in range(n):
+                i[j] = current_loop(current_loop(i[j], i_c0[j], decay_a[j]), i_c[j], decay_b[j])
+        else:
+            for j in range(n):
+                i[j] = current_loop(i[j], i_c[j], decay[j])
     if not elastic:
         for j in range(n):
             theta[j] = q[j]

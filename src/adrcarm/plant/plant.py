@@ -37,6 +37,7 @@ compares their accuracy and cost.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -45,6 +46,7 @@ import pinocchio as pin
 
 from ..errors import ConfigError
 from ..robot import rbd
+from ..tick import TICK
 from ..robot._friction import friction_table
 from . import kernels
 from .kernels import OMEGA_H_MAX, SIGNALS
@@ -96,10 +98,14 @@ class PlantConfig:
         motor/gear side of the compliance, as the gear's own friction does; ``"link"`` on the link
         side (bearing friction). On the link side a light wrist link (joint 6: 2e-5 kg m^2)
         makes Coulomb friction far stiffer than a 40 us step resolves: raise ``substeps``.
-    command_delay_ticks : the current command computed at tick ``k`` is applied over
-        ``[t_{k+d}, t_{k+d+1}]`` (a drive applies what it computed from the previous sample: d = 1).
-        Unlike a sensor delay, the encoder sample of tick ``k`` is still the angle at ``t_k``, so a
-        logged sample compares with the reference of the same instant.
+    command_delay_ticks : the computation delay ``tau_c = d dt`` from a sample to its applied
+        command, any real ``d >= 0``: the current command computed at tick ``k`` is applied over
+        ``[t_k + tau_c, t_{k+1} + tau_c]`` (a drive that applies what it computed from the previous
+        sample: d = 1). Whole ticks go through a delay line; a fraction ``f`` of a tick more holds,
+        over each tick, the command of ``floor(d) + 1`` ticks ago until ``t_k + f dt`` and the one of
+        ``floor(d)`` ticks ago after, the current loop following the switch exactly. Unlike a
+        sensor delay, the encoder sample of tick ``k`` is still the angle at ``t_k``, so a logged
+        sample compares with the reference of the same instant.
     current_noise_std : standard deviation [A] of white noise on the current loop's reference
         (current-sensor noise, torque ripple), drawn once per tick; the 1 kHz loop filters it to
         about 0.75 of this at its output. 0: none.
@@ -117,7 +123,7 @@ class PlantConfig:
     friction: bool = True
     substeps: int | None = None
     sensors: SensorConfig = field(default_factory=SensorConfig)
-    command_delay_ticks: int = 0
+    command_delay_ticks: float = 0
     current_noise_std: float = 0.0
     joint_friction_side: str = "gear"
     start_holding: bool = True
@@ -206,9 +212,17 @@ class Plant:
             raise ConfigError("plant", "sensors.delay_ticks", sens.delay_ticks, "a whole number of ticks >= 0")
         self.delay_ticks = int(sens.delay_ticks)
         d = config.command_delay_ticks
-        if int(d) != d or d < 0:
-            raise ConfigError("plant", "command_delay_ticks", d, "a whole number of ticks >= 0")
-        self.command_delay_ticks = int(d)
+        try:
+            ok = not isinstance(d, (bool, np.bool_)) and math.isfinite(float(d)) and d >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ConfigError("plant", "command_delay_ticks", d, "a number of ticks >= 0 (whole ticks plus a fraction)")
+        d = float(d)
+        whole = math.floor(d)
+        #: the delay in ticks as given (an int when whole), its whole ticks and its fraction
+        self.command_delay_ticks = int(d) if d == whole else d
+        self._command_delay = (int(whole), d - whole)
         if not config.current_noise_std >= 0:
             raise ConfigError("plant", "current_noise_std", config.current_noise_std, "a standard deviation >= 0 A")
         self._seed_noise()
@@ -237,7 +251,8 @@ class Plant:
             J_a=f(self.J_a), i_peak=f(self.i_peak), omega_c=f(self.omega_c), current_loop=bool(c.current_loop),
             K=f(self.K), D_g=f(self.D_g), friction=bool(c.friction), friction_on_link=bool(self._friction_on_link),
             fr=f(self._fr), quantize=bool(sens.quantize), resolution=f(self.encoder_resolution),
-            delay_ticks=self.delay_ticks, command_delay_ticks=self.command_delay_ticks,
+            delay_ticks=self.delay_ticks, command_delay_ticks=self._command_delay[0],
+            command_delay_frac=float(self._command_delay[1]),
             substeps=int(c.substeps or 0), omega_gear_max=float(self.omega_gear_max),
             scheme=_INTEGRATORS[c.integrator])
 
@@ -400,6 +415,11 @@ class Plant:
             ek += 0.5 * float(self.J_a @ self.qd**2)
         return float(ek + ep)
 
+    def _dt(self) -> float:
+        """The tick the plant was last stepped at (the simulator's tick before any step) [s]."""
+        dt = float(self.state.consts[4, 1])
+        return dt if dt > 0 else TICK
+
     def resolved_config(self) -> dict:
         """The plant as built, JSON-able (stored with every result)."""
         return {
@@ -415,6 +435,7 @@ class Plant:
             "noise_std_motor": self.noise_std.tolist(),
             "delay_ticks": self.delay_ticks,
             "command_delay_ticks": self.command_delay_ticks,
+            "command_delay_s": self.command_delay_ticks * self._dt(),
             "quantize": self.config.sensors.quantize,
             "gear_stiffness": self.K.tolist() if self.elastic else None,
             "gear_damping": self.D_g.tolist() if self.elastic else None,

@@ -117,7 +117,8 @@ class Payload:
 class Drives:
     """Electromechanical data of the joint drives (Table 2 of the paper and assumptions).
 
-    Every field is an ``(n,)`` float array.
+    Every field is an ``(n,)`` float array (``J_extra`` and ``i_rated`` may be given as ``None``:
+    zeros, and ``i_peak / 3``).
 
     Attributes
     ----------
@@ -137,6 +138,12 @@ class Drives:
         Gear torsional stiffness [N m/rad], joint side; ``inf`` means rigid.
     gear_damping : numpy.ndarray
         Gear torsional damping [N m s/rad], joint side.
+    J_extra : numpy.ndarray
+        Inertia the motor drives besides ``J_m`` [kg m^2], motor side (reducer input stage,
+        brake): part of the plant's rotor inertia ``eta^2 (J_m + J_extra)``, never of the
+        controller's ``b0`` (Eq. 13 reads ``J_m``). Default zeros.
+    i_rated : numpy.ndarray
+        Rated (continuous) current [A]; default ``i_peak / 3``.
     """
 
     k_m: np.ndarray
@@ -147,14 +154,20 @@ class Drives:
     encoder_counts: np.ndarray
     gear_stiffness: np.ndarray
     gear_damping: np.ndarray
+    J_extra: np.ndarray | None = None
+    i_rated: np.ndarray | None = None
 
     def __post_init__(self):
+        if self.J_extra is None:
+            object.__setattr__(self, "J_extra", np.zeros(np.asarray(self.J_m).shape))
+        if self.i_rated is None:
+            object.__setattr__(self, "i_rated", np.asarray(self.i_peak, dtype=float) / 3.0)
         n = None
         for f in fields(self):
             a = np.asarray(getattr(self, f.name), dtype=float)
             n = a.shape[0] if n is None else n
             object.__setattr__(self, f.name, frozen_array(a, n))
-        object.__setattr__(self, "_armature", frozen_array(self.eta**2 * self.J_m))
+        object.__setattr__(self, "_armature", frozen_array(self.eta**2 * (self.J_m + self.J_extra)))
 
     @property
     def n(self) -> int:
@@ -163,7 +176,8 @@ class Drives:
 
     @property
     def armature(self) -> np.ndarray:
-        """Reflected rotor inertia ``eta**2 * J_m`` [kg m^2], joint side, ``(n,)``."""
+        """Reflected rotor inertia ``eta**2 * (J_m + J_extra)`` [kg m^2], joint side, ``(n,)``:
+        what the motor drives besides the links (the controller's ``b0`` reads ``J_m`` alone)."""
         return self._armature
 
     @property

@@ -80,6 +80,11 @@ BOUNDS: dict[str, Bound] = {
     "J_m": Bound("kg m^2", 1e-9, 1e-8, 0.5, 10.0,
                  "rotor inertias of 10 W .. 50 kW servo motors lie between ~1e-7 and ~0.1 kg m^2 "
                  "(Table 2 lists 5e-6 .. 1.3e-4)"),
+    "J_extra": Bound("kg m^2", 0.0, None, 0.5, 10.0,
+                     "the inertia a motor drives besides its rotor (reducer input stage, brake) is "
+                     "of the rotor's order"),
+    "i_rated": Bound("A", 1e-3, 0.02, 1000.0, 1e4,
+                     "servo motors' rated currents run from ~0.05 A to some hundred A"),
     "i_peak": Bound("A", 1e-3, 0.05, 2000.0, 1e4,
                     "servo drive peak currents run from ~0.1 A to some hundred A"),
     "current_bandwidth": Bound("rad/s", 1.0, 2 * math.pi * 50, 2 * math.pi * 20e3, 1e6,

@@ -471,6 +471,10 @@ class Robot:
         payload_mass: float | None = None,
         payload_com: Sequence[float] | None = None,
         gear_stiffness_scale=1.0,
+        J_extra=None,
+        current_bandwidth_scale=1.0,
+        gear_damping_scale=1.0,
+        static_friction_ratio=None,
     ) -> "Robot":
         """A copy with changed dynamic parameters (e.g. the controller's nominal model).
 
@@ -490,6 +494,15 @@ class Robot:
             New payload COM [m] in the flange frame (default: unchanged).
         gear_stiffness_scale : float or (n,) array
             Factor on the gear stiffnesses (a rigid gear, ``inf``, stays rigid).
+        J_extra : float or (n,) array, optional
+            New inertia the motors drive besides ``J_m`` [kg m^2, motor side] (default: unchanged).
+        current_bandwidth_scale : float or (n,) array
+            Factor (> 0) on the current-loop bandwidths.
+        gear_damping_scale : float or (n,) array
+            Factor on the gear damping.
+        static_friction_ratio : float or (n,) array, optional
+            Joint static friction ``Fs = ratio Fc`` (>= 1; after ``friction_scale``; default:
+            unchanged).
 
         Returns
         -------
@@ -553,11 +566,29 @@ class Robot:
         drives = self.drives.replace(J_m=self.drives.J_m * js)
         if np.any(ks != 1.0):
             drives = drives.replace(gear_stiffness=self.drives.gear_stiffness * ks)
+        if J_extra is not None:
+            drives = drives.replace(J_extra=self._scale(J_extra, "J_extra").copy())
+        cs = self._scale(current_bandwidth_scale, "current_bandwidth_scale")
+        if np.any(cs <= 0):
+            raise ConfigError(where, "current_bandwidth_scale", cs.tolist(),
+                              "a finite factor > 0 (a current loop without bandwidth passes no current)")
+        if np.any(cs != 1.0):
+            drives = drives.replace(current_bandwidth=self.drives.current_bandwidth * cs)
+        ds = self._scale(gear_damping_scale, "gear_damping_scale")
+        if np.any(ds != 1.0):
+            drives = drives.replace(gear_damping=self.drives.gear_damping * ds)
+        friction_joint = self.friction_joint.scaled(fs)
+        if static_friction_ratio is not None:
+            r = self._scale(static_friction_ratio, "static_friction_ratio")
+            if np.any(r < 1):
+                raise ConfigError(where, "static_friction_ratio", r.tolist(),
+                                  "a ratio >= 1 (static friction is at least the Coulomb friction)")
+            friction_joint = replace(friction_joint, static=frozen_array(r * friction_joint.coulomb))
         return Robot(
             name=self.name, source=self.source, link_model=link_model, payload=payload,
             flange_joint=self._flange_joint, flange_placement=self._flange_placement,
             tool_frame=self._tool_frame, drives=drives,
-            friction_joint=self.friction_joint.scaled(fs),
+            friction_joint=friction_joint,
             friction_motor=self.friction_motor.scaled(fs),
             q_home=self.q_home, q_min=self.q_min, q_max=self.q_max, qd_max=self.qd_max,
             kinematics=self.kinematics, links=links,

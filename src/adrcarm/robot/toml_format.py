@@ -41,7 +41,7 @@ _LINK_KEYS = {"mass", "com", "inertia"}
 _PAYLOAD_KEYS = {"mass", "com", "inertia"}
 _TRANSFORM_KEYS = {"xyz", "rpy"}
 _DRIVE_KEYS = {"k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts",
-               "gear_stiffness", "gear_damping"}
+               "gear_stiffness", "gear_damping", "J_extra", "i_rated"}
 _DRIVE_REQUIRED = {"k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts"}
 _FRICTION_KEYS = {"joint", "motor"}
 _FRICTION_SET_KEYS = {"coulomb", "viscous", "static", "stribeck_velocity", "smoothing_velocity"}
@@ -172,9 +172,14 @@ def _drives(ctx, doc, n) -> Drives:
         gear_stiffness=numbers(ctx.file, t, "gear_stiffness", "drives", n, default=math.inf,
                               allow_inf=True, positive=True),
         gear_damping=numbers(ctx.file, t, "gear_damping", "drives", n, default=0.0, nonneg=True),
+        J_extra=numbers(ctx.file, t, "J_extra", "drives", n, default=0.0, nonneg=True),
+        i_rated=numbers(ctx.file, t, "i_rated", "drives", n, positive=True) if "i_rated" in t else None,
     )
+    for i in np.flatnonzero(d.i_rated > d.i_peak):
+        raise ctx.error(f"drives.i_rated[{i}]", float(d.i_rated[i]),
+                        f"a rated current at most the peak current i_peak[{i}] = {d.i_peak[i]:g} A")
     for key in ("k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts",
-                "gear_stiffness", "gear_damping"):
+                "gear_stiffness", "gear_damping", "J_extra", "i_rated"):
         ctx.p.check(f"drives.{key}", getattr(d, key), key)
     return d
 

@@ -182,6 +182,14 @@ def _true_robot(robot_ref: RobotRef, plant: PlantSpec):
         changes["friction_scale"] = plant.friction_scale
     if plant.gear_stiffness_scale != 1.0:
         changes["gear_stiffness_scale"] = plant.gear_stiffness_scale
+    if plant.extra_inertia_ratio is not None:
+        changes["J_extra"] = plant.extra_inertia_ratio * robot.drives.J_m
+    if plant.current_bandwidth_scale != 1.0:
+        changes["current_bandwidth_scale"] = plant.current_bandwidth_scale
+    if plant.gear_damping_scale != 1.0:
+        changes["gear_damping_scale"] = plant.gear_damping_scale
+    if plant.static_friction_ratio is not None:
+        changes["static_friction_ratio"] = plant.static_friction_ratio
     return robot.with_changes(**changes) if changes else robot
 
 
@@ -235,7 +243,8 @@ def plant_config(plant: PlantSpec, n: int, seed: int):
 def plant_options(plant: PlantSpec) -> dict:
     """The keyword options of :func:`adrcarm.analysis.models.joint_plant` for a resolved plant table:
     what the linear models take from the plant beyond its arm (:func:`true_robot` carries the arm's
-    payload, friction and gear changes)."""
+    payload, friction, gear, current-loop and inertia changes): ``delay_ticks`` is the computation
+    delay ``tau_c`` in ticks, whole or not, as the plant applies it."""
     return {"elastic": plant.elastic, "current_loop": plant.current_loop, "friction": plant.friction,
             "delay_ticks": plant.command_delay_ticks}
 

@@ -109,12 +109,19 @@ SCHEMA: dict[str, Any] = {
         "friction": _B("joint and motor friction on"),
         "friction_scale": _F("the plant's friction times this", 0.0),
         "gear_stiffness_scale": _F("the plant's gear stiffness times this", 0.0, False),
+        "gear_damping_scale": _F("the plant's gear damping times this", 0.0),
+        "current_bandwidth_scale": _F("the plant's current-loop bandwidth times this", 0.0, False),
+        "extra_inertia_ratio": _F("the inertia each motor drives besides its rotor, J_extra = this x J_m "
+                                  "(replacing the robot file's; never in the controller's b0)", 0.0),
+        "static_friction_ratio": _F("the plant's joint static friction Fs = this x its Coulomb friction Fc "
+                                    "(default: the robot file's)", 1.0),
         "quantize": _B("round encoder angles to whole counts"),
         "encoder_bits": _I("encoder resolution 2^bits counts per motor revolution (default: the robot's)",
                            1, 32),
         "encoder_noise": _F("white noise on the encoder angle [motor rad] (standard deviation)", 0.0),
         "sensor_delay_ticks": _I("the encoder sample is this many ticks old", 0),
-        "command_delay_ticks": _I("a current command acts this many ticks after its sample", 0),
+        "command_delay_ticks": _F("the computation delay tau_c from a sample to its applied command, in "
+                                  "ticks (whole ticks plus a fraction; tau_c = this x the tick)", 0.0),
         "current_noise": _F("white noise on the current reference [A] (standard deviation)", 0.0),
         "integrator": _C("how a tick is integrated (docs/plant.md): one ABA per substep, or the link "
                          "mass matrix once per tick", "aba", "multirate"),

@@ -54,6 +54,11 @@ class LoadSpec:
         return {k: _plain(v) for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
+#: the plant's unknowns and their defaults (a key is written by PlantSpec.to_dict only when set)
+_UNKNOWN_DEFAULTS = {"extra_inertia_ratio": None, "current_bandwidth_scale": 1.0, "gear_damping_scale": 1.0,
+                     "static_friction_ratio": None}
+
+
 @dataclass(frozen=True)
 class PlantSpec:
     """The true arm and its drives (docs/plant.md): preset plus every override, resolved."""
@@ -68,13 +73,23 @@ class PlantSpec:
     encoder_bits: int | None
     encoder_noise: float
     sensor_delay_ticks: int
-    command_delay_ticks: int
+    command_delay_ticks: float             # tau_c / tick, an int when whole
     current_noise: float
     payload_mass: float
     payload_com: tuple[float, float, float]
     loads: tuple[LoadSpec, ...] = ()
     integrator: str = "aba"
     substeps: int | None = None            # None: automatic
+    # the plant's unknowns (docs/plant.md), applied to the true robot only
+    extra_inertia_ratio: float | None = None     # None: the robot file's J_extra
+    current_bandwidth_scale: float = 1.0
+    gear_damping_scale: float = 1.0
+    static_friction_ratio: float | None = None   # None: the robot file's static friction
+
+    @property
+    def command_delay_s(self) -> float:
+        """The computation delay ``tau_c`` [s] at the simulator tick."""
+        return self.command_delay_ticks * TICK
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("preset", "elastic", "current_loop", "friction", "friction_scale",
@@ -88,6 +103,9 @@ class PlantSpec:
             d["integrator"] = self.integrator
         if self.substeps is not None:
             d["substeps"] = self.substeps
+        for k, default in _UNKNOWN_DEFAULTS.items():
+            if getattr(self, k) != default:
+                d[k] = getattr(self, k)
         d["payload"] = {"mass": self.payload_mass, "com": list(self.payload_com)}
         if self.loads:
             d["loads"] = [ld.to_dict() for ld in self.loads]
@@ -360,6 +378,8 @@ def _resolve_plant(src, t, tn, robot) -> tuple[PlantSpec, NominalSpec]:
         if k in ("preset", "payload", "loads"):
             continue
         vals[k] = check_leaf(src, f"plant.{k}", ps[k], v)
+    d = float(vals["command_delay_ticks"])
+    vals["command_delay_ticks"] = int(d) if d.is_integer() else d   # whole ticks keep their run keys
     counts = [float(c) for c in robot.drives.encoder_counts]
     bits = math.log2(counts[0]) if counts[0] > 0 else 0.0
     if "encoder_bits" not in vals:
