@@ -66,6 +66,32 @@ def test_model_agrees_with_the_measured_loop_below_the_first_resonance():
     assert np.all(np.abs(deg) < 5.0), deg
 
 
+def test_model_agrees_with_the_measured_loop_at_a_fractional_command_delay():
+    """tau_c = 0.4 tick (80 us): the linear-ESO ADRC on joint 1 of the elastic arm, measured as
+    above; the model with the fractional delay within 1.5 dB and 5 degrees up to 400 rad/s and 1
+    dB and 2 degrees at 1000 and 2000 rad/s, where the delay rounded to 0 or 1 tick is 5-14
+    degrees off (a model that rounded the delay, or a plant that did, would fail)."""
+    true, nominal, opts = arm_models("jr605", "paper")
+    cfg = controller_config("adrc-leso")
+    j, d = 0, 0.4
+    w = np.array([25.0, 100.0, 400.0, 1000.0, 2000.0])
+    pc = PlantConfig(elastic=True, current_loop=True, friction=False, sensors=SensorConfig(quantize=False),
+                     command_delay_ticks=d)
+    m = measure_loop(true, lambda ref: CascadeADRC(cfg, nominal, ref), j, w, amplitude=0.02, plant_config=pc)
+    b0 = float(b0_of(cfg, nominal)[j])
+
+    def off(delay):
+        p = joint_plant(true, j, true.q_home, elastic=True, friction=False, delay_ticks=delay)
+        L = joint_loops("adrc-leso", cfg, b0, p).full_response(m.omega)["L"]
+        return 20 * np.log10(np.abs(m.L) / np.abs(L)), np.degrees(np.angle(m.L / L))
+
+    db, deg = off(d)
+    assert np.all(np.abs(db[:3]) < 1.5) and np.all(np.abs(deg[:3]) < 5.0), (db, deg)
+    assert np.all(np.abs(db[3:]) < 1.0) and np.all(np.abs(deg[3:]) < 2.0), (db, deg)
+    for rounded in (0, 1):
+        assert np.abs(off(rounded)[1][3:]).max() > 4.0
+
+
 def test_model_stability_verdict_matches_the_simulation():
     """The models say the default PI velocity loop is unstable on the elastic arm with its delay
     and current loop (rho > 1) and the linear-ESO ADRC stable (rho < 1); holding q_home from an

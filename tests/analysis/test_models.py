@@ -163,3 +163,100 @@ def test_pi_table2_gains_sit_on_the_sampling_edge(arm):
     v = [r for r in pi if r["statement"] == "PI Table 2 beta3"]
     assert all(abs(r["rule_plant"]["gain_margin_db"]) < 1.0 for r in v)
     assert all(abs(r["rule_plant"]["spectral_radius"] - 1.0) < 0.05 for r in v)
+
+
+# ------------------------------------------------------------------ fractional command delay
+def _random_plant(seed=3):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((4, 4)) - 3.0 * np.eye(4)
+    B = rng.standard_normal((4, 2))
+    return A, B
+
+
+@pytest.mark.parametrize("d", [0, 1, 2])
+def test_zoh_delay_at_whole_ticks_is_the_delay_line(d):
+    from adrcarm.analysis.models import delay_line, zoh, zoh_delay
+
+    A, B = _random_plant()
+    for Aa, Ba in (zoh_delay(A, B, 2e-4, d), zoh_delay(A, B, 2e-4, float(d))):
+        Ai, Bi = delay_line(*zoh(A, B, 2e-4), d)
+        assert np.array_equal(Aa, Ai) and np.array_equal(Ba, Bi)
+
+
+@pytest.mark.parametrize("d", [0.4, 1.5, 2.75])
+def test_zoh_delay_is_the_continuous_plant_with_its_command_switching_within_the_tick(d):
+    """Against the continuous system integrated piece by piece (its own matrix exponential over
+    [t_k, t_k + f h] with the command of m + 1 ticks ago, then [t_k + f h, t_{k+1}] with the one
+    of m ticks ago; the second input acts at once)."""
+    from adrcarm.analysis.models import zoh_delay
+
+    A, B = _random_plant()
+    h = 2e-4
+    m, f = int(math.floor(d)), d - math.floor(d)
+    Aa, Ba = zoh_delay(A, B, h, d)
+    assert Aa.shape == (4 + m + 1, 4 + m + 1)
+    rng = np.random.default_rng(1)
+    u = rng.standard_normal((30, 2))
+
+    def flow(x, v, w, t):
+        from scipy.linalg import expm
+        E = expm(np.block([[A, B], [np.zeros((2, 6))]]) * t)
+        return E[:4, :4] @ x + E[:4, 4:] @ np.array([v, w])
+
+    X = np.zeros(Aa.shape[0])
+    x = np.zeros(4)
+    cmd = lambda k: u[k, 0] if k >= 0 else 0.0
+    for k in range(30):
+        X = Aa @ X + Ba @ u[k]
+        x = flow(flow(x, cmd(k - m - 1), u[k, 1], f * h), cmd(k - m), u[k, 1], (1 - f) * h)
+        np.testing.assert_allclose(X[:4], x, rtol=1e-10, atol=1e-14 * np.abs(x).max())
+
+
+def test_plant_model_is_continuous_in_the_delay(arm):
+    """A whole tick reached from below: the fractional model tends to the integer one."""
+    true, _, _ = arm
+    p1 = joint_plant(true, 1, true.q_home, delay_ticks=1)
+    assert p1.delay_ticks == 1 and isinstance(p1.delay_ticks, int)
+    pf = dataclasses.replace(p1, delay_ticks=1 - 1e-9)
+    w = frequency_grid(p1.h, 30)
+    r1 = ct.frequency_response(plant_ss(p1)[0, 0], w).complex.ravel()
+    rf = ct.frequency_response(plant_ss(pf)[0, 0], w).complex.ravel()
+    np.testing.assert_allclose(rf, r1, rtol=1e-6)
+
+
+def test_table_2_adrc_loses_stability_between_40_and_60_us_of_computation_delay(arm):
+    """The largest spectral radius over the joints at point A (q_home) of the Table 2 ADRC on the
+    paper plant: stable at tau_c = 40 us, unstable at 60 us, about 1.31 at 100 us (the integer
+    cases 0 and 1 tick bracket it: 0.984 and 1.94); the linear-ESO ADRC stays at 0.985."""
+    true, nominal, opts = arm
+    cfgs = {k: controller_config(k) for k in ("adrc", "adrc-leso")}
+
+    def rho(kind, tau):
+        cfg = cfgs[kind]
+        b0 = b0_of(cfg, nominal)
+        return max(joint_loops(kind, cfg, float(b0[j]), joint_plant(true, j, true.q_home, **dict(
+            opts, delay_ticks=tau / 2e-4))).spectral_radius() for j in range(true.n))
+
+    assert rho("adrc", 40e-6) < 1.0
+    assert rho("adrc", 60e-6) > 1.0
+    assert rho("adrc", 100e-6) == pytest.approx(1.31, abs=0.01)
+    assert rho("adrc-leso", 100e-6) < 1.0
+
+
+def test_extra_inertia_lowers_the_plant_gain_and_never_b0(arm):
+    """J_extra (what the motor drives besides its rotor): 1/b grows by J_extra / k_m; the
+    controller's b0 (Eq. 13, rotor and rotor+link) stays that of J_m."""
+    from adrcarm.control import nominal_b0
+
+    true, _, _ = arm
+    J_extra = 0.5 * np.asarray(true.drives.J_m)
+    heavy = true.with_changes(J_extra=J_extra)
+    np.testing.assert_array_equal(nominal_b0(heavy, 0.97), nominal_b0(true, 0.97))
+    np.testing.assert_allclose(nominal_b0(heavy, 0.97, "rotor+link"), nominal_b0(true, 0.97, "rotor+link"),
+                               rtol=1e-14)   # the rotor+link diagonal less eta^2 J_extra: round-off
+    for j in range(true.n):
+        for elastic in (True, False):
+            b1 = joint_plant(true, j, true.q_home, elastic=elastic).b
+            b2 = joint_plant(heavy, j, true.q_home, elastic=elastic).b
+            assert 1 / b2 - 1 / b1 == pytest.approx(J_extra[j] / true.drives.k_m[j], rel=1e-9)
+    np.testing.assert_allclose(heavy.drives.armature, true.drives.eta**2 * (true.drives.J_m + J_extra))

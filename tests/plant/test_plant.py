@@ -307,3 +307,47 @@ def test_elastic_step_solves_the_linearised_implicit_system(robot, integrator, s
     np.testing.assert_allclose(plant.thetad, w + dx[6:], rtol=1e-9, atol=1e-13)
     np.testing.assert_allclose(plant.q, q + h * (v + dx[:6]), atol=1e-15)
     np.testing.assert_allclose(plant.theta, th + h * (w + dx[6:]), atol=1e-15)
+
+
+@pytest.mark.parametrize("d", [0.4, 1.3])
+@pytest.mark.parametrize("current_loop", [True, False])
+def test_a_fractional_command_delay_switches_the_applied_command_within_the_tick(robot, d, current_loop):
+    """tau_c = d ticks: over [t_k, t_k + f dt] the command of floor(d) + 1 ticks ago, then the one of
+    floor(d) ticks ago; the first-order current loop follows exactly (its closed form over the two
+    pieces), an ideal one ends the tick at the new command. The mechanics do not enter the current."""
+    dt = 2e-4
+    plant = Plant(robot, PlantConfig(elastic=False, current_loop=current_loop, start_holding=False,
+                                     command_delay_ticks=d))
+    plant.reset(robot.q_home)
+    m, f = int(np.floor(d)), d - np.floor(d)
+    wc = np.asarray(robot.drives.current_bandwidth, float)
+    rng = np.random.default_rng(5)
+    cmds = 0.05 * rng.standard_normal((12, robot.n))
+    cmd = lambda k: cmds[k] if k >= 0 else np.zeros(robot.n)
+    i = np.zeros(robot.n)
+    for k in range(12):
+        plant.step(cmds[k], k * dt, dt)
+        old, new = cmd(k - m - 1), cmd(k - m)
+        if current_loop:
+            i = old + (i - old) * np.exp(-wc * f * dt)
+            i = new + (i - new) * np.exp(-wc * (1 - f) * dt)
+        else:
+            i = new
+        np.testing.assert_allclose(plant.i, i, rtol=1e-12, atol=1e-15)
+
+
+def test_command_delay_takes_reals_and_refuses_the_rest(robot):
+    assert Plant(robot, PlantConfig(command_delay_ticks=1.0)).command_delay_ticks == 1
+    p = Plant(robot, PlantConfig(command_delay_ticks=0.25))
+    assert p.resolved_config()["command_delay_ticks"] == 0.25
+    assert p.resolved_config()["command_delay_s"] == pytest.approx(50e-6)
+    for bad in (-0.5, float("nan"), float("inf"), "1"):
+        with pytest.raises(ConfigError, match="command_delay_ticks"):
+            Plant(robot, PlantConfig(command_delay_ticks=bad))
+
+
+def test_the_plant_drives_the_extra_inertia(robot):
+    J_extra = 0.3 * np.asarray(robot.drives.J_m)
+    p = Plant(robot.with_changes(J_extra=J_extra), PlantConfig())
+    np.testing.assert_allclose(p.J_a, robot.drives.eta**2 * (robot.drives.J_m + J_extra), rtol=1e-15)
+    assert np.all(p.J_a > Plant(robot, PlantConfig()).J_a)

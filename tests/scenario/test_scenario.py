@@ -104,6 +104,13 @@ BAD = {
     "unknown controller": ('[controllers.pid]\n', ["controllers.pid.kind", "'pid'"]),
     "unknown integrator": ('[plant]\nintegrator = "rk4"\n', ["plant.integrator", "'rk4'", "'multirate'"]),
     "zero substeps": ('[plant]\nsubsteps = 0\n', ["plant.substeps", ">= 1"]),
+    "negative command delay": ('[plant]\ncommand_delay_ticks = -0.5\n', ["plant.command_delay_ticks", ">= 0"]),
+    "negative extra inertia": ('[plant]\nextra_inertia_ratio = -1.0\n', ["plant.extra_inertia_ratio", ">= 0"]),
+    "no current bandwidth": ('[plant]\ncurrent_bandwidth_scale = 0.0\n', ["plant.current_bandwidth_scale", "> 0"]),
+    "negative gear damping": ('[plant]\ngear_damping_scale = -1.0\n', ["plant.gear_damping_scale", ">= 0"]),
+    "stiction below Coulomb": ('[plant]\nstatic_friction_ratio = 0.5\n', ["plant.static_friction_ratio", ">= 1"]),
+    "misspelt unknown": ('[plant]\nextra_inertia_ration = 1.0\n', ["plant.extra_inertia_ration",
+                                                                   "did you mean 'plant.extra_inertia_ratio'"]),
     "elastic rigid robot": ('[robot]\nfile = "ROBOTDATA"\ndrives = "DRIVES"\n', ["plant.elastic", "gear stiffness"]),
     # r h0 = 20 motor rad/s: slower than the fastest motor speed of the circle at 8 rad/s (31 rad/s)
     "TD too slow for the path": ('[path]\nw = 8.0\n[controllers.adrc]\ntd_r = 1.0e5\n',
@@ -251,3 +258,41 @@ def test_every_controller_kind_has_a_label():
 
     assert set(CONTROLLER_LABELS) == set(CONTROLLER_KINDS)
     assert len(set(CONTROLLER_LABELS.values())) == len(CONTROLLER_LABELS)
+
+
+def test_the_plant_unknowns_reach_the_true_robot_and_its_models_never_the_nominal():
+    """plant.extra_inertia_ratio, current_bandwidth_scale, gear_damping_scale, static_friction_ratio
+    and a fractional command delay change the plant and the linear models' plant options, not the
+    controller's model; each is written out only when set, so earlier run keys stay."""
+    import numpy as np
+
+    from adrcarm.scenario.run import build_run, nominal_robot, plant_options, true_robot
+
+    d, src = load_scenario_dict("circle")
+    base = resolve(d, src).runs()[0]
+    for k in ("extra_inertia_ratio", "current_bandwidth_scale", "gear_damping_scale", "static_friction_ratio"):
+        assert k not in base.to_dict()["plant"]
+    assert resolve(set_dotted(d, "plant.current_bandwidth_scale", 1.0), src).runs()[0].key() == base.key()
+    assert resolve(set_dotted(d, "plant.command_delay_ticks", 1.0), src).runs()[0].key() == base.key()
+    e = d
+    for k, v in (("extra_inertia_ratio", 0.5), ("current_bandwidth_scale", 0.5), ("gear_damping_scale", 2.0),
+                 ("static_friction_ratio", 1.1), ("command_delay_ticks", 0.3)):
+        e = set_dotted(e, f"plant.{k}", v)
+    spec = resolve(e, src).runs()[0]
+    assert spec.key() != base.key()
+    assert spec.to_dict()["plant"]["extra_inertia_ratio"] == 0.5
+    assert spec.plant.command_delay_s == pytest.approx(60e-6)
+    r0, r1 = true_robot(base), true_robot(spec)
+    dr0, dr1 = r0.drives, r1.drives
+    np.testing.assert_allclose(dr1.J_extra, 0.5 * dr0.J_m)
+    np.testing.assert_allclose(dr1.current_bandwidth, 0.5 * dr0.current_bandwidth)
+    np.testing.assert_allclose(dr1.gear_damping, 2.0 * dr0.gear_damping)
+    np.testing.assert_allclose(r1.friction_joint.static, 1.1 * r0.friction_joint.coulomb)
+    nom = nominal_robot(spec.robot, spec.nominal).drives
+    np.testing.assert_array_equal(nom.J_extra, 0.0)
+    np.testing.assert_array_equal(nom.current_bandwidth, dr0.current_bandwidth)
+    assert plant_options(spec.plant)["delay_ticks"] == 0.3
+    plant, *_ = build_run(spec)
+    np.testing.assert_allclose(plant.J_a, dr0.eta**2 * 1.5 * dr0.J_m)
+    np.testing.assert_allclose(plant.omega_c, 0.5 * dr0.current_bandwidth)
+    assert plant.model.command_delay_ticks == 0 and plant.model.command_delay_frac == pytest.approx(0.3)
