@@ -67,7 +67,7 @@ class PlantModel(NamedTuple):
     elastic: bool
     kt: np.ndarray            # eta K_m: joint torque per ampere (Eq. 5 and 3)
     eta: np.ndarray
-    J_a: np.ndarray           # eta^2 J_m
+    J_a: np.ndarray           # eta^2 (J_m + J_extra): the rotor and what it drives
     i_peak: np.ndarray
     omega_c: np.ndarray       # current-loop bandwidth [rad/s]
     current_loop: bool        # False: ideal (i = i_c)

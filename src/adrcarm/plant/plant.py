@@ -177,7 +177,7 @@ class Plant:
         dr = robot.drives
         self.eta = np.asarray(dr.eta, dtype=float)
         self.k_m = np.asarray(dr.k_m, dtype=float)
-        self.J_a = np.asarray(dr.armature, dtype=float)  # eta^2 J_m, joint side
+        self.J_a = np.asarray(dr.armature, dtype=float)  # eta^2 (J_m + J_extra), joint side
         self.i_peak = np.asarray(dr.i_peak, dtype=float)
         self.omega_c = np.asarray(dr.current_bandwidth, dtype=float)
         K = np.asarray(dr.gear_stiffness, dtype=float)
