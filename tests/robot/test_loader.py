@@ -33,7 +33,6 @@ BAD = {
     "triangle inequality": (_sub("inertia = [0.058, 0.233, 0.239", "inertia = [0.058, 0.0233, "
                                  "0.239"), ["links[1].inertia", "triangle inequality"]),
     "negative extra inertia": (_sub("J_extra = [0.0,", "J_extra = [-1e-5,"), ["drives.J_extra[0]", ">= 0"]),
-    "rated above peak current": (_sub("i_rated = [6.78,", "i_rated = [500.0,"), ["drives.i_rated[0]", "i_peak"]),
     "zero gear ratio": (_sub("eta = [81.0,", "eta = [0.0,"), ["drives.eta[0]", "gear ratio"]),
     "negative gear ratio": (_sub("eta = [81.0,", "eta = [-81.0,"), ["drives.eta[0]", "> 0"]),
     "k_m not positive": (_sub("k_m = [0.354,", "k_m = [0.0,"), ["drives.k_m[0]", "> 0"]),
@@ -143,7 +142,7 @@ def test_urdf_tool_transform(ur5):
     np.testing.assert_allclose(T[:3, 3], T0[:3, 3] + 0.05 * T0[:3, 2], atol=1e-12)
 
 
-def test_rated_current_and_extra_inertia_of_the_drives():
+def test_rated_current_and_extra_inertia_of_the_drives(tmp_path):
     """jr605.toml: i_rated is its i_peak comment's rated torque / k_m, J_extra zeros; a robot file
     without them: i_peak / 3 and zeros."""
     jr = adrcarm.load_robot("jr605")
@@ -152,5 +151,9 @@ def test_rated_current_and_extra_inertia_of_the_drives():
     np.testing.assert_array_equal(jr.drives.J_extra, 0.0)
     np.testing.assert_array_equal(jr.drives.armature, jr.drives.eta**2 * jr.drives.J_m)
     bare = adrcarm.load_robot(DATA / "puma560_dh.toml")
+    f = tmp_path / "rated.toml"
+    f.write_text(_sub("i_rated = [6.78,", "i_rated = [500.0,"))
+    with pytest.warns(adrcarm.errors.PlausibilityWarning, match=r"drives.i_rated\[0\].*i_peak"):
+        adrcarm.load_robot(f)
     np.testing.assert_allclose(bare.drives.i_rated, bare.drives.i_peak / 3)
     np.testing.assert_array_equal(bare.drives.J_extra, 0.0)

@@ -176,8 +176,8 @@ def _drives(ctx, doc, n) -> Drives:
         i_rated=numbers(ctx.file, t, "i_rated", "drives", n, positive=True) if "i_rated" in t else None,
     )
     for i in np.flatnonzero(d.i_rated > d.i_peak):
-        raise ctx.error(f"drives.i_rated[{i}]", float(d.i_rated[i]),
-                        f"a rated current at most the peak current i_peak[{i}] = {d.i_peak[i]:g} A")
+        ctx.p.warn(f"drives.i_rated[{i}]", float(d.i_rated[i]),
+                   f"a rated current above the peak current i_peak[{i}] = {d.i_peak[i]:g} A")
     for key in ("k_m", "eta", "J_m", "i_peak", "current_bandwidth", "encoder_counts",
                 "gear_stiffness", "gear_damping", "J_extra", "i_rated"):
         ctx.p.check(f"drives.{key}", getattr(d, key), key)
