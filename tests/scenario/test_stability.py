@@ -8,7 +8,7 @@ from adrcarm.analysis.models import b0_of, joint_plant
 from adrcarm.control import kinds
 from adrcarm.experiments import Experiment
 from adrcarm.scenario.run import nominal_robot, plant_options, trajectory, true_robot
-from adrcarm.scenario.stability import joint_list, loop_stability, rated_current, warning_line
+from adrcarm.scenario.stability import RIPPLE_LIMIT, joint_list, loop_stability, warning_line
 
 
 def test_joint_list_in_words():
@@ -17,9 +17,11 @@ def test_joint_list_in_words():
     assert joint_list((3,)) == "joint 3"
 
 
-def test_rated_current_is_the_peak_over_three():
-    robot = Experiment().spec().load_robot()
-    assert np.allclose(rated_current(robot) * 3, [20.0, 20.0, 13.5, 7.0, 7.0, 4.2])
+def test_the_ripple_limit_is_five_percent_of_the_rated_current_of_the_file():
+    st = loop_stability(Experiment(controller="adrc-leso", plant="rigid").spec())
+    # jr605.toml: rated torques 2.4, 2.4, 1.27, 0.64, 0.64, 0.32 N m over k_m
+    rated = np.array([2.4, 2.4, 1.27, 0.64, 0.64, 0.32]) / np.array([0.354, 0.354, 0.283, 0.276, 0.276, 0.226])
+    assert np.allclose([j.ripple_limit_A for j in st.joints], RIPPLE_LIMIT * rated, rtol=2e-3)
 
 
 def test_table2_adrc_on_the_paper_plant_is_flagged_with_amperes_of_ripple():

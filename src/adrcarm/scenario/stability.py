@@ -13,7 +13,7 @@ and its controller), before its errors are reported as results:
   the peak-to-peak of each joint's current command over :data:`HOLD_MEASURE_S` (the command, not
   the measured current: the plant's current noise is not in it, so a loop at rest reads 0). A
   ripple above
-  :data:`RIPPLE_LIMIT` of the rated current (:func:`rated_current`) is a limit cycle (a loop that
+  :data:`RIPPLE_LIMIT` of the rated current (the drives' ``i_rated``) is a limit cycle (a loop that
   is linearly unstable and held in bounds by the current limit or friction, or one that hunts
   between encoder counts).
 
@@ -37,12 +37,6 @@ HOLD_MEASURE_S = 0.2
 RIPPLE_LIMIT = 0.05
 #: the frequency points of the margins (enough for PM and GM; the Bode plots of analyze use more)
 _N_FREQ = 200
-
-
-def rated_current(robot) -> np.ndarray:
-    """Each motor's rated current [A]: the peak current over three, the rule the JR605's file
-    states for its ``i_peak`` (peak = about 3 x rated)."""
-    return np.asarray(robot.drives.i_peak, float) / 3.0
 
 
 @dataclass(frozen=True)
@@ -197,7 +191,7 @@ def _loop_stability(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec,
         r = loop_check(controller.kind, cfg, float(b0[j]), joint_plant(true, j, q, h=tick, **opts), n_freq=_N_FREQ)
         linear.append((r["spectral_radius"], r["phase_margin_deg"], r["gain_margin_db"]))
     ripple = hold_ripple(true, nominal_arm, plant, kind, cfg, q, tick, seed)
-    limit = RIPPLE_LIMIT * rated_current(true)
+    limit = RIPPLE_LIMIT * np.asarray(true.drives.i_rated, float)
     joints = tuple(JointStability(j + 1, float(rho), _opt(pm), _opt(gm), float(ripple[j]), float(limit[j]))
                    for j, (rho, pm, gm) in enumerate(linear))
     return LoopStability(controller=controller.name, kind=controller.kind, pose_rad=q0, joints=joints)
@@ -237,4 +231,4 @@ def _num(x):
 
 
 __all__ = ["HOLD_MEASURE_S", "HOLD_SETTLE_S", "JointStability", "LoopStability", "RIPPLE_LIMIT", "hold_ripple",
-           "joint_list", "loop_stability", "markdown_table", "rated_current", "warning_line"]
+           "joint_list", "loop_stability", "markdown_table", "warning_line"]

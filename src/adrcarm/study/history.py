@@ -59,13 +59,6 @@ HM_KEYS = ("seeds", "cutoff", "waves", "next_samples", "candidates", "hold_windo
 OBS_KEYS = ("kind", "output", "controllers", "value", "sd", "discrepancy", "source", "group")
 
 
-def rated_current(drives) -> np.ndarray:
-    """The drives' rated current [A]: the robot's ``i_rated`` where it gives one, else a third of
-    the peak current (servo drives of this class are rated at about a third of their peak)."""
-    r = getattr(drives, "i_rated", None)
-    return np.asarray(r if r is not None else np.asarray(drives.i_peak, float) / 3.0, float)
-
-
 def implausibility(z: float, f: float, v_obs: float, v_seed: float = 0.0, v_disc: float = 0.0) -> float:
     """Eq. (1): ``|z - f| / sqrt(V_obs + V_seed + V_disc)`` (infinite for a run that did not finish)."""
     if f is None or not math.isfinite(f):
@@ -292,7 +285,7 @@ def run_outputs(spec, row: dict, hold_window_s: float) -> dict:
     """One run's outputs: its metric columns, ``startup_share`` (the start-up transient's largest
     Cartesian error over the run's largest) and ``hold_current_p2p_ratio`` (the largest over the
     joints of the current's peak-to-peak in the last ``hold_window_s`` of the run, the arm at rest,
-    over the joint's rated current, :func:`rated_current`). NaN for a run that did not finish."""
+    over the joint's rated current, the drives' ``i_rated``). NaN for a run that did not finish."""
     out = {k: float(v) for k, v in row.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
            and k not in ("wall_time_s",)}
     res = row.get("result")
@@ -302,7 +295,7 @@ def run_outputs(spec, row: dict, hold_window_s: float) -> dict:
     out["startup_share"] = out.get("startup_max_error_mm", math.nan) / cm if cm > 0 else math.nan
     t = np.asarray(res.time)
     i = np.asarray(res["i"])[t >= t[-1] - hold_window_s]
-    rated = rated_current(spec.load_robot().drives)
+    rated = np.asarray(spec.load_robot().drives.i_rated, float)
     out["hold_current_p2p_ratio"] = float(np.max((i.max(axis=0) - i.min(axis=0)) / rated))
     return out
 
