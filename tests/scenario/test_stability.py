@@ -19,9 +19,9 @@ def test_joint_list_in_words():
 
 def test_the_ripple_limit_is_five_percent_of_the_rated_current_of_the_file():
     st = loop_stability(Experiment(controller="adrc-leso", plant="rigid").spec())
-    # jr605.toml: rated torques 2.4, 2.4, 1.27, 0.64, 0.64, 0.32 N m over k_m
+    # jr605.toml: rated torques 2.4, 2.4, 1.27, 0.64, 0.64, 0.32 N m over k_m, written to 3 digits
     rated = np.array([2.4, 2.4, 1.27, 0.64, 0.64, 0.32]) / np.array([0.354, 0.354, 0.283, 0.276, 0.276, 0.226])
-    assert np.allclose([j.ripple_limit_A for j in st.joints], RIPPLE_LIMIT * rated, rtol=2e-3)
+    assert np.allclose([j.ripple_limit_A for j in st.joints], RIPPLE_LIMIT * rated, rtol=5e-3)
 
 
 def test_table2_adrc_on_the_paper_plant_is_flagged_with_amperes_of_ripple():

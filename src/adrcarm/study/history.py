@@ -284,8 +284,10 @@ def linear_radius(spec) -> float:
 def run_outputs(spec, row: dict, hold_window_s: float) -> dict:
     """One run's outputs: its metric columns, ``startup_share`` (the start-up transient's largest
     Cartesian error over the run's largest) and ``hold_current_p2p_ratio`` (the largest over the
-    joints of the current's peak-to-peak in the last ``hold_window_s`` of the run, the arm at rest,
-    over the joint's rated current, the drives' ``i_rated``). NaN for a run that did not finish."""
+    joints of the current command's peak-to-peak in the last ``hold_window_s`` of the run, the arm at
+    rest, over the joint's rated current, the drives' ``i_rated``: the command, as the hold test of
+    :mod:`adrcarm.scenario.stability`, because the plant's current noise would put a floor under the
+    measured current's ripple that no loop can lower). NaN for a run that did not finish."""
     out = {k: float(v) for k, v in row.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
            and k not in ("wall_time_s",)}
     res = row.get("result")
@@ -294,7 +296,7 @@ def run_outputs(spec, row: dict, hold_window_s: float) -> dict:
     cm = out.get("cartesian_max_error_mm", math.nan)
     out["startup_share"] = out.get("startup_max_error_mm", math.nan) / cm if cm > 0 else math.nan
     t = np.asarray(res.time)
-    i = np.asarray(res["i"])[t >= t[-1] - hold_window_s]
+    i = np.asarray(res["i_cmd"])[t >= t[-1] - hold_window_s]
     rated = np.asarray(spec.load_robot().drives.i_rated, float)
     out["hold_current_p2p_ratio"] = float(np.max((i.max(axis=0) - i.min(axis=0)) / rated))
     return out
