@@ -171,10 +171,13 @@ def _unloaded(plant: PlantSpec) -> PlantSpec:
     return dataclasses.replace(plant, loads=())
 
 
-@lru_cache(maxsize=64)
-def _loop_stability(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec, controller: ControllerSpec,
-                    source: str, tick: float, seed: int, q0: tuple) -> LoopStability:
-    from ..analysis.analyze import loop_check
+def joint_channels(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec, controller: ControllerSpec,
+                   source: str, tick: float, q=None):
+    """What a loop's linear check is made of: ``(true arm, controller's model, kind, configuration,
+    pose, [(b0, channel)] per joint)``, each joint's channel
+    (:func:`~adrcarm.analysis.models.joint_plant`) from the true arm with the plant's options
+    (:func:`~adrcarm.scenario.run.plant_options`) at the pose ``q`` (None: the robot's home pose,
+    point A for the JR605), ``b0`` from the controller's model."""
     from ..analysis.models import b0_of, joint_plant
     from ..control import kinds
     from .run import _true_robot, nominal_robot, plant_options
@@ -183,16 +186,27 @@ def _loop_stability(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec,
     nominal_arm = nominal_robot(robot_ref, nominal)
     kind = kinds.get(controller.kind)
     cfg = kind.load_config(source, tick=tick, n=true.n, table=controller.gains_dict())
-    q = np.array(q0)
+    q = np.asarray(true.q_home if q is None else q, float)
     b0 = b0_of(cfg, nominal_arm)
     opts = plant_options(plant)
+    channels = [(float(b0[j]), joint_plant(true, j, q, h=tick, **opts)) for j in range(true.n)]
+    return true, nominal_arm, kind, cfg, q, channels
+
+
+@lru_cache(maxsize=64)
+def _loop_stability(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec, controller: ControllerSpec,
+                    source: str, tick: float, seed: int, q0: tuple) -> LoopStability:
+    from ..analysis.analyze import loop_check
+
+    true, nominal_arm, kind, cfg, q, channels = joint_channels(robot_ref, plant, nominal, controller, source,
+                                                               tick, q0)
     linear = []
-    for j in range(true.n):
-        r = loop_check(controller.kind, cfg, float(b0[j]), joint_plant(true, j, q, h=tick, **opts), n_freq=_N_FREQ)
+    for b0, channel in channels:
+        r = loop_check(controller.kind, cfg, b0, channel, n_freq=_N_FREQ)
         linear.append((r["spectral_radius"], r["phase_margin_deg"], r["gain_margin_db"]))
     ripple = hold_ripple(true, nominal_arm, plant, kind, cfg, q, tick, seed)
     limit = RIPPLE_LIMIT * np.asarray(true.drives.i_rated, float)
-    joints = tuple(JointStability(j + 1, float(rho), _opt(pm), _opt(gm), float(ripple[j]), float(limit[j]))
+    joints = tuple(JointStability(j + 1, float(rho), _num(pm), _num(gm), float(ripple[j]), float(limit[j]))
                    for j, (rho, pm, gm) in enumerate(linear))
     return LoopStability(controller=controller.name, kind=controller.kind, pose_rad=q0, joints=joints)
 
@@ -222,13 +236,10 @@ def hold_ripple(true, nominal, plant: PlantSpec, kind, cfg, q, tick: float, seed
     return i.max(axis=0) - i.min(axis=0)
 
 
-def _opt(x) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
-def _num(x):
+def _num(x) -> float | None:
+    """``x`` as a float, None where it is missing or not finite (no crossing, no margin)."""
     return None if x is None or not math.isfinite(x) else float(x)
 
 
 __all__ = ["HOLD_MEASURE_S", "HOLD_SETTLE_S", "JointStability", "LoopStability", "RIPPLE_LIMIT", "hold_ripple",
-           "joint_list", "loop_stability", "markdown_table", "warning_line"]
+           "joint_channels", "joint_list", "loop_stability", "markdown_table", "warning_line"]

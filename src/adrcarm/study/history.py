@@ -261,24 +261,19 @@ def _match_one(task: dict) -> dict:
 def linear_radius(spec) -> float:
     """The largest spectral radius over the joints of one run's controller on its plant, at the
     robot's home pose (point A of the paper's circle for the JR605): the lifted closed loop of
-    :func:`~adrcarm.analysis.models.joint_loops`, each joint's plant from the run's true robot and
-    plant options (:func:`~adrcarm.scenario.run.plant_options`), ``b0`` from its nominal model."""
+    :func:`~adrcarm.analysis.models.joint_loops` on the channels of
+    :func:`~adrcarm.scenario.stability.joint_channels` (the run's true robot and plant options,
+    ``b0`` from its nominal model), as the stability check of every report builds them."""
     import warnings
 
-    from ..analysis.models import b0_of, joint_loops, joint_plant
-    from ..control import kinds
-    from ..scenario.run import nominal_robot, plant_options, true_robot
+    from ..analysis.models import joint_loops
+    from ..scenario.stability import joint_channels
 
-    true = true_robot(spec)
-    nominal = nominal_robot(spec.robot, spec.nominal)
     c = spec.controller
-    cfg = kinds.get(c.kind).load_config(spec.source, tick=spec.tick, n=nominal.n, table=c.gains_dict())
-    b0 = b0_of(cfg, nominal)
-    opts = plant_options(spec.plant)
+    *_, cfg, _, channels = joint_channels(spec.robot, spec.plant, spec.nominal, c, spec.source, spec.tick)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return max(joint_loops(c.kind, cfg, float(b0[j]), joint_plant(true, j, true.q_home, h=spec.tick, **opts))
-                   .spectral_radius() for j in range(true.n))
+        return max(joint_loops(c.kind, cfg, b0, channel).spectral_radius() for b0, channel in channels)
 
 
 def run_outputs(spec, row: dict, hold_window_s: float) -> dict:
