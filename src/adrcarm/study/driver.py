@@ -66,10 +66,10 @@ def _batches(runs: list[PlannedRun], size: int) -> list[tuple[list, list]]:
     return [([r.spec for r in b], [r.key for r in b]) for b in out]
 
 
-def batch_size(n_runs: int, workers: int) -> int:
-    """Runs per batch (and per part): about eight batches per worker (balance), at most 16 runs
-    (what a lost worker or Ctrl-C costs)."""
-    return max(1, min(16, math.ceil(n_runs / max(1, 8 * max(1, workers)))))
+def batch_size(n_runs: int, workers: int, most: int = 16) -> int:
+    """Runs per batch (and per part): about eight batches per worker (balance), at most ``most``
+    runs (what a lost worker or Ctrl-C costs)."""
+    return max(1, min(most, math.ceil(n_runs / max(1, 8 * max(1, workers)))))
 
 
 def check_runs(study: Study, runs) -> None:

@@ -46,6 +46,7 @@ import pyarrow as pa
 
 from .._infra.schema import unknown_key
 from ..errors import ConfigError
+from .driver import batch_size
 from .rows import _factor_type
 from .spec import Study, parse_study
 
@@ -408,7 +409,7 @@ def run_wave(hm: HistoryMatch, planned, wave: int, unit: np.ndarray, offset: int
             res.rows.append(done[t["key"]])
         else:
             todo.append(t)
-    n = max(1, min(4, math.ceil(len(todo) / max(1, 8 * max(1, executor.workers))))) if todo else 1
+    n = batch_size(len(todo), executor.workers, most=4)     # plants a batch: each is several runs
     batches = [([{k: v for k, v in t.items() if k != "unit"} for t in todo[i:i + n]],) for i in range(0, len(todo), n)]
     by_key = {t["key"]: t for t in todo}
     bar = None
