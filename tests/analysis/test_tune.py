@@ -116,16 +116,16 @@ def test_ur5_tuned_gains_in_simulation_no_divergence_overshoot_within_the_margin
         assert abs(y[-1] - step) < 0.05 * step         # settled on the step
 
 
-@pytest.mark.xfail(reason="known defect: since beta1 is capped by the cascade rule (beta1 <= beta2 / zeta), a "
-                   "velocity loop slowed to an unmeetable PM leaves a capped range (1-9.71 1/s on the UR5's "
-                   "joint 2) in which the loop is unstable, and the message names that and 'searched up to the "
-                   "sampling limit' instead of the unmet phase margin and the cap", strict=True)
 def test_unmeetable_target_names_the_joint_and_the_binding_limit(ur5):
     with pytest.raises(TuningError) as exc:
         tune(robot=ur5, nominal=ur5, plant_options=OPTS, targets=TuneTargets(pm_deg=89.0, n_poses=2),
              kinds=("adrc",), joints=(1,))
     msg = str(exc.value)
+    # the velocity loop slowed to its PM target caps beta1 by the cascade rule, and no beta1 below
+    # that cap closes the whole loop: the message names the cap, the velocity loop's bandwidth and
+    # the unmet phase margin above it
     assert "joint 2" in msg and "phase margin" in msg and "< 89 deg" in msg
+    assert "cascade rule beta1 <= beta2 / zeta" in msg and "sampling limit" not in msg
     assert exc.value.joint == 2
 
 

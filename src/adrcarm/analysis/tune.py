@@ -351,17 +351,18 @@ class _JointTuner:
         return True, "margins met", ms_p, ms_l, 0
 
     def _fastest(self, loop: str, key: str, observer_key: str, h_name: str, ratios, cfg0, evaluate,
-                 cap: tuple | None = None):
+                 cap: tuple | None = None, context: str = ""):
         """The largest gain ``key`` of joint ``j`` (with the observer at ``ratio x`` it, for each
         ADRC observer ratio) that ``evaluate`` accepts, over the ratios the one whose loop crosses
         over fastest: ``(gain, why it stops there, ratio, config, evaluate's margins...)``.
         ``evaluate(cfg)`` is :meth:`_velocity` or :meth:`_position`; ``h_name`` the loop's period
         (``h2``, ``h1``); ``cap = (value, rule)`` a bound of a rule the configuration must pass
         besides the sampling limits. Raises TuningError naming the loop when no gain is accepted
-        at any ratio."""
+        at any ratio, with the upper end of the range it searched (the sampling limit or the cap's
+        rule) and ``context`` (what set the cap)."""
         t, j, adrc = self.t, self.j, self.kind != "pi"
         h = getattr(cfg0, h_name)
-        best = None
+        best, top = None, None
         for r in (ratios if adrc else (None,)):
             def cfg_of(w, r=r):
                 c = _set(cfg0, j, **{key: w})
@@ -371,6 +372,7 @@ class _JointTuner:
                 hi = t.h_omega_o_max / (r * h)
             if cap is not None and cap[0] < hi:
                 hi, limit = cap
+            top = f"the {limit} = {hi:.3g} 1/s" if limit.startswith("cascade") else f"the {limit}"
             if hi <= t.omega_min:
                 if best is None:
                     best = (None, f"{limit} = {hi:.3g} 1/s, at or below {t.omega_min:g} 1/s", r)
@@ -385,8 +387,8 @@ class _JointTuner:
             if best is None or best[0] is None or wc > best[3]:
                 best = (x, why if x < hi * 0.999 else limit, r, wc, cfg_of(x), *margins)
         if best[0] is None:
-            raise TuningError(j + 1, loop, best[1], f"searched {key} from {t.omega_min:g} 1/s up to the "
-                             f"sampling limit")
+            raise TuningError(j + 1, loop, best[1], f"searched {key} from {t.omega_min:g} 1/s up to "
+                             f"{top or 'the sampling limit'}{context}")
         return best[:3] + best[4:]
 
     def run(self) -> JointTuning:
@@ -399,8 +401,12 @@ class _JointTuner:
         v = "beta2" if adrc else "beta3"
         cap = (float(cascade_beta1_max(cfg, "adrc" if adrc else "pi")[j]) * (1 - 1e-4),
                f"cascade rule beta1 <= {v} / zeta")
+        # a position loop no gain up to the cap closes names what set the cap: the velocity loop's
+        # bandwidth and the limit that stopped it there
+        context = f"; the velocity loop stops at {v} = {beta2:.3g} 1/s: above it, {why_v}"
         beta1, why_p, r1, cfg, mp, ml = self._fastest("position", "beta1", "omega_o1", "h1",
-                                                      t.position_observer_ratios, cfg, self._position, cap)
+                                                      t.position_observer_ratios, cfg, self._position, cap,
+                                                      context)
         mv, mpw, mlw = _worst(ms_v), _worst(mp), _worst(ml)
         worst = int(np.argmin([m.phase_margin_deg for m in ml]))
         return JointTuning(j + 1, "adrc" if adrc else "pi", beta2, r2 * beta2 if adrc else None, beta1,
