@@ -33,7 +33,7 @@ from .rules import (
     first_bad_joint,
 )
 
-__all__ = ["ADRCConfig", "ADRC2Config", "PIConfig", "IndustrialConfig", "load_controller_config", "DEFAULT_TICK",
+__all__ = ["CurrentFilterConfig", "ADRCConfig", "ADRC2Config", "PIConfig", "IndustrialConfig", "load_controller_config", "DEFAULT_TICK",
            "config_keys", "check_config_kind", "current_filter", "CURRENT_FILTER_KEYS", "check_config_for_robot", "ZETA_MIN", "ZETA_MAX", "HK_MIN",
            "RHO_MAX"]
 
@@ -81,7 +81,22 @@ _WIDTH = _J(what="a notch bandwidth [Hz]")
 
 
 @dataclass(frozen=True)
-class ADRCConfig:
+class CurrentFilterConfig:
+    """The current-command filter's keys, shared by every kind that filters its current command
+    (ADRC, PI, industrial): a second-order low-pass and two biquad notches per joint, each off at 0
+    (:func:`current_filter`, docs/controllers.md). A base class, so its fields come first."""
+
+    lowpass_hz: np.ndarray = _f(_HZ, "2nd-order low-pass on the current command [Hz], 0 = off")
+    notch1_hz: np.ndarray = _f(_HZ, "notch 1 centre on the current command [Hz], 0 = off")
+    notch1_depth: np.ndarray = _f(_DEPTH, "notch 1 gain at its centre, 0 < depth <= 1 (linear)")
+    notch1_width: np.ndarray = _f(_WIDTH, "notch 1 bandwidth [Hz] (2 zeta f0)")
+    notch2_hz: np.ndarray = _f(_HZ, "notch 2 centre [Hz], 0 = off")
+    notch2_depth: np.ndarray = _f(_DEPTH, "notch 2 gain at its centre (linear)")
+    notch2_width: np.ndarray = _f(_WIDTH, "notch 2 bandwidth [Hz]")
+
+
+@dataclass(frozen=True)
+class ADRCConfig(CurrentFilterConfig):
     """Cascade ADRC (Fig. 6, Eq. 19-20). Motor side: rad, rad/s, rad/s^2; currents in A."""
 
     h0: float = _f(_P, "TD step [s] (= h2)")
@@ -117,13 +132,6 @@ class ADRCConfig:
     current_limit_scale: float = _f(_F(), "|u| <= scale * i_peak")
     u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz], 0 = off")
     u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u [Hz], 0 = off")
-    lowpass_hz: np.ndarray = _f(_HZ, "2nd-order low-pass on the current command [Hz], 0 = off")
-    notch1_hz: np.ndarray = _f(_HZ, "notch 1 centre on the current command [Hz], 0 = off")
-    notch1_depth: np.ndarray = _f(_DEPTH, "notch 1 gain at its centre, 0 < depth <= 1 (linear)")
-    notch1_width: np.ndarray = _f(_WIDTH, "notch 1 bandwidth [Hz] (2 zeta f0)")
-    notch2_hz: np.ndarray = _f(_HZ, "notch 2 centre [Hz], 0 = off")
-    notch2_depth: np.ndarray = _f(_DEPTH, "notch 2 gain at its centre (linear)")
-    notch2_width: np.ndarray = _f(_WIDTH, "notch 2 bandwidth [Hz]")
     eso_timing: str = _f(_C(*_TIMING), "aligned (estimate at t_k vs ref at t_k) or Eq. 19 literal")
     eso1_freeze_on_saturation: bool = _f(_B, "hold z12 while the current is limited")
     eso_reference_acceleration: bool = _f(_B, "ESO2 input + eta qdd_ref when feedforward = full")
@@ -169,7 +177,7 @@ class ADRC2Config:
 
 
 @dataclass(frozen=True)
-class PIConfig:
+class PIConfig(CurrentFilterConfig):
     """PI baseline (Fig. 8, Eq. 36-38). Velocity-loop output is an acceleration; i = u / b0."""
 
     h0: float = _f(_P, "TD step [s] (= h2)")
@@ -195,20 +203,13 @@ class PIConfig:
     current_limit_scale: float = _f(_F(), "|i| <= scale * i_peak")
     u1_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on u1 [Hz]")
     u_filter_hz: np.ndarray = _f(_J(0.0, True), "low-pass on the current [Hz]")
-    lowpass_hz: np.ndarray = _f(_HZ, "2nd-order low-pass on the current command [Hz], 0 = off")
-    notch1_hz: np.ndarray = _f(_HZ, "notch 1 centre on the current command [Hz], 0 = off")
-    notch1_depth: np.ndarray = _f(_DEPTH, "notch 1 gain at its centre, 0 < depth <= 1 (linear)")
-    notch1_width: np.ndarray = _f(_WIDTH, "notch 1 bandwidth [Hz] (2 zeta f0)")
-    notch2_hz: np.ndarray = _f(_HZ, "notch 2 centre [Hz], 0 = off")
-    notch2_depth: np.ndarray = _f(_DEPTH, "notch 2 gain at its centre (linear)")
-    notch2_width: np.ndarray = _f(_WIDTH, "notch 2 bandwidth [Hz]")
     n: int = 6
     tick: float = DEFAULT_TICK
     source: str = "<defaults>"
 
 
 @dataclass(frozen=True)
-class IndustrialConfig:
+class IndustrialConfig(CurrentFilterConfig):
     """The industrial cascade (not the paper's): P position loop, linear PI velocity loop with
     anti-windup, velocity and current feedforward from the nominal model, the current filter.
 
@@ -234,13 +235,6 @@ class IndustrialConfig:
                                    "eta qd_ref in u1: every h2 (velocity), held over h1 (position)")
     velocity_limit_scale: float = _f(_F(), "|u1| <= scale * eta * qd_max")
     current_limit_scale: float = _f(_F(), "|i| <= scale * i_peak")
-    lowpass_hz: np.ndarray = _f(_HZ, "2nd-order low-pass on the current command [Hz], 0 = off")
-    notch1_hz: np.ndarray = _f(_HZ, "notch 1 centre on the current command [Hz], 0 = off")
-    notch1_depth: np.ndarray = _f(_DEPTH, "notch 1 gain at its centre, 0 < depth <= 1 (linear)")
-    notch1_width: np.ndarray = _f(_WIDTH, "notch 1 bandwidth [Hz] (2 zeta f0)")
-    notch2_hz: np.ndarray = _f(_HZ, "notch 2 centre [Hz], 0 = off")
-    notch2_depth: np.ndarray = _f(_DEPTH, "notch 2 gain at its centre (linear)")
-    notch2_width: np.ndarray = _f(_WIDTH, "notch 2 bandwidth [Hz]")
     n: int = 6
     tick: float = DEFAULT_TICK
     source: str = "<defaults>"
@@ -260,8 +254,7 @@ class IndustrialConfig:
 
 
 #: the keys of the current-command filter (ADRC and PI tables), in the order of its sections
-CURRENT_FILTER_KEYS = ("lowpass_hz", "notch1_hz", "notch1_depth", "notch1_width",
-                       "notch2_hz", "notch2_depth", "notch2_width")
+CURRENT_FILTER_KEYS = tuple(f.name for f in dataclasses.fields(CurrentFilterConfig))
 
 
 def current_filter(cfg):
