@@ -158,10 +158,13 @@ def test_three_delta_row_is_three_times_delta(quick_out):
 def test_the_unstable_table2_loops_are_flagged_first(quick_out):
     s = json.loads((quick_out / "summary.json").read_text())
     adrc, leso = s["stability"]["paper"]["adrc"], s["stability"]["rigid"]["adrc-leso"]
-    # on the paper preset Table 2's ADRC is linearly stable but hunts at rest on every joint
+    # on the paper preset Table 2's ADRC is linearly stable, its current ripples at rest on every
+    # joint, and without the sensor noise it still hunts on joints 2, 3 and 5
     assert adrc["flagged"] and all(j["spectral_radius"] < 1 and not j["linearly_unstable"] for j in adrc["joints"])
-    assert all(j["limit_cycling"] and j["hold_ripple_A"] > j["ripple_limit_A"] for j in adrc["joints"])
+    assert all(j["hold_ripple_A"] > j["ripple_limit_A"] for j in adrc["joints"])
+    assert [j["joint"] for j in adrc["joints"] if j["limit_cycling"]] == [2, 3, 5]
+    assert all(j["hold_ripple_quiet_A"] > j["ripple_limit_A"] for j in adrc["joints"] if j["limit_cycling"])
     assert not leso["flagged"] and all(j["spectral_radius"] < 1 for j in leso["joints"])
     md = (quick_out / "summary.md").read_text()
-    assert md.splitlines()[0].startswith("**WARNING: ADRC on the paper plant is limit-cycling at rest on joints 1-6")
+    assert md.splitlines()[0].startswith("**WARNING: ADRC on the paper plant is limit-cycling at rest on joints 2-3, 5")
     assert md.splitlines()[0].strip("*") == s["warning"] and "## Stability" in md

@@ -30,11 +30,17 @@ def test_table2_adrc_on_the_paper_plant_is_flagged_with_amperes_of_ripple():
     # the paper preset (tau_c = 0.69 dt): linearly stable on every joint, yet hunting at rest
     spec = Experiment(controller="adrc", plant="paper").spec()
     st = loop_stability(spec)
-    assert st.flagged and st.unstable_joints == () and st.limit_cycling_joints == (1, 2, 3, 4, 5, 6)
+    assert st.flagged and st.unstable_joints == ()
     assert all(j.rho < 1 for j in st.joints)
-    assert max(j.hold_ripple_A for j in st.joints) > 0.5     # A: a limit cycle, not encoder noise
+    # without the sensor noise joints 2, 3 and 5 still ripple (hunting between encoder counts and
+    # against friction): limit cycles; joints 1, 4 and 6 ripple above the limit only with the noise
+    assert st.limit_cycling_joints == (2, 3, 5) and st.noise_ripple_joints == (1, 4, 6)
+    assert max(j.hold_ripple_quiet_A for j in st.joints) > 0.2     # A: sustained without any noise
+    assert all(j.hold_ripple_A > j.ripple_limit_A for j in st.joints)
     line = warning_line([("Table 2 ADRC", st)])
-    assert line.startswith("WARNING: Table 2 ADRC is limit-cycling at rest on joints 1-6")
+    assert line.startswith("WARNING: Table 2 ADRC is limit-cycling at rest on joints 2-3, 5 (current ripple "
+                           "without sensor noise")
+    assert st.noise_note().startswith("ripples at rest by its sensor noise on joints 1, 4, 6")
     # two whole ticks of computation delay on the same plant: linearly unstable as well
     late = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, command_delay_ticks=2))
     st = loop_stability(late)
@@ -70,3 +76,27 @@ def test_runs_that_differ_only_in_speed_share_one_check():
     a = loop_stability(Experiment(controller="pi+ff", plant="rigid", w=2.0).spec())
     b = loop_stability(Experiment(controller="pi+ff", plant="rigid", w=8.0).spec())
     assert a is b
+
+
+def test_the_quiet_hold_is_the_same_hold_without_the_sensor_noise():
+    """A plant without noise holds the same in both runs, and the quiet ripple of a noisy plant is
+    that plant's hold with its encoder and current noise set to 0 (nothing else changed)."""
+    from adrcarm.scenario.stability import hold_ripple, joint_channels, quiet_plant
+
+    spec = Experiment(controller="pi", plant="paper").spec()
+    spec = dataclasses.replace(spec, plant=dataclasses.replace(spec.plant, loads=()))
+    st = loop_stability(spec)
+    quiet = quiet_plant(spec.plant)
+    assert quiet.encoder_noise == 0 and quiet.current_noise == 0 and spec.plant.encoder_noise > 0
+    assert dataclasses.replace(quiet, encoder_noise=spec.plant.encoder_noise,
+                               current_noise=spec.plant.current_noise) == spec.plant
+    true, nominal, kind, cfg, q, _ = joint_channels(spec.robot, spec.plant, spec.nominal, spec.controller,
+                                                    spec.source, spec.tick, st.pose_rad)
+    r = hold_ripple(true, nominal, quiet, kind, cfg, q, spec.tick, spec.seed)
+    assert np.array_equal(r, [j.hold_ripple_quiet_A for j in st.joints])
+    # the paper's PI has no integral action: without noise and without the encoder's quantisation
+    # it settles to a constant current at rest (what is left after 0.3 s is the end of the settling,
+    # three orders below the limit), so what the quiet hold still sees is the counts'
+    r0 = hold_ripple(true, nominal, dataclasses.replace(quiet, quantize=False), kind, cfg, q, spec.tick, spec.seed)
+    assert np.all(r0 < 1e-3 * np.array([j.ripple_limit_A for j in st.joints])), r0
+    assert st.limit_cycling_joints and all(st.joints[j - 1].hold_ripple_quiet_A > 0.1 for j in st.limit_cycling_joints)

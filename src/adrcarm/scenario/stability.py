@@ -11,13 +11,17 @@ and its controller), before its errors are reported as results:
 - **hold**: the arm held still at the start pose with the run's plant (its noise, quantisation,
   friction and delay, no load) and controller on the compiled engine: after :data:`HOLD_SETTLE_S`
   the peak-to-peak of each joint's current command over :data:`HOLD_MEASURE_S` (the command, not
-  the measured current: the plant's current noise is not in it, so a loop at rest reads 0). A
-  ripple above
-  :data:`RIPPLE_LIMIT` of the rated current (the drives' ``i_rated``) is a limit cycle (a loop that
-  is linearly unstable and held in bounds by the current limit or friction, or one that hunts
-  between encoder counts).
+  the measured current: the plant's current noise is not in it, so a loop at rest reads 0),
+  limited to :data:`RIPPLE_LIMIT` of the rated current (the drives' ``i_rated``). The hold is run
+  twice: with the plant's sensor noise, and without it (encoder and current noise off, everything
+  else the same). A ripple above the limit **without the noise** is a limit cycle, an oscillation
+  the loop sustains by itself (a loop that is linearly unstable and held in bounds by the current
+  limit or friction, one that hunts between encoder counts, or an observer's integral action
+  against Coulomb friction). A ripple above the limit only with the noise is the noise driven
+  through the loop's gains (*noise ripple*): reported, not a limit cycle.
 
-A loop is *flagged* when either holds on any joint (docs/experiments.md, "Stability").
+A loop is *flagged* when it is linearly unstable or limit-cycling on any joint
+(docs/experiments.md, "Stability").
 """
 
 from __future__ import annotations
@@ -42,8 +46,8 @@ _N_FREQ = 200
 @dataclass(frozen=True)
 class JointStability:
     """One joint: ``rho`` of the sampled closed loop, PM [deg] and GM [dB] at the current command
-    (None where the loop does not cross), the hold test's current-command peak-to-peak [A] and its limit
-    (:data:`RIPPLE_LIMIT` x rated) [A]."""
+    (None where the loop does not cross), the hold test's current-command peak-to-peak [A] with the
+    plant's sensor noise and without it, and its limit (:data:`RIPPLE_LIMIT` x rated) [A]."""
 
     joint: int
     rho: float
@@ -51,6 +55,7 @@ class JointStability:
     gain_margin_db: float | None
     hold_ripple_A: float
     ripple_limit_A: float
+    hold_ripple_quiet_A: float = 0.0      # the same hold with the encoder and current noise off
 
     @property
     def unstable(self) -> bool:
@@ -58,13 +63,20 @@ class JointStability:
 
     @property
     def limit_cycling(self) -> bool:
-        return not self.hold_ripple_A <= self.ripple_limit_A
+        """Ripples above the limit without sensor noise: an oscillation the loop sustains itself."""
+        return not self.hold_ripple_quiet_A <= self.ripple_limit_A
+
+    @property
+    def noise_ripple(self) -> bool:
+        """Ripples above the limit only with the sensor noise: the noise through the loop's gains."""
+        return not self.limit_cycling and not self.hold_ripple_A <= self.ripple_limit_A
 
     def to_json(self) -> dict:
         return {"joint": self.joint, "spectral_radius": _num(self.rho), "phase_margin_deg": _num(self.phase_margin_deg),
                 "gain_margin_db": _num(self.gain_margin_db), "hold_ripple_A": _num(self.hold_ripple_A),
+                "hold_ripple_quiet_A": _num(self.hold_ripple_quiet_A),
                 "ripple_limit_A": _num(self.ripple_limit_A), "linearly_unstable": self.unstable,
-                "limit_cycling": self.limit_cycling}
+                "limit_cycling": self.limit_cycling, "noise_ripple": self.noise_ripple}
 
 
 @dataclass(frozen=True)
@@ -85,6 +97,10 @@ class LoopStability:
         return tuple(j.joint for j in self.joints if j.limit_cycling)
 
     @property
+    def noise_ripple_joints(self) -> tuple[int, ...]:
+        return tuple(j.joint for j in self.joints if j.noise_ripple)
+
+    @property
     def flagged(self) -> bool:
         return bool(self.unstable_joints or self.limit_cycling_joints)
 
@@ -97,15 +113,26 @@ class LoopStability:
             shown = f"{rho:.2f}" if rho >= 1.005 else f"{rho:.4f}"    # 1.0003 is not "1.00"
             parts.append(f"linearly unstable on {joint_list(self.unstable_joints)} (rho up to {shown})")
         if self.limit_cycling_joints:
-            worst = max(self.joints, key=lambda j: j.hold_ripple_A / j.ripple_limit_A)
+            worst = max(self.joints, key=lambda j: j.hold_ripple_quiet_A / j.ripple_limit_A)
             parts.append(f"limit-cycling at rest on {joint_list(self.limit_cycling_joints)} (current "
-                         f"ripple up to {worst.hold_ripple_A:.2g} A peak-to-peak on joint {worst.joint}, limit "
-                         f"{worst.ripple_limit_A:.2g} A)")
+                         f"ripple without sensor noise up to {worst.hold_ripple_quiet_A:.2g} A peak-to-peak on "
+                         f"joint {worst.joint}, limit {worst.ripple_limit_A:.2g} A)")
         return " and ".join(parts) or None
+
+    def noise_note(self) -> str | None:
+        """The joints whose current ripples at rest above the limit only with the sensor noise, in
+        words, or None."""
+        js = self.noise_ripple_joints
+        if not js:
+            return None
+        worst = max((j for j in self.joints if j.noise_ripple), key=lambda j: j.hold_ripple_A / j.ripple_limit_A)
+        return (f"ripples at rest by its sensor noise on {joint_list(js)} (up to {worst.hold_ripple_A:.2g} A "
+                f"peak-to-peak on joint {worst.joint}, limit {worst.ripple_limit_A:.2g} A; within the limit "
+                f"without the noise)")
 
     def to_json(self) -> dict:
         return {"controller": self.controller, "kind": self.kind, "pose_rad": list(self.pose_rad),
-                "flagged": self.flagged, "problem": self.problem(),
+                "flagged": self.flagged, "problem": self.problem(), "noise_ripple": self.noise_note(),
                 "joints": [j.to_json() for j in self.joints]}
 
 
@@ -138,14 +165,17 @@ def markdown_table(checked) -> list[str]:
     out = [f"Per joint at the start pose: rho = spectral radius of the sampled closed loop (>= 1: linearly "
            f"unstable); PM / GM of the loop at the current command; hold = peak-to-peak of the current "
            f"command while the arm holds still ({HOLD_SETTLE_S:g} s to settle, then {HOLD_MEASURE_S:g} s), "
-           f"flagged above {RIPPLE_LIMIT:.0%} of the rated current (i_peak / 3). docs/experiments.md.", "",
-           "| loop | joint | rho | PM [deg] | GM [dB] | hold ripple [A] | limit [A] | verdict |",
-           "|---|---|---|---|---|---|---|---|"]
+           f"with the plant's sensor noise and without it; above {RIPPLE_LIMIT:.0%} of the rated current "
+           f"(i_peak / 3) without the noise is a LIMIT CYCLE, only with it NOISE RIPPLE (not flagged). "
+           f"docs/experiments.md.", "",
+           "| loop | joint | rho | PM [deg] | GM [dB] | hold ripple [A] | without noise [A] | limit [A] | verdict |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for label, st in checked:
         for j in st.joints:
-            verdict = ", ".join(w for w, bad in (("UNSTABLE", j.unstable), ("LIMIT CYCLE", j.limit_cycling)) if bad)
+            verdict = ", ".join(w for w, bad in (("UNSTABLE", j.unstable), ("LIMIT CYCLE", j.limit_cycling),
+                                                 ("noise ripple", j.noise_ripple)) if bad)
             out.append(f"| {label} | {j.joint} | {j.rho:.3f} | {_cell(j.phase_margin_deg)} | {_cell(j.gain_margin_db)} | "
-                       f"{j.hold_ripple_A:.3g} | {j.ripple_limit_A:.3g} | {verdict or 'ok'} |")
+                       f"{j.hold_ripple_A:.3g} | {j.hold_ripple_quiet_A:.3g} | {j.ripple_limit_A:.3g} | {verdict or 'ok'} |")
     return out
 
 
@@ -205,10 +235,21 @@ def _loop_stability(robot_ref: RobotRef, plant: PlantSpec, nominal: NominalSpec,
         r = loop_check(controller.kind, cfg, b0, channel, n_freq=_N_FREQ)
         linear.append((r["spectral_radius"], r["phase_margin_deg"], r["gain_margin_db"]))
     ripple = hold_ripple(true, nominal_arm, plant, kind, cfg, q, tick, seed)
+    quiet = quiet_plant(plant)
+    ripple_quiet = ripple if quiet == plant else hold_ripple(true, nominal_arm, quiet, kind, cfg, q, tick, seed)
     limit = RIPPLE_LIMIT * np.asarray(true.drives.i_rated, float)
-    joints = tuple(JointStability(j + 1, float(rho), _num(pm), _num(gm), float(ripple[j]), float(limit[j]))
+    joints = tuple(JointStability(j + 1, float(rho), _num(pm), _num(gm), hold_ripple_A=float(ripple[j]),
+                                  ripple_limit_A=float(limit[j]), hold_ripple_quiet_A=float(ripple_quiet[j]))
                    for j, (rho, pm, gm) in enumerate(linear))
     return LoopStability(controller=controller.name, kind=controller.kind, pose_rad=q0, joints=joints)
+
+
+def quiet_plant(plant: PlantSpec) -> PlantSpec:
+    """``plant`` without its sensor noise (encoder and current noise 0; quantisation, friction and
+    delay kept): the hold test's plant that tells a limit cycle from noise ripple."""
+    import dataclasses
+
+    return dataclasses.replace(plant, encoder_noise=0.0, current_noise=0.0)
 
 
 def hold_ripple(true, nominal, plant: PlantSpec, kind, cfg, q, tick: float, seed: int) -> np.ndarray:
@@ -248,4 +289,4 @@ def _num(x) -> float | None:
 
 
 __all__ = ["HOLD_MEASURE_S", "current_ripple", "HOLD_SETTLE_S", "JointStability", "LoopStability", "RIPPLE_LIMIT", "hold_ripple",
-           "joint_channels", "joint_list", "loop_stability", "markdown_table", "warning_line"]
+           "joint_channels", "joint_list", "loop_stability", "markdown_table", "quiet_plant", "warning_line"]
