@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import statistics
 import time
 
@@ -111,23 +112,35 @@ def _replay_tasks(m0, task0, m1, task1, m2, task2, params, state, Y):
             task2(params, state, k, y)
 
 
-def cpu(f, *args):
+@njit
+def _replay_bookkeeping(measure, record, check, model, state, noise_y, y, i_cmd, load, q_ref, speed_limit,
+                        out_sig):
+    """The engine's per-tick bookkeeping alone: the sample, the record and the check."""
+    for k in range(noise_y.shape[0]):
+        measure(model, state, noise_y[k], y)
+        record(model, state, y, i_cmd[k], load[k], out_sig[k])
+        check(model, state, q_ref[k], speed_limit, 1.0)
+
+
+def cpu(f, *args, **kw):
     t = time.process_time()
-    f(*args)
+    f(*args, **kw)
     return time.process_time() - t
 
 
 def profile(controller, plant, seconds):
-    """CPU s per tick of the parts of a tick (a dict), measured once."""
+    """CPU s per tick of the parts of a tick (a dict; ``set-up``: a run's own cost outside its
+    ticks, CPU s of a run of one tick), measured once."""
     p, c, ref = build(controller, plant)
     N = int(round(seconds / DT)) + 1
+    setup = cpu(simulate, p, c, ref, duration=0.0)
     t = time.process_time()
     res = simulate(p, c, ref, duration=seconds)
-    tick = (time.process_time() - t) / N
+    tick = (time.process_time() - t - setup) / (N - 1)
     sig = {k: np.ascontiguousarray(res[k]) for k in ("q", "qd", "q_motor", "qd_motor", "i_cmd", "y_motor")}
     m = p.model
     K = plant_kernels(p)
-    out = {"tick": tick}
+    out = {"tick": tick, "set-up": setup}
     # the step alone, on the run's commands
     p.reset(ref.q[0])
     _, noise = p.draw_noise(N)
@@ -161,7 +174,17 @@ def profile(controller, plant, seconds):
     _replay_tasks(*slots, cc.params, cc.state, sig["y_motor"][:2])
     c.reset(sig["y_motor"][0].copy())
     out["tasks"] = cpu(_replay_tasks, *slots, cc.params, cc.state, sig["y_motor"]) / N
-    out["rest"] = tick - out["step"] - out["tasks"]
+    ny, _ = p.draw_noise(N)
+    ny = np.ascontiguousarray(ny).reshape(N, m.n)
+    out_sig = np.zeros((N, len(p.SIGNALS), m.n))
+    y = np.zeros(m.n)
+    q_ref = np.ascontiguousarray(ref.q[:N])
+    lim = np.full(m.n, np.inf)
+    _replay_bookkeeping(K.measure, K.record, K.check, m, p.state, ny[:2], y, sig["i_cmd"], load, q_ref, lim,
+                        out_sig)
+    out["sample+record+check"] = cpu(_replay_bookkeeping, K.measure, K.record, K.check, m, p.state, ny, y,
+                                     sig["i_cmd"], load, q_ref, lim, out_sig) / N
+    out["rest"] = tick - out["step"] - out["tasks"] - out["sample+record+check"]
     return out
 
 
@@ -334,6 +357,15 @@ def ceiling_call(nsub, fixed, per, sel):
     return args, out
 
 
+def vector_instructions(fn):
+    """``(packed, scalar)``: the double-precision arithmetic instructions (add, sub, mul, div,
+    sqrt, fused) on 4-wide registers (ymm) and on one number (sd) in ``fn``'s compiled code
+    (numba's ``inspect_asm``, every signature): whether LLVM vectorised its loops."""
+    asm = "\n".join(fn.inspect_asm().values())
+    op = r"v(?:add|sub|mul|div|sqrt|f\w*madd\w*|f\w*msub\w*)"
+    return len(re.findall(op + r"pd\s+%ymm", asm)), len(re.findall(op + r"sd\b", asm))
+
+
 def simd_ceiling(B, ticks, repeat):
     """``(runs outermost s, runs innermost s, median ratio, bitwise equal, substeps)``: the frozen
     substeps of ``ticks`` recorded ticks of ``B`` runs, one run per call (B calls, the runs axis of
@@ -353,6 +385,31 @@ def simd_ceiling(B, ticks, repeat):
         to.append(time_outer())
         ti.append(time_inner())
     return med(to), med(ti), med(a / b for a, b in zip(to, ti)), equal, nsub
+
+
+def amdahl(prof, r):
+    """Print what a batch could gain on a whole tick (Amdahl's law) if the vectorisable parts ran
+    ``r`` times faster (or at no cost) and the rest as today: the substeps alone, and the substeps
+    with the rigid-body terms and the friction's linearisation; each with the parts' shares of the
+    whole tick (the remainder not vectorised) and of the parts measured alone (the remainder spread
+    over them in proportion: the larger share a vectorisable part can have)."""
+    gain = lambda f, r: 1.0 / (1.0 - f + f / r)
+    need = lambda f: f"{f / (f - 0.5):.1f}" if f > 0.5 else "none"
+    print("Amdahl's law on a whole tick: the speed-up of a batch if the parts named ran at the ratio "
+          f"{r:.2f} measured above / at no cost; 'ratio for 2x' is what those parts would need")
+    print("(the ratio is the frozen substeps'; the rigid preset's multirate substeps evaluate the friction's "
+          "exp and tanh in every substep, which numba without SVML does not vectorise)")
+    print(f"{'plant':6s} {'vectorised':48s} {'share':>7s} {'at ratio':>9s} {'no cost':>8s} {'ratio for 2x':>13s}")
+    for pl in PLANTS:
+        t = med(prof[pl, "tick"])
+        alone = t - med(prof[pl, "rest"])
+        sub = med(prof[pl, "substeps"])
+        rig = med(prof[pl, "crba+rnea"]) + med(prof[pl, "friction lin."])
+        for name, part in (("substeps", sub), ("substeps + rigid-body + friction", sub + rig)):
+            for basis, tot in (("tick", t), ("parts", alone)):
+                f = part / tot
+                print(f"{pl:6s} {name + ' (of the ' + basis + ')':48s} {f:7.1%} {gain(f, r):8.2f}x "
+                      f"{1 / (1 - f):7.2f}x {need(f):>13s}")
 
 
 def main(argv=None):
@@ -396,28 +453,30 @@ def main(argv=None):
             for pl in PLANTS:
                 for key, v in profile(args.controller, pl, args.seconds).items():
                     prof.setdefault((pl, key), []).append(v)
-        parts = ("crba+rnea", "friction lin.", "substeps", "tasks", "rest")
+        parts = ("crba+rnea", "friction lin.", "substeps", "tasks", "sample+record+check", "rest")
         print(f"the tick's profile, {args.controller}, CPU us per tick (share of the tick), medians:")
         print(f"{'plant':6s} {'tick':>7s} {'step':>7s} " + " ".join(f"{k:>19s}" for k in parts))
         for pl in PLANTS:
             t = med(prof[pl, "tick"])
             cells = " ".join(f"{med(prof[pl, k]) * 1e6:10.2f} ({med(prof[pl, k]) / t:5.1%})" for k in parts)
             print(f"{pl:6s} {t * 1e6:7.2f} {med(prof[pl, 'step']) * 1e6:7.2f} {cells}")
+        print("(rest: the tick less its parts measured alone -- the hold, the loop, and what the parts cost more within a whole tick than alone; a run's set-up outside its ticks, CPU ms: "
+              + ", ".join(f"{pl} {med(prof[pl, 'set-up']) * 1e3:.1f}" for pl in PLANTS) + ")")
     if "ceiling" not in skip:
-        B = max(sizes)
-        to, ti, ratio, equal, nsub = simd_ceiling(B, args.ceiling_ticks, args.repeat)
-        rt = B * args.ceiling_ticks
-        print(f"SIMD ceiling, the frozen scheme's {nsub} substeps of a tick (paper preset, {B} runs x "
-              f"{args.ceiling_ticks} recorded ticks): runs outermost {to / rt * 1e6:.2f} us per run-tick, "
-              f"runs innermost {ti / rt * 1e6:.2f} us; ratio {ratio:.2f}; every run bitwise the same: {equal}")
-        if prof:
-            t = med(prof["paper", "tick"])
-            sub = med(prof["paper", "substeps"])
-            frac = sub / t
-            print(f"Amdahl on the paper tick: substeps {frac:.1%} of it; at the measured ratio {ratio:.2f} a "
-                  f"batch could reach {1 / (1 - frac + frac / ratio):.2f}x, with infinitely fast substeps "
-                  f"{1 / (1 - frac):.2f}x")
-
+        print(f"the ceiling across runs, the frozen scheme's substeps of {args.ceiling_ticks} recorded ticks "
+              f"per run (paper preset), CPU us per run-tick; ratio = median of each round's")
+        print(f"{'B':>3s} {'runs outermost':>15s} {'runs innermost':>15s} {'ratio':>6s} {'bitwise':>8s}")
+        ratios = {}
+        for B in sizes:
+            if B < 2:
+                continue
+            to, ti, ratios[B], equal, nsub = simd_ceiling(B, args.ceiling_ticks, args.repeat)
+            rt = B * args.ceiling_ticks
+            print(f"{B:3d} {to / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {ratios[B]:6.2f} {str(equal):>8s}")
+        packed, scalar = vector_instructions(_frozen_substeps)
+        print(f"(its compiled code: {packed} packed 4-wide double instructions, {scalar} scalar ones)")
+        if prof and ratios:
+            amdahl(prof, max(ratios.values()))
 
 if __name__ == "__main__":
     main()
