@@ -122,6 +122,24 @@ def _replay_bookkeeping(measure, record, check, model, state, noise_y, y, i_cmd,
         check(model, state, q_ref[k], speed_limit, 1.0)
 
 
+@njit
+def _replay_together(measure, step, record, check, model, state, noise_y, noise_i, i_cmd, load, q_ref,
+                     speed_limit, out_sig, y, m0, task0, m1, task1, m2, task2, params, cstate, Y, dt):
+    """The parts above in one loop, in the tick's order (no probes, no hold): what they cost
+    together, against the sum of their costs alone and the engine's tick."""
+    for k in range(noise_y.shape[0]):
+        measure(model, state, noise_y[k], y)
+        if m0 > 0 and k % m0 == 0:
+            task0(params, cstate, k, Y[k])
+        if m1 > 0 and k % m1 == 0:
+            task1(params, cstate, k, Y[k])
+        if m2 > 0 and k % m2 == 0:
+            task2(params, cstate, k, Y[k])
+        record(model, state, y, i_cmd[k], load[k], out_sig[k])
+        step(model, state, i_cmd[k], load[k], noise_i[k], dt)
+        check(model, state, q_ref[k], speed_limit, 1.0)
+
+
 def cpu(f, *args, **kw):
     t = time.process_time()
     f(*args, **kw)
@@ -185,6 +203,14 @@ def profile(controller, plant, seconds):
     out["sample+record+check"] = cpu(_replay_bookkeeping, K.measure, K.record, K.check, m, p.state, ny, y,
                                      sig["i_cmd"], load, q_ref, lim, out_sig) / N
     out["rest"] = tick - out["step"] - out["tasks"] - out["sample+record+check"]
+    p.reset(ref.q[0])
+    c.reset(sig["y_motor"][0].copy())
+    args = (K.measure, K.step, K.record, K.check, m, p.state, ny, noise, sig["i_cmd"], load, q_ref, lim, out_sig,
+            y, *slots, cc.params, cc.state, sig["y_motor"], DT)
+    _replay_together(*(a[:2] if isinstance(a, np.ndarray) and a.shape[:1] == (N,) else a for a in args))
+    p.reset(ref.q[0])
+    c.reset(sig["y_motor"][0].copy())
+    out["together"] = cpu(_replay_together, *args) / N
     return out
 
 
@@ -460,6 +486,9 @@ def main(argv=None):
             t = med(prof[pl, "tick"])
             cells = " ".join(f"{med(prof[pl, k]) * 1e6:10.2f} ({med(prof[pl, k]) / t:5.1%})" for k in parts)
             print(f"{pl:6s} {t * 1e6:7.2f} {med(prof[pl, 'step']) * 1e6:7.2f} {cells}")
+        print("the parts in one compiled loop (tick order, no probes): " + ", ".join(
+            f"{pl} {med(prof[pl, 'together']) * 1e6:.2f} us ({med(prof[pl, 'together']) / med(prof[pl, 'tick']):.0%} "
+            f"of the tick)" for pl in PLANTS))
         print("(rest: the tick less its parts measured alone -- the hold, the loop, and what the parts cost more within a whole tick than alone; a run's set-up outside its ticks, CPU ms: "
               + ", ".join(f"{pl} {med(prof[pl, 'set-up']) * 1e3:.1f}" for pl in PLANTS) + ")")
     if "ceiling" not in skip:
