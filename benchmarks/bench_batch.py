@@ -7,12 +7,13 @@ Three measurements, each interleaved over ``--repeat`` rounds with medians print
    the same ``B`` runs through ``simulate`` one after the other, for B = 1, 8, 64; the ratio is
    the median of each round's ratio.
 
-2. **The tick's profile** (CPU us per tick, one run): the whole tick (a compiled run), the
-   plant's step alone (``kernels.step`` replayed on the run's own commands), of it the
-   rigid-body terms (``rbd.crba`` + ``rbd.nonlinear_effects``, once per tick in the ``frozen``
-   and ``multirate`` schemes) and the friction's linearisation (``frozen``), the substeps (the
-   step less those), the controller's tasks (replayed on the run's own samples) and the rest (the
-   sample, hold, record and check: the tick less the step and the tasks).
+2. **The tick's profile** (CPU us per tick, one run): the whole tick (a ``simulate`` call less
+   the cost of a run of one tick, per tick), the plant's step alone (``kernels.step`` replayed on
+   the run's own commands), of it the rigid-body terms (``rbd.crba`` + ``rbd.nonlinear_effects``,
+   once per tick in the ``frozen`` and ``multirate`` schemes) and the friction's linearisation
+   (``frozen``), the substeps (the step less those), the controller's tasks (replayed on the
+   run's own samples), the sample, record and check (replayed), and the rest (the tick less
+   those parts); and the parts together in one compiled loop.
 
 3. **The ceiling of SIMD across runs** (``frozen`` scheme, the paper preset): the part of a tick
    that is the same arithmetic for every run with no branch on the data -- the 16 substeps, each
@@ -489,7 +490,7 @@ def main(argv=None):
         print("the parts in one compiled loop (tick order, no probes): " + ", ".join(
             f"{pl} {med(prof[pl, 'together']) * 1e6:.2f} us ({med(prof[pl, 'together']) / med(prof[pl, 'tick']):.0%} "
             f"of the tick)" for pl in PLANTS))
-        print("(rest: the tick less its parts measured alone -- the hold, the loop, and what the parts cost more within a whole tick than alone; a run's set-up outside its ticks, CPU ms: "
+        print("(rest: the tick less its parts measured alone -- the hold, the probes, the loop, the per-tick Python work of a run (its noise and load tables, its result's arrays) and what the parts cost more together than alone; a run's fixed set-up outside its ticks, CPU ms: "
               + ", ".join(f"{pl} {med(prof[pl, 'set-up']) * 1e3:.1f}" for pl in PLANTS) + ")")
     if "ceiling" not in skip:
         print(f"the ceiling across runs, the frozen scheme's substeps of {args.ceiling_ticks} recorded ticks "
