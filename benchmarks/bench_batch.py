@@ -15,16 +15,20 @@ Three measurements, each interleaved over ``--repeat`` rounds with medians print
    run's own samples), the sample, record and check (replayed), and the rest (the tick less
    those parts); and the parts together in one compiled loop.
 
-3. **The ceiling of SIMD across runs** (``frozen`` scheme, the paper preset): the part of a tick
-   that is the same arithmetic for every run with no branch on the data -- the 16 substeps, each
-   a few scalar rows per joint and two triangular solves -- run over ``B`` runs laid out as a
-   structure of arrays with the innermost loop over the runs, calling the plant's own scalar
-   kernels (``kernels.current_quadrature``, ``current_quadrature_switch``, ``_elastic_row``) per
-   run, against the same loop with the runs outermost. Both give every run bitwise the same
-   numbers (checked here: the order of each run's operations is unchanged), so the ratio is what
-   vectorising that part could gain; Amdahl's law on the profile of 2. bounds what it gains on a
-   whole tick. This is a measurement of the ceiling, not a second engine: nothing in the package
-   calls it.
+3. **The ceiling of vectorising across runs** (the paper preset): the parts of a tick that are
+   the same arithmetic for every run with no branch on the data, over ``B`` runs laid out as a
+   structure of arrays (the runs the trailing, contiguous axis) with the innermost loop over the
+   runs, each run's operations in the package's order: the ``frozen`` scheme's 16 substeps (a
+   few scalar rows per joint and two triangular solves; the plant's own scalar kernels
+   ``kernels.current_quadrature``, ``current_quadrature_switch``, ``_elastic_row`` called per
+   run), against the same loop one run at a time; and rbd's CRBA and RNEA (rbd's helpers with
+   the runs innermost, for a chain of revolute joints about unit axes), against ``rbd.crba`` and
+   ``rbd.nonlinear_effects`` one run at a time as the engine calls them. Every run's numbers are
+   checked bitwise against the package's own functions (``kernels._frozen_tick``, ``rbd``), so
+   the ratios are what vectorising those parts could gain within the project's rule; Amdahl's
+   law on the profile of 2. bounds what they gain on a whole tick. These are measurements of the
+   ceiling, second copies of loops kept here only to measure it: nothing in the package calls
+   them.
 
 Run: ``python benchmarks/bench_batch.py [--seconds 0.25] [--repeat 5] [--controller adrc]
 [--sizes 1,8,64]``.
@@ -414,29 +418,277 @@ def simd_ceiling(B, ticks, repeat):
     return med(to), med(ti), med(a / b for a, b in zip(to, ti)), equal, nsub
 
 
-def amdahl(prof, r):
-    """Print what a batch could gain on a whole tick (Amdahl's law) if the vectorisable parts ran
-    ``r`` times faster (or at no cost) and the rest as today: the substeps alone, and the substeps
-    with the rigid-body terms and the friction's linearisation; each with the parts' shares of the
-    whole tick (the remainder not vectorised) and of the parts measured alone (the remainder spread
-    over them in proportion: the larger share a vectorisable part can have)."""
-    gain = lambda f, r: 1.0 / (1.0 - f + f / r)
-    need = lambda f: f"{f / (f - 0.5):.1f}" if f > 0.5 else "none"
-    print("Amdahl's law on a whole tick: the speed-up of a batch if the parts named ran at the ratio "
-          f"{r:.2f} measured above / at no cost; 'ratio for 2x' is what those parts would need")
-    print("(the ratio is the frozen substeps'; the rigid preset's multirate substeps evaluate the friction's "
-          "exp and tanh in every substep, which numba without SVML does not vectorise)")
-    print(f"{'plant':6s} {'vectorised':48s} {'share':>7s} {'at ratio':>9s} {'no cost':>8s} {'ratio for 2x':>13s}")
+# the rigid-body terms across runs: rbd.crba and rbd.nonlinear_effects with the runs innermost
+@njit
+def _rigid_runs_inner(parent, e, axis, R0, P0, I, a0, q, qd, X, P, V, A, F, IC, Fc, tmp, acc, M, nle):
+    """rbd's ``crba`` (no armature) then ``nonlinear_effects`` of every recorded tick ``t`` (the
+    leading axis of ``q, qd, M, nle``) for every run ``b`` (the trailing axis of every array),
+    each helper of rbd with an innermost loop over the runs and each run's operations in rbd's
+    order -- for a chain of revolute joints about a unit axis of their frames (``e[k] >= 0``),
+    which the benchmark asserts. ``parent, e`` are the chain's structure, shared by the runs."""
+    nb = parent.shape[0]
+    B = q.shape[-1]
+    for t in range(q.shape[0]):
+        # rbd._placements: X[k] the force transform of liMi (Rodrigues' formula per run)
+        for k in range(nb):
+            for b in range(B):
+                ax0, ax1, ax2 = axis[k, 0, b], axis[k, 1, b], axis[k, 2, b]
+                qk = q[t, k, b]
+                cq, sq = math.cos(qk), math.sin(qk)
+                vq = 1.0 - cq
+                J00 = cq + vq * ax0 * ax0
+                J01 = vq * ax0 * ax1 - sq * ax2
+                J02 = vq * ax0 * ax2 + sq * ax1
+                J10 = vq * ax1 * ax0 + sq * ax2
+                J11 = cq + vq * ax1 * ax1
+                J12 = vq * ax1 * ax2 - sq * ax0
+                J20 = vq * ax2 * ax0 - sq * ax1
+                J21 = vq * ax2 * ax1 + sq * ax0
+                J22 = cq + vq * ax2 * ax2
+                for r in range(3):
+                    X[k, r, 0, b] = R0[k, r, 0, b] * J00 + R0[k, r, 1, b] * J10 + R0[k, r, 2, b] * J20
+                    X[k, r, 1, b] = R0[k, r, 0, b] * J01 + R0[k, r, 1, b] * J11 + R0[k, r, 2, b] * J21
+                    X[k, r, 2, b] = R0[k, r, 0, b] * J02 + R0[k, r, 1, b] * J12 + R0[k, r, 2, b] * J22
+                    P[k, r, b] = P0[k, r, b]
+            for s in range(3):
+                for b in range(B):
+                    px, py, pz = P[k, 0, b], P[k, 1, b], P[k, 2, b]
+                    r0, r1, r2 = X[k, 0, s, b], X[k, 1, s, b], X[k, 2, s, b]
+                    X[k, 0, s + 3, b] = 0.0
+                    X[k, 1, s + 3, b] = 0.0
+                    X[k, 2, s + 3, b] = 0.0
+                    X[k, 3, s + 3, b] = r0
+                    X[k, 4, s + 3, b] = r1
+                    X[k, 5, s + 3, b] = r2
+                    X[k, 3, s, b] = py * r2 - pz * r1
+                    X[k, 4, s, b] = pz * r0 - px * r2
+                    X[k, 5, s, b] = px * r1 - py * r0
+        # rbd.crba
+        for k in range(nb):
+            for j in range(nb):
+                for b in range(B):
+                    M[t, k, j, b] = 0.0
+            for r in range(6):
+                for s in range(6):
+                    for b in range(B):
+                        IC[k, r, s, b] = I[k, r, s, b]
+        for k in range(nb - 1, -1, -1):
+            ek = e[k]
+            for r in range(6):
+                for b in range(B):
+                    Fc[k, r, b] = IC[k, r, ek, b]
+            for b in range(B):
+                M[t, k, k, b] = 0.0 + Fc[k, ek, b]
+            j = k
+            while parent[j] >= 0:
+                pj = parent[j]
+                for r in range(6):
+                    for b in range(B):
+                        Fc[pj, r, b] = 0.0
+                _add_force_to_parent_runs(X, j, Fc, pj, acc)
+                j = pj
+                for b in range(B):
+                    m = Fc[j, e[j], b]
+                    M[t, j, k, b] = m
+                    M[t, k, j, b] = m
+            p = parent[k]
+            if p >= 0:
+                for r in range(6):
+                    k1 = 6 if r >= 3 else 3
+                    for s in range(6):
+                        for b in range(B):
+                            acc[b] = 0.0
+                        for m in range(k1):
+                            for b in range(B):
+                                acc[b] += X[k, r, m, b] * IC[k, m, s, b]
+                        for b in range(B):
+                            tmp[r, s, b] = acc[b]
+                for r in range(6):
+                    for s in range(r, 6):
+                        k1 = 3 if s < 3 else 6
+                        for b in range(B):
+                            acc[b] = 0.0
+                        for m in range(k1):
+                            for b in range(B):
+                                acc[b] += tmp[r, m, b] * X[k, s, m, b]
+                        for b in range(B):
+                            IC[p, r, s, b] += acc[b]
+                            if s != r:
+                                IC[p, s, r, b] += acc[b]
+        # rbd.nonlinear_effects: rbd.rnea at zero acceleration (its placements again, as rbd does)
+        for k in range(nb):
+            p = parent[k]
+            ek = e[k]
+            for b in range(B):
+                if p >= 0:
+                    for r in range(3):
+                        s_ = 0.0
+                        for m in range(6):
+                            s_ += X[k, m, r, b] * V[p, m, b]
+                        V[k, r, b] = s_
+                    for r in range(3, 6):
+                        s_ = 0.0
+                        for m in range(3, 6):
+                            s_ += X[k, m, r, b] * V[p, m, b]
+                        V[k, r, b] = s_
+                    for r in range(3):
+                        s_ = 0.0
+                        for m in range(6):
+                            s_ += X[k, m, r, b] * A[p, m, b]
+                        A[k, r, b] = s_
+                    for r in range(3, 6):
+                        s_ = 0.0
+                        for m in range(3, 6):
+                            s_ += X[k, m, r, b] * A[p, m, b]
+                        A[k, r, b] = s_
+                else:
+                    for r in range(6):
+                        V[k, r, b] = 0.0
+                    for r in range(3):
+                        s_ = 0.0
+                        for m in range(6):
+                            s_ += X[k, m, r, b] * a0[m, b]
+                        A[k, r, b] = s_
+                    for r in range(3, 6):
+                        s_ = 0.0
+                        for m in range(3, 6):
+                            s_ += X[k, m, r, b] * a0[m, b]
+                        A[k, r, b] = s_
+                V[k, ek, b] += qd[t, k, b]
+                A[k, ek, b] += 0.0
+                # v x (S qd): S the unit vector e_ek, so (ml, mw) are its entries
+                scale = qd[t, k, b]
+                vl0, vl1, vl2, w0, w1, w2 = V[k, 0, b], V[k, 1, b], V[k, 2, b], V[k, 3, b], V[k, 4, b], V[k, 5, b]
+                ml0 = 1.0 if ek == 0 else 0.0
+                ml1 = 1.0 if ek == 1 else 0.0
+                ml2 = 1.0 if ek == 2 else 0.0
+                mw0 = 1.0 if ek == 3 else 0.0
+                mw1 = 1.0 if ek == 4 else 0.0
+                mw2 = 1.0 if ek == 5 else 0.0
+                A[k, 0, b] += scale * (w1 * ml2 - w2 * ml1 + vl1 * mw2 - vl2 * mw1)
+                A[k, 1, b] += scale * (w2 * ml0 - w0 * ml2 + vl2 * mw0 - vl0 * mw2)
+                A[k, 2, b] += scale * (w0 * ml1 - w1 * ml0 + vl0 * mw1 - vl1 * mw0)
+                A[k, 3, b] += scale * (w1 * mw2 - w2 * mw1)
+                A[k, 4, b] += scale * (w2 * mw0 - w0 * mw2)
+                A[k, 5, b] += scale * (w0 * mw1 - w1 * mw0)
+                h0 = I[k, 0, 0, b] * vl0 + I[k, 0, 1, b] * vl1 + I[k, 0, 2, b] * vl2 + I[k, 0, 3, b] * w0 + I[k, 0, 4, b] * w1 + I[k, 0, 5, b] * w2
+                h1 = I[k, 1, 0, b] * vl0 + I[k, 1, 1, b] * vl1 + I[k, 1, 2, b] * vl2 + I[k, 1, 3, b] * w0 + I[k, 1, 4, b] * w1 + I[k, 1, 5, b] * w2
+                h2 = I[k, 2, 0, b] * vl0 + I[k, 2, 1, b] * vl1 + I[k, 2, 2, b] * vl2 + I[k, 2, 3, b] * w0 + I[k, 2, 4, b] * w1 + I[k, 2, 5, b] * w2
+                h3 = I[k, 3, 0, b] * vl0 + I[k, 3, 1, b] * vl1 + I[k, 3, 2, b] * vl2 + I[k, 3, 3, b] * w0 + I[k, 3, 4, b] * w1 + I[k, 3, 5, b] * w2
+                h4 = I[k, 4, 0, b] * vl0 + I[k, 4, 1, b] * vl1 + I[k, 4, 2, b] * vl2 + I[k, 4, 3, b] * w0 + I[k, 4, 4, b] * w1 + I[k, 4, 5, b] * w2
+                h5 = I[k, 5, 0, b] * vl0 + I[k, 5, 1, b] * vl1 + I[k, 5, 2, b] * vl2 + I[k, 5, 3, b] * w0 + I[k, 5, 4, b] * w1 + I[k, 5, 5, b] * w2
+                F[k, 0, b] = w1 * h2 - w2 * h1
+                F[k, 1, b] = w2 * h0 - w0 * h2
+                F[k, 2, b] = w0 * h1 - w1 * h0
+                F[k, 3, b] = w1 * h5 - w2 * h4 + vl1 * h2 - vl2 * h1
+                F[k, 4, b] = w2 * h3 - w0 * h5 + vl2 * h0 - vl0 * h2
+                F[k, 5, b] = w0 * h4 - w1 * h3 + vl0 * h1 - vl1 * h0
+                for r in range(6):
+                    s_ = 0.0
+                    for m in range(6):
+                        s_ += I[k, r, m, b] * A[k, m, b]
+                    F[k, r, b] += s_
+        for k in range(nb - 1, -1, -1):
+            p = parent[k]
+            for b in range(B):
+                nle[t, k, b] = F[k, e[k], b]
+            if p >= 0:
+                _add_force_to_parent_runs(X, k, F, p, acc)
+
+
+@njit
+def _add_force_to_parent_runs(X, k, f, p, acc):
+    """rbd._add_force_to_parent, ``f[p] += X[k] f[k]``, the runs innermost."""
+    B = acc.shape[0]
+    for r in range(3):
+        for b in range(B):
+            acc[b] = 0.0
+        for m in range(3):
+            for b in range(B):
+                acc[b] += X[k, r, m, b] * f[k, m, b]
+        for b in range(B):
+            f[p, r, b] += acc[b]
+    for r in range(3, 6):
+        for b in range(B):
+            acc[b] = 0.0
+        for m in range(6):
+            for b in range(B):
+                acc[b] += X[k, r, m, b] * f[k, m, b]
+        for b in range(B):
+            f[p, r, b] += acc[b]
+
+
+@njit
+def _rigid_engine(ch, wk, q, qd, M, nle):
+    """rbd.crba and rbd.nonlinear_effects as the engine calls them, one run, every tick."""
+    for t in range(q.shape[0]):
+        rbd.crba(ch, wk, q[t], wk.zero, M[t])
+        rbd.nonlinear_effects(ch, wk, q[t], qd[t], nle[t])
+
+
+def rigid_ceiling(B, ticks, repeat):
+    """``(engine s, runs innermost s, median ratio, bitwise equal)``: rbd's CRBA and RNEA of
+    ``ticks`` recorded ticks of ``B`` paper-preset runs, one run at a time as the engine calls
+    them against all runs in one call with the runs innermost, CPU time, interleaved rounds."""
+    seconds = (ticks + 1) * DT
+    chains, qs, qds, works = [], [], [], []
+    for s in range(B):
+        p, c, ref = build("adrc", "paper", seed=s)
+        res = simulate(p, c, ref, duration=seconds)
+        ch = p.model.chain
+        chains.append(ch)
+        works.append(p.state.work)
+        qs.append(np.ascontiguousarray(res["q"][:ticks]))
+        qds.append(np.ascontiguousarray(res["qd"][:ticks]))
+    ch0 = chains[0]
+    assert all((ch.kind == rbd.REVOLUTE).all() and (ch.unit_axis >= 0).all() for ch in chains)
+    assert all(np.array_equal(ch.parent, ch0.parent) and np.array_equal(ch.unit_axis, ch0.unit_axis)
+               for ch in chains)
+    nb = ch0.parent.shape[0]
+    Me, nle_e = [np.zeros((ticks, nb, nb)) for _ in range(B)], [np.zeros((ticks, nb)) for _ in range(B)]
+    args_e = [(chains[b], works[b], qs[b], qds[b], Me[b], nle_e[b]) for b in range(B)]
+    soa = lambda xs: np.ascontiguousarray(np.stack(xs, axis=-1))
+    M_i, nle_i = np.zeros((ticks, nb, nb, B)), np.zeros((ticks, nb, B))
+    z = np.zeros
+    args_i = (ch0.parent, ch0.unit_axis, soa([ch.axis for ch in chains]), soa([ch.R0 for ch in chains]),
+              soa([ch.p0 for ch in chains]), soa([ch.I for ch in chains]), soa([ch.a0 for ch in chains]),
+              soa(qs), soa(qds), z((nb, 6, 6, B)), z((nb, 3, B)), z((nb, 6, B)), z((nb, 6, B)), z((nb, 6, B)),
+              z((nb, 6, 6, B)), z((nb, 6, B)), z((6, 6, B)), z(B), M_i, nle_i)
+    time_e = lambda: sum(cpu(_rigid_engine, *a) for a in args_e)
+    time_i = lambda: cpu(_rigid_runs_inner, *args_i)
+    time_e(), time_i()
+    equal = all(np.array_equal(Me[b], M_i[..., b]) and np.array_equal(nle_e[b], nle_i[..., b]) for b in range(B))
+    te, ti = [], []
+    for _ in range(repeat):
+        te.append(time_e())
+        ti.append(time_i())
+    return med(te), med(ti), med(a / b for a, b in zip(te, ti)), equal
+
+
+def amdahl(prof, r_sub, r_rig):
+    """Print what a batch could gain on a whole tick (Amdahl's law) with the substeps ``r_sub``
+    times faster, and with the rigid-body terms ``r_rig`` times faster as well (the friction's
+    linearisation, exp and tanh, as today), the rest as today; and with those parts at no cost.
+    Each on two bases: the parts' shares of the whole tick (the remainder not vectorised), and of
+    the parts measured alone (the remainder spread over them in proportion: the largest share a
+    vectorised part can have)."""
+    print(f"Amdahl's law on a whole tick: a batch's speed-up with the substeps at {r_sub:.2f}x, the "
+          f"rigid-body terms at {r_rig:.2f}x (the ratios measured above at the largest B), or those at no cost")
+    print("(the substeps' ratio is the frozen scheme's; the rigid preset's multirate substeps evaluate the "
+          "friction's exp and tanh in every substep, which numba without SVML does not vectorise)")
+    print(f"{'plant':6s} {'vectorised':36s} {'share':>7s} {'measured':>9s} {'no cost':>8s}")
     for pl in PLANTS:
         t = med(prof[pl, "tick"])
         alone = t - med(prof[pl, "rest"])
         sub = med(prof[pl, "substeps"])
-        rig = med(prof[pl, "crba+rnea"]) + med(prof[pl, "friction lin."])
-        for name, part in (("substeps", sub), ("substeps + rigid-body + friction", sub + rig)):
-            for basis, tot in (("tick", t), ("parts", alone)):
-                f = part / tot
-                print(f"{pl:6s} {name + ' (of the ' + basis + ')':48s} {f:7.1%} {gain(f, r):8.2f}x "
-                      f"{1 / (1 - f):7.2f}x {need(f):>13s}")
+        rig = med(prof[pl, "crba+rnea"])
+        for basis, tot in (("tick", t), ("parts", alone)):
+            for name, parts in (("substeps", ((sub, r_sub),)),
+                                ("substeps + CRBA/RNEA", ((sub, r_sub), (rig, r_rig)))):
+                f = sum(x for x, _ in parts) / tot
+                after = 1.0 - f + sum(x / r for x, r in parts) / tot
+                print(f"{pl:6s} {name + ' (of the ' + basis + ')':36s} {f:7.1%} {1 / after:8.2f}x "
+                      f"{1 / (1 - f):7.2f}x")
 
 
 def main(argv=None):
@@ -505,8 +757,21 @@ def main(argv=None):
             print(f"{B:3d} {to / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {ratios[B]:6.2f} {str(equal):>8s}")
         packed, scalar = vector_instructions(_frozen_substeps)
         print(f"(its compiled code: {packed} packed 4-wide double instructions, {scalar} scalar ones)")
+        print(f"the ceiling across runs, rbd.crba + rbd.nonlinear_effects of {args.ceiling_ticks} recorded ticks "
+              f"per run (paper preset), CPU us per run-tick: as the engine calls them, one run at a time, "
+              f"against the runs innermost")
+        print(f"{'B':>3s} {'engine':>15s} {'runs innermost':>15s} {'ratio':>6s} {'bitwise':>8s}")
+        rig = {}
+        for B in sizes:
+            if B < 2:
+                continue
+            te, ti, rig[B], equal = rigid_ceiling(B, args.ceiling_ticks, args.repeat)
+            rt = B * args.ceiling_ticks
+            print(f"{B:3d} {te / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {rig[B]:6.2f} {str(equal):>8s}")
+        packed, scalar = vector_instructions(_rigid_runs_inner)
+        print(f"(its compiled code: {packed} packed 4-wide double instructions, {scalar} scalar ones)")
         if prof and ratios:
-            amdahl(prof, max(ratios.values()))
+            amdahl(prof, ratios[max(ratios)], rig[max(rig)])
 
 if __name__ == "__main__":
     main()
