@@ -155,7 +155,7 @@ def profile(controller, plant, seconds):
     """CPU s per tick of the parts of a tick (a dict; ``set-up``: a run's own cost outside its
     ticks, CPU s of a run of one tick), measured once."""
     p, c, ref = build(controller, plant)
-    N = int(round(seconds / DT)) + 1
+    N = round(seconds / DT) + 1
     setup = cpu(simulate, p, c, ref, duration=0.0)
     t = time.process_time()
     res = simulate(p, c, ref, duration=seconds)
@@ -190,7 +190,7 @@ def profile(controller, plant, seconds):
     cc = c.compiled()
     slots = []
     for _, period, fn in cc.tasks:
-        slots += [int(round(period / DT)), fn]
+        slots += [round(period / DT), fn]
     while len(slots) < 6:
         slots += [0, cc.tasks[0][2]]
     c.reset(sig["y_motor"][0].copy())
@@ -742,7 +742,9 @@ def main(argv=None):
         print("the parts in one compiled loop (tick order, no probes): " + ", ".join(
             f"{pl} {med(prof[pl, 'together']) * 1e6:.2f} us ({med(prof[pl, 'together']) / med(prof[pl, 'tick']):.0%} "
             f"of the tick)" for pl in PLANTS))
-        print("(rest: the tick less its parts measured alone -- the hold, the probes, the loop, the per-tick Python work of a run (its noise and load tables, its result's arrays) and what the parts cost more together than alone; a run's fixed set-up outside its ticks, CPU ms: "
+        print("(rest: the tick less its parts measured alone -- the hold, the probes, the loop, the per-tick "
+              "Python work of a run (its noise and load tables, its result's arrays) and what the parts cost "
+              "more together than alone; a run's fixed set-up outside its ticks, CPU ms: "
               + ", ".join(f"{pl} {med(prof[pl, 'set-up']) * 1e3:.1f}" for pl in PLANTS) + ")")
     if "ceiling" not in skip:
         print(f"the ceiling across runs, the frozen scheme's substeps of {args.ceiling_ticks} recorded ticks "
@@ -752,9 +754,9 @@ def main(argv=None):
         for B in sizes:
             if B < 2:
                 continue
-            to, ti, ratios[B], equal, nsub = simd_ceiling(B, args.ceiling_ticks, args.repeat)
+            to, ti, ratios[B], equal, _ = simd_ceiling(B, args.ceiling_ticks, args.repeat)
             rt = B * args.ceiling_ticks
-            print(f"{B:3d} {to / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {ratios[B]:6.2f} {str(equal):>8s}")
+            print(f"{B:3d} {to / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {ratios[B]:6.2f} {equal!s:>8s}")
         packed, scalar = vector_instructions(_frozen_substeps)
         print(f"(its compiled code: {packed} packed 4-wide double instructions, {scalar} scalar ones)")
         print(f"the ceiling across runs, rbd.crba + rbd.nonlinear_effects of {args.ceiling_ticks} recorded ticks "
@@ -767,7 +769,7 @@ def main(argv=None):
                 continue
             te, ti, rig[B], equal = rigid_ceiling(B, args.ceiling_ticks, args.repeat)
             rt = B * args.ceiling_ticks
-            print(f"{B:3d} {te / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {rig[B]:6.2f} {str(equal):>8s}")
+            print(f"{B:3d} {te / rt * 1e6:15.2f} {ti / rt * 1e6:15.2f} {rig[B]:6.2f} {equal!s:>8s}")
         packed, scalar = vector_instructions(_rigid_runs_inner)
         print(f"(its compiled code: {packed} packed 4-wide double instructions, {scalar} scalar ones)")
         if prof and ratios:
