@@ -198,7 +198,9 @@ import os, pathlib, signal, time
 
 def dask_setup(worker):
     state = f"{signal.getsignal(signal.SIGINT) is signal.SIG_IGN} {signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])}"
-    pathlib.Path(MARKS, str(os.getpid())).write_text(state)
+    tmp = pathlib.Path(MARKS + ".tmp", str(os.getpid()))   # written whole, then moved in: the
+    tmp.write_text(state)                                   # test reads a mark as soon as it is there
+    os.replace(tmp, pathlib.Path(MARKS, str(os.getpid())))
     time.sleep(60)
 """
 
@@ -213,12 +215,13 @@ def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(
 
     marks, pre = tmp_path / "marks", tmp_path / "slow_start.py"
     marks.mkdir()
+    (tmp_path / "marks.tmp").mkdir()
     pre.write_text(f"MARKS = {str(marks)!r}\n" + SLOW_START)
     out = tmp_path / "out"
     if folder != "new":
         out.mkdir()
         (out / "notes.txt").write_text("the user's own file\n")
-    before = _tree(tmp_path, pre, marks)
+    before = _tree(tmp_path, pre, marks, tmp_path / "marks.tmp")
     env = {**ENV, "DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(pre)])}
     p = subprocess.Popen([sys.executable, "-m", "adrcarm", "study", str(study_file), "--out", str(out),
                           "--workers", "2", "--no-progress"], env=env, start_new_session=True,
@@ -253,7 +256,7 @@ def test_ctrl_c_while_the_cluster_starts_stops_at_once_and_leaves_out_as_it_was(
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.05)
     assert not [w for w in workers if _alive(w)], "starting workers outlived the study"
-    assert _tree(tmp_path, pre, marks) == before
+    assert _tree(tmp_path, pre, marks, tmp_path / "marks.tmp") == before
 
 
 def _tree(root, *leave_out):
