@@ -143,7 +143,10 @@ class ChannelCheck:
     ``why`` (the first limit missed, or "margins met"), the largest closed-loop pole radius
     ``rho``, the smallest PM [deg] and GM [dB] of the loop at the current command, and its largest
     |S| [dB] below and above each channel's first anti-resonance; ``checked`` channels were checked
-    (a failing check stops at the first channel that fails)."""
+    (a failing check stops at the first channel that fails). With ``proxy_omega`` the linear
+    accuracy proxies too (NaN otherwise): ``load_gain`` the largest |load torque -> link position
+    error| [rad / (N m)] at those frequencies, ``noise_gain`` the largest |encoder noise -> current
+    command| [A / motor rad] on the grid, each the worst over the channels."""
 
     ok: bool
     why: str
@@ -153,6 +156,8 @@ class ChannelCheck:
     s_below_db: float
     s_above_db: float
     checked: int
+    load_gain: float = math.nan
+    noise_gain: float = math.nan
 
     def as_dict(self) -> dict:
         return {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
@@ -160,7 +165,7 @@ class ChannelCheck:
 
 
 def check_channels(kind: str, cfg, channels, targets: TuneTargets, n_freq: int = 100,
-                   stop_at_first: bool = True) -> ChannelCheck:
+                   stop_at_first: bool = True, proxy_omega=None) -> ChannelCheck:
     """The frequency-domain constraints of ``kind`` with ``cfg`` on each ``(joint, b0, JointPlant)`` of
     ``channels`` (every joint at every sampled pose): the whole sampled closed loop stable (pole
     radius ``rho < 1``), and the loop broken at the current command with every other loop closed
@@ -168,8 +173,11 @@ def check_channels(kind: str, cfg, channels, targets: TuneTargets, n_freq: int =
     reports) meets PM >= ``pm_deg``, GM >= ``gm_db``, peak |S| <= ``s_max_db`` below the channel's
     first anti-resonance ``sqrt(K / M_link)`` and <= ``s_max_above_db`` above it (a rigid channel has
     no anti-resonance: all of it is "below"). ``stop_at_first``: return at the first channel that
-    fails (the cheap rejection); otherwise the worst over all of them."""
+    fails (the cheap rejection); otherwise the worst over all of them. ``proxy_omega`` [rad/s]: the
+    frequencies of the load-torque proxy (:class:`ChannelCheck`), from the same closed-loop response."""
     t = targets
+    po = np.atleast_1d(np.asarray([] if proxy_omega is None else proxy_omega, float))
+    load_w = noise_w = -math.inf if po.size else math.nan
     s_hi_max = t.s_max_db if t.s_max_above_db is None else t.s_max_above_db
     rho_w, pm_w, gm_w, slo_w, shi_w = 0.0, math.inf, math.inf, -math.inf, -math.inf
     why, n = None, 0
@@ -187,9 +195,13 @@ def check_channels(kind: str, cfg, channels, targets: TuneTargets, n_freq: int =
                     break
                 continue
             w = frequency_grid(p.h, n_freq)
-            full = L.full_response(np.append(w, math.pi / p.h))
-            Lw = full["L"][:-1]
-            m = margins_of(Lw, w, nyquist=(math.pi / p.h, full["L"][-1]))
+            full = L.full_response(np.concatenate([w, [math.pi / p.h], po]))
+            nw = len(w)
+            Lw = full["L"][:nw]
+            if po.size:
+                load_w = max(load_w, float(np.abs(full["load"][nw + 1:]).max()))
+                noise_w = max(noise_w, float(np.abs(full["noise"][:nw]).max()))
+            m = margins_of(Lw, w, nyquist=(math.pi / p.h, full["L"][nw]))
             S = 20 * np.log10(np.abs(1.0 / (1.0 + Lw)))
             below = w < p.antiresonance
             s_lo = float(S[below].max()) if below.any() else -math.inf
@@ -209,7 +221,7 @@ def check_channels(kind: str, cfg, channels, targets: TuneTargets, n_freq: int =
                 why = why or f"joint {joint}: {bad}"
                 if stop_at_first:
                     break
-    return ChannelCheck(why is None, why or "margins met", rho_w, pm_w, gm_w, slo_w, shi_w, n)
+    return ChannelCheck(why is None, why or "margins met", rho_w, pm_w, gm_w, slo_w, shi_w, n, load_w, noise_w)
 
 
 def _worst(ms: list) -> Margins:

@@ -40,24 +40,31 @@ import numpy as np
 from ..errors import AdrcarmError, ConfigError
 
 __all__ = ["KNOBS", "KINDS", "TunePlant", "Candidate", "KindTuning", "TuneFailed", "tune_kind", "gains_of",
-           "run_spec", "pareto_front", "evaluate_speeds", "tuned_table", "PATH_METRICS", "check_channels_of"]
+           "run_spec", "pareto_front", "joint_frontier", "JointPoint", "iso_spec", "evaluate_iso", "ISO_COLUMNS", "evaluate_speeds", "tuned_table", "PATH_METRICS", "check_channels_of"]
 
 #: the kinds ``--compare`` tunes to the same targets
 KINDS = ("adrc", "adrc-leso", "industrial", "pi+ff")
 
-#: the search space of each kind: (knob, low, high), each a log-uniform scale factor of the default
-#: table's per-joint gains: ``velocity`` scales the velocity loop's gain, ``position`` the position
-#: loop's relative to it (the position gain is ``position x velocity`` x its default: the margins
-#: depend mostly on the ratio of the two loops), ``observer*`` the observer bandwidths, ``integral``
-#: the industrial PI's integral time relative to ``1 / kv``; and the current-command low-pass
-#: (:data:`LOWPASS_HZ`, or off)
+#: the search space of each joint of each kind: (knob, low, high), each a log-uniform scale factor of
+#: the default table's gain of that joint: ``velocity`` scales the velocity loop's gain,
+#: ``position`` the position loop's relative to it (the position gain is ``position x velocity`` x
+#: its default: the margins depend mostly on the ratio of the two loops), ``observer1`` /
+#: ``observer2`` the position / velocity observer's bandwidth (``adrc``: ``beta01`` / ``beta03`` by
+#: the factor, ``beta02`` / ``beta04`` by its square; ``adrc-leso``: ``omega_o1`` / ``omega_o2``),
+#: ``integral`` the industrial PI's integral time relative to ``1 / kv``; and the current-command
+#: low-pass (:data:`LOWPASS_HZ`, or off). Each joint has its own values (the linear checks of a
+#: joint depend on its gains alone)
 KNOBS = {
-    "adrc": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer", 0.25, 4.0)),
-    "adrc-leso": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer1", 0.25, 4.0),
-                  ("observer2", 0.25, 4.0)),
+    "adrc": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer1", 0.02, 4.0),
+             ("observer2", 0.02, 4.0)),
+    "adrc-leso": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer1", 0.02, 4.0),
+                  ("observer2", 0.02, 4.0)),
     "industrial": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("integral", 0.5, 8.0)),
     "pi+ff": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0)),
 }
+#: the frequencies [rad/s] of the per-joint accuracy proxy: the largest |load torque -> link
+#: position error| there (the circle at w = 2 and its first harmonics)
+PROXY_OMEGA = (2.0, 6.0, 20.0)
 #: the current-command low-pass the search may switch on [Hz] (below 1 / (2 h2) = 2500 Hz)
 LOWPASS_HZ = (50.0, 2400.0)
 
@@ -86,30 +93,35 @@ def _arr(x) -> list:
 
 def gains_of(kind: str, base, x: dict) -> dict:
     """The gain table of ``kind`` for the knob values ``x`` (scale factors of the default
-    configuration ``base``; ``lowpass_hz`` 0 = off): per-joint lists, as a scenario's controller
-    table or a controller TOML takes them."""
+    configuration ``base``, each a number for every joint or a per-joint list; ``lowpass_hz`` 0 =
+    off): per-joint lists, as a scenario's controller table or a controller TOML takes them."""
     n = len(np.atleast_1d(base.zeta))
 
-    def sc(name, f):
-        return [float(v) * f for v in np.broadcast_to(np.asarray(getattr(base, name), float), (n,))]
+    def f(name):
+        return np.broadcast_to(np.asarray(x[name], float), (n,))
+
+    def sc(name, factor):
+        return [float(v) * float(k) for v, k in zip(np.broadcast_to(np.asarray(getattr(base, name), float), (n,)),
+                                                     np.broadcast_to(factor, (n,)))]
 
     g: dict = {}
+    v = f("velocity")
     if kind in ("adrc", "adrc-leso"):
-        g["beta1"], g["beta2"] = sc("beta1", x["position"] * x["velocity"]), sc("beta2", x["velocity"])
+        g["beta1"], g["beta2"] = sc("beta1", f("position") * v), sc("beta2", v)
+        r1, r2 = f("observer1"), f("observer2")
         if kind == "adrc":      # fal ESOs (Eq. 19/20): beta01, beta03 ~ omega_o, beta02, beta04 ~ omega_o^2
-            r = x["observer"]
-            g.update(beta01=sc("beta01", r), beta02=sc("beta02", r * r), beta03=sc("beta03", r),
-                     beta04=sc("beta04", r * r))
+            g.update(beta01=sc("beta01", r1), beta02=sc("beta02", r1 * r1), beta03=sc("beta03", r2),
+                     beta04=sc("beta04", r2 * r2))
         else:
-            g.update(omega_o1=sc("omega_o1", x["observer1"]), omega_o2=sc("omega_o2", x["observer2"]))
+            g.update(omega_o1=sc("omega_o1", r1), omega_o2=sc("omega_o2", r2))
     elif kind == "industrial":
-        g["kp"], g["kv"] = sc("kp", x["position"] * x["velocity"]), sc("kv", x["velocity"])
-        g["ti"] = [v * x["integral"] / x["velocity"] for v in sc("ti", 1.0)]  # the integral's corner follows kv
+        g["kp"], g["kv"] = sc("kp", f("position") * v), sc("kv", v)
+        g["ti"] = sc("ti", f("integral") / v)       # the integral's corner follows kv
     elif kind in ("pi", "pi+ff"):
-        g["beta1"], g["beta3"] = sc("beta1", x["position"] * x["velocity"]), sc("beta3", x["velocity"])
+        g["beta1"], g["beta3"] = sc("beta1", f("position") * v), sc("beta3", v)
     else:
         raise ConfigError(None, "--kind", kind, f"one of {', '.join(KINDS)}")
-    g["lowpass_hz"] = [float(x.get("lowpass_hz", 0.0))] * n
+    g["lowpass_hz"] = [float(u) for u in np.broadcast_to(np.asarray(x.get("lowpass_hz", 0.0), float), (n,))]
     return g
 
 
@@ -270,17 +282,121 @@ def hold_check(plant: TunePlant, kind: str, gains: dict, seed: int) -> str | Non
     return loop_stability(run_spec(plant, kind, gains, 2.0, seed)).problem()
 
 
+@dataclass
+class JointPoint:
+    """One checked setting of one joint: its knob values and the check of that joint's channels
+    (with the accuracy proxies, :data:`PROXY_OMEGA`)."""
+
+    joint: int                       # 1-based
+    x: dict
+    check: object                    # adrcarm.analysis.tune.ChannelCheck
+
+
+def _joint_check(kind: str, base, channels_j, targets, joint: int, x: dict, full: bool):
+    """The check of joint ``joint``'s channels with its knobs ``x`` (the other joints at their
+    defaults: a joint's channel depends on its own gains alone)."""
+    from ..analysis.tune import ChannelCheck, check_channels
+
+    n = len(np.atleast_1d(base.zeta))
+    xs = {k: [x[k] if i == joint - 1 else d for i in range(n)] for k, d in default_x(kind).items()}
+    g = gains_of(kind, base, xs)
+    try:
+        cfg = _config(kind, g)
+    except ConfigError as exc:       # outside the kind's rules (e.g. h1 beta >= 2): no loop to check
+        return ChannelCheck(False, f"refused by the kind's rules: {exc}", math.inf, -math.inf,
+                            -math.inf, math.inf, math.inf, 0)
+    return check_channels(kind, cfg, channels_j, targets, stop_at_first=not full, proxy_omega=PROXY_OMEGA)
+
+
+def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48, seed: int = 0,
+                   explore: bool = False) -> list[JointPoint]:
+    """Search joint ``joint``'s knobs (:data:`KNOBS`, and the low-pass) on its channels alone:
+    Optuna's multi-objective TPE over (the load-torque proxy, smallest, and the worst PM, largest)
+    with the margins as constraint, from the default gains and the same with both loops and the
+    observers slowed. Returns every setting that meets the margins at the joint's poses (with
+    ``explore`` the linearly stable ones that miss them too, fully checked)."""
+    import optuna
+
+    base = _config(kind, {"lowpass_hz": [0.0] * 6})
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # constraints_func / multi-objective: experimental warnings
+        sampler = optuna.samplers.TPESampler(seed=seed + joint, multivariate=True, n_startup_trials=8,
+                                             constraints_func=lambda tr: tr.user_attrs["violation"])
+        study = optuna.create_study(directions=["minimize", "maximize"], sampler=sampler)
+    names = [k for k, _, _ in KNOBS[kind]]
+    starts = [(1.0, 1.0)] + [(v, r) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]
+    for v, r in starts:
+        study.enqueue_trial({k: (v if k == "velocity" else r if k.startswith("observer") else 1.0) for k in names}
+                            | {"lowpass": False})
+    out = []
+    for _ in range(trials):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tr = study.ask()
+            x = {k: tr.suggest_float(k, lo, hi, log=True) for k, lo, hi in KNOBS[kind]}
+            x["lowpass_hz"] = (tr.suggest_float("lowpass_hz", *LOWPASS_HZ, log=True)
+                               if tr.suggest_categorical("lowpass", [False, True]) else 0.0)
+        c = _joint_check(kind, base, channels_j, targets, joint, x, full=explore)
+        tr.set_user_attr("violation", [_violation(c, targets)])
+        load = math.log10(c.load_gain) if c.ok and c.load_gain > 0 else 10.0
+        pm = c.phase_margin_deg if math.isfinite(c.phase_margin_deg) else -180.0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            study.tell(tr, [load, pm])
+        if c.ok or (explore and c.rho < 1.0 and math.isfinite(c.load_gain)):
+            out.append(JointPoint(joint, x, c))
+    return out
+
+
+def _frontier_job(args):
+    """:func:`joint_frontier` in a worker process."""
+    return joint_frontier(*args)
+
+
+def _select(fronts: dict, pm_floor: float, noise_weight: float, feasible: bool = True) -> list[JointPoint]:
+    """Per joint the setting with the smallest ``log10 load_gain + noise_weight log10 noise_gain``
+    among those with worst PM >= ``pm_floor`` (none: the one of the largest PM); ``feasible``: among
+    the settings that meet every margin (else among the stable ones that miss them)."""
+    out = []
+    for j in sorted(fronts):
+        pts = [p for p in fronts[j] if p.check.ok == feasible]
+        above = [p for p in pts if p.check.phase_margin_deg >= pm_floor]
+        if not above:
+            out.append(max(pts, key=lambda p: p.check.phase_margin_deg))
+            continue
+        out.append(min(above, key=lambda p: math.log10(p.check.load_gain)
+                       + noise_weight * math.log10(max(p.check.noise_gain, 1e-300))))
+    return out
+
+
+def _combine(kind: str, base, points: list[JointPoint]):
+    """The whole arm's knobs (per-joint lists), gains and check (the worst of the joints' checks:
+    the channels are the same, each depending on its joint's gains alone)."""
+    from ..analysis.tune import ChannelCheck
+
+    x = {k: [p.x[k] for p in points] for k in points[0].x}
+    cs = [p.check for p in points]
+    bad = [c for c in cs if not c.ok]
+    c = ChannelCheck(not bad, bad[0].why if bad else "margins met", max(c.rho for c in cs),
+                     min(c.phase_margin_deg for c in cs), min(c.gain_margin_db for c in cs),
+                     max(c.s_below_db for c in cs), max(c.s_above_db for c in cs), sum(c.checked for c in cs),
+                     max(c.load_gain for c in cs), max(c.noise_gain for c in cs))
+    return x, gains_of(kind, base, x), c
+
+
 def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget: int = 24, seeds=(0, 1, 2),
               workers: int = 0, scheduler=None, sampler_seed: int = 0, explore: bool = False,
               batch: int = 4, max_checks: int | None = None, verify_speed: float = 8.0,
-              progress=None) -> KindTuning:
-    """Tune ``kind`` on ``plant`` (module doc): at most ``budget`` simulated candidates (each on
-    every seed), at most ``max_checks`` (default ``8 budget``) linear checks. ``explore``: simulate
-    the linearly stable candidates that miss the margins as well (for the trade-off figure; they
-    are never returned). Raises :class:`TuneFailed` when no candidate passes."""
+              joint_trials: int | None = None, progress=None) -> KindTuning:
+    """Tune ``kind`` on ``plant`` (module doc): per joint ``joint_trials`` linear checks (default
+    ``max(16, 2 budget)``, at most ``max_checks`` in all), then at most ``budget`` simulated
+    candidates (each on every seed). ``explore``: simulate candidates built of linearly stable
+    settings that miss the margins as well (for the trade-off figure; they are never returned).
+    Raises :class:`TuneFailed` when no candidate passes."""
     import optuna
 
-    from ..analysis.tune import TuneTargets, check_channels
+    from ..analysis.tune import TuneTargets
 
     t0 = time.perf_counter()
     targets = targets or TuneTargets(n_poses=8)
@@ -291,84 +407,111 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
     say = progress or (lambda s: None)
     channels = _channels(plant, kind, targets)
     base = _config(kind, {"lowpass_hz": [0.0] * 6})
+    n = len(np.atleast_1d(base.zeta))
+    joint_trials = joint_trials or max(16, 2 * budget)
+    if max_checks:
+        joint_trials = max(1, min(joint_trials, max_checks // n))
     sim = _Simulator(plant, seeds, workers, scheduler)
     cands: list[Candidate] = []
-    max_checks = max_checks or 8 * budget
-
-    def check(x, full=False):
-        g = gains_of(kind, base, x)
-        try:
-            cfg = _config(kind, g)
-        except ConfigError as exc:       # outside the kind's rules (e.g. h1 beta >= 2): no loop to check
-            from ..analysis.tune import ChannelCheck
-
-            return g, ChannelCheck(False, f"refused by the kind's rules: {exc}", math.inf, -math.inf,
-                                   -math.inf, math.inf, math.inf, 0)
-        return g, check_channels(kind, cfg, channels, targets, stop_at_first=not full)
 
     try:
         # the reference: the kind's default gains, fully checked and simulated on the same seeds
         x0 = default_x(kind)
-        g0, c0 = check(x0, full=True)
+        g0 = gains_of(kind, base, x0)
+        c0 = check_channels_of(plant, kind, g0, targets)
         ref = Candidate(-1, x0, g0, c0, label="default")
         ref.max_mm, ref.rms_mm, ref.peak_current_A, why = _score(sim.rows(kind, [g0], 2.0)[0])
         ref.verified = why and f"diverged: {why}"
         say(f"{kind}: default gains: worst PM {c0.phase_margin_deg:.1f} deg, max error {ref.max_mm:.4g} mm")
 
+        # 1. per joint: the settings that meet the margins at its poses (independent: in parallel)
+        jobs = [(kind, [c for c in channels if c[0] == j], targets, j, joint_trials, sampler_seed, explore)
+                for j in range(1, n + 1)]
+        if workers >= 2:
+            from .._infra.process import map_unordered
+
+            got: dict = {}
+            map_unordered(_frontier_job, jobs, workers, lambda job, pts: got.__setitem__(job[3], pts))
+        else:
+            got = {job[3]: _frontier_job(job) for job in jobs}
+        fronts = {j: got[j] for j in range(1, n + 1)}
+        for j, pts in fronts.items():
+            ok = [p for p in pts if p.check.ok]
+            say(f"{kind}: joint {j}: {len(ok)} of {joint_trials} settings meet the margins"
+                + (f" (worst PM {min(p.check.phase_margin_deg for p in ok):.1f}-"
+                   f"{max(p.check.phase_margin_deg for p in ok):.1f} deg)" if ok else ""))
+        short = [j for j, pts in fronts.items() if not any(p.check.ok for p in pts)]
+        if short:
+            raise TuneFailed(f"tune {kind}: no setting of joint(s) {', '.join(map(str, short))} met the margins "
+                             f"(PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, peak |S| <= "
+                             f"{targets.s_max_db:g} dB) in {joint_trials} linear checks each")
+
+        # 2. the simulated search over two knobs common to the joints: the PM floor each joint's
+        # setting must meet and the weight of the encoder-noise gain against the load-torque gain
+        pm_hi = targets.pm_deg + 25.0
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-        with warnings.catch_warnings():  # constraints_func: deprecated in Optuna 5, the only way before 4
-            warnings.simplefilter("ignore", FutureWarning)
-            sampler = optuna.samplers.TPESampler(seed=sampler_seed, multivariate=True, n_startup_trials=8,
-                                                 constraints_func=lambda tr: tr.user_attrs["violation"])
-        study = optuna.create_study(direction="minimize", sampler=sampler)
-        # the default gains, then the same with the loops slowed down (the margins of a cascade
-        # grow as both loops slow down together): starting points inside the margins for the sampler
-        for v in (1.0, 0.5, 0.25, 0.12):
-            study.enqueue_trial({k: (v if k == "velocity" else 1.0) for k, _, _ in KNOBS[kind]} | {"lowpass": False})
-        simulated = checks = 0
+        study = optuna.create_study(direction="minimize",
+                                    sampler=optuna.samplers.TPESampler(seed=sampler_seed, n_startup_trials=4))
+        study.enqueue_trial({"pm_floor": pm_hi, "noise": False})     # the safest: every joint its largest PM
+        study.enqueue_trial({"pm_floor": targets.pm_deg, "noise": False})   # the proxy's best
+        seen: dict = {}
+        simulated = asks = 0
         penalty = 10.0               # log10 of an error [mm] no simulated candidate reaches
-        while simulated < budget and checks < max_checks:
+        while simulated < budget and asks < 20 * budget:
             pending = []
-            while len(pending) < min(batch, budget - simulated) and checks < max_checks:
+            while len(pending) < min(batch, budget - simulated) and asks < 20 * budget:
+                asks += 1
                 tr = study.ask()
-                x = {k: tr.suggest_float(k, lo, hi, log=True) for k, lo, hi in KNOBS[kind]}
-                x["lowpass_hz"] = (tr.suggest_float("lowpass_hz", *LOWPASS_HZ, log=True)
-                                   if tr.suggest_categorical("lowpass", [False, True]) else 0.0)
-                g, c = check(x)
-                checks += 1
-                cand = Candidate(len(cands), x, g, c)
+                phi = tr.suggest_float("pm_floor", targets.pm_deg, pm_hi)
+                lam = tr.suggest_float("noise_weight", 0.01, 3.0, log=True) if tr.suggest_categorical(
+                    "noise", [False, True]) else 0.0
+                pts = _select(fronts, phi, lam)
+                key = tuple(id(p) for p in pts)
+                if key in seen:          # the same gains as a candidate already simulated
+                    c = seen[key]
+                    study.tell(tr, math.log10(c.max_mm) if math.isfinite(c.max_mm) and c.max_mm > 0 else penalty)
+                    continue
+                x, g, c = _combine(kind, base, pts)
+                cand = Candidate(len(cands), {"pm_floor": phi, "noise_weight": lam} | x, g, c,
+                                 label=f"PM floor {phi:.1f}, noise weight {lam:.3g}")
                 cands.append(cand)
-                tr.set_user_attr("violation", [_violation(c, targets)])
-                if c.ok or (explore and c.rho < 1.0):
-                    pending.append((tr, cand))
-                else:                    # the further from the margins the worse
-                    short = max(0.0, targets.pm_deg - c.phase_margin_deg) if math.isfinite(c.phase_margin_deg) else 180.0
-                    study.tell(tr, penalty + short / 10.0)
+                seen[key] = cand
+                pending.append((tr, cand))
             if not pending:
-                continue
-            if explore:                  # a candidate's PM over all poses, not where it first failed
-                for _tr, cand in pending:
-                    if not cand.check.ok:
-                        cand.check = check(cand.x, full=True)[1]
+                break
             for (tr, cand), rows in zip(pending, sim.rows(kind, [c.gains for _, c in pending], 2.0)):
                 cand.max_mm, cand.rms_mm, cand.peak_current_A, why = _score(rows)
                 if why:
                     cand.verified = f"diverged: {why}"
-                v = math.log10(cand.max_mm) if math.isfinite(cand.max_mm) and cand.max_mm > 0 else penalty
-                if not cand.check.ok:
-                    v = penalty - 1.0 + v / 100.0       # below a rejection, above every feasible score
-                study.tell(tr, v)
+                study.tell(tr, math.log10(cand.max_mm) if math.isfinite(cand.max_mm) and cand.max_mm > 0 else penalty)
             simulated += len(pending)
             best = min((c for c in cands if c.check.ok and math.isfinite(c.max_mm)), key=lambda c: c.max_mm,
                        default=None)
-            say(f"{kind}: {simulated}/{budget} simulated, {checks} checked; best "
+            say(f"{kind}: {simulated}/{budget} simulated; best "
                 + (f"{best.max_mm:.4g} mm (worst PM {best.check.phase_margin_deg:.1f} deg)" if best else "none yet"))
+        if explore:                  # the front below the PM target: stable settings that miss the margins
+            extra = []
+            for phi in (targets.pm_deg - 10.0, targets.pm_deg - 20.0, targets.pm_deg - 30.0):
+                if all(any(not p.check.ok for p in fronts[j]) for j in fronts):
+                    x, g, c = _combine(kind, base, _select(fronts, phi, 0.0, feasible=False))
+                    extra.append(Candidate(len(cands) + len(extra), {"pm_floor": phi, "noise_weight": 0.0} | x,
+                                           g, c, label=f"explore, PM floor {phi:.1f}"))
+            for cand, rows in zip(extra, sim.rows(kind, [c.gains for c in extra], 2.0) if extra else []):
+                cand.max_mm, cand.rms_mm, cand.peak_current_A, why = _score(rows)
+                if why:
+                    cand.verified = f"diverged: {why}"
+            cands += extra
 
-        # verification, best first; the first that passes is the result
+        # 3. verification, best first; the first that passes is the result
         order = sorted((c for c in cands if c.check.ok and math.isfinite(c.max_mm)),
                        key=lambda c: (c.max_mm, c.rms_mm))
         chosen, verification = None, {}
         for cand in order:
+            full = check_channels_of(plant, kind, cand.gains, targets)   # the whole arm, as loaded
+            if not full.ok:
+                cand.verified = f"full check: {full.why}"
+                say(f"{kind}: candidate {cand.number} rejected: {cand.verified}")
+                continue
             mx8, rms8, peak8, why = _score(sim.rows(kind, [cand.gains], verify_speed)[0])
             if why:
                 cand.verified = f"circle at w = {verify_speed:g}: {why}"
@@ -380,6 +523,7 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                 say(f"{kind}: candidate {cand.number} rejected: {cand.verified}")
                 continue
             cand.verified = "passed"
+            cand.check = full
             chosen = cand
             verification = {"w2": {"max_mm": cand.max_mm, "rms_mm": cand.rms_mm},
                             f"w{verify_speed:g}": {"max_mm": mx8, "rms_mm": rms8, "peak_current_A": peak8},
@@ -387,10 +531,9 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
             break
         if chosen is None:
             n_ok = len(order)
-            raise TuneFailed(f"tune {kind}: no candidate passed: {n_ok} of {len(cands)} checked met the margins "
+            raise TuneFailed(f"tune {kind}: no candidate passed: {n_ok} of {len(cands)} simulated met the margins "
                              f"(PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, peak |S| <= "
-                             f"{targets.s_max_db:g} dB)" + ("" if not n_ok else ", and each failed the verification")
-                             + (f"; first rejection: {cands[0].check.why}" if cands and not n_ok else ""))
+                             f"{targets.s_max_db:g} dB)" + ("" if not n_ok else ", and each failed the verification"))
         return KindTuning(kind, plant, targets, tuple(seeds), chosen, ref, cands, verification,
                           time.perf_counter() - t0, sim.runs)
     finally:
@@ -410,6 +553,36 @@ def evaluate_speeds(plant: TunePlant, kind: str, gains: dict | None, seeds, spee
         return out
     finally:
         sim.close()
+
+
+#: the ISO 9283 path characteristics ``--compare`` reports (the metrics layer's columns, mm and %)
+ISO_COLUMNS = ("iso_at_p_mm", "iso_rt_p_mm", "iso_cr_mm", "iso_co_mm", "iso_av_pct", "iso_rv_pct", "iso_fv_mm_s")
+
+
+def iso_spec(plant: TunePlant, kind: str, gains: dict | None, seed: int):
+    """The ISO 9283 path test (scenario ``iso-path``: a rectangle with four exact-stop corners and
+    a circle, three cycles at 0.1 m/s) of ``kind`` with ``gains`` on ``plant`` with noise seed ``seed``."""
+    from ..scenario import load_scenario_dict, resolve, set_dotted
+
+    d, source = load_scenario_dict("iso-path")
+    d = dict(d, controllers={kind.replace("+", ""): {"kind": kind, **(gains or {})}}, robot={"name": plant.robot})
+    for key, value in (("plant.preset", plant.preset), ("seed", int(seed))) + tuple(plant.overrides):
+        d = set_dotted(d, key, value)
+    return resolve(d, source).runs()[0]
+
+
+def evaluate_iso(plant: TunePlant, kind: str, gains: dict | None, seeds) -> dict:
+    """Median over ``seeds`` of each ISO 9283 path characteristic (:data:`ISO_COLUMNS`) and of the
+    max Cartesian error [mm] on the ISO path; ``failed``: why a run failed, else None."""
+    from ..study.worker import run_batch
+
+    specs = [iso_spec(plant, kind, gains, s) for s in seeds]
+    rows = run_batch(specs, [f"iso{s}" for s in seeds])
+    bad = [r for r in rows if r.get("status") != "ok"]
+    if bad:
+        return {"failed": f"{bad[0].get('status')}: {bad[0].get('diagnosis')}"}
+    out = {k: float(np.median([r[k] for r in rows])) for k in ISO_COLUMNS + ("cartesian_max_error_mm",)}
+    return out | {"failed": None}
 
 
 def pareto_front(points) -> np.ndarray:
@@ -449,9 +622,10 @@ def _toml(v) -> str:
 
 
 def check_channels_of(plant: TunePlant, kind: str, gains: dict | None, targets):
-    """The full linear check (every channel, worst margins) of ``kind`` with ``gains`` (None: its
-    default table) on ``plant``'s sampled poses."""
+    """The full linear check (every channel, worst margins, the accuracy proxies) of ``kind`` with
+    ``gains`` (None: its default table) on ``plant``'s sampled poses."""
     from ..analysis.tune import check_channels
 
     cfg = _config(kind, gains or {"lowpass_hz": [0.0] * 6})
-    return check_channels(kind, cfg, _channels(plant, kind, targets), targets, stop_at_first=False)
+    return check_channels(kind, cfg, _channels(plant, kind, targets), targets, stop_at_first=False,
+                          proxy_omega=PROXY_OMEGA)
