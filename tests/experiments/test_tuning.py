@@ -116,3 +116,69 @@ def test_bad_set_is_a_config_error(tmp_path):
 
     assert main(["tune", "--kind", "industrial", "--set", "plant.no_such_key=1", "--out", str(tmp_path / "o")]) == 2
     assert not (tmp_path / "o").exists()
+
+
+def test_joint_frontier_settings_meet_the_margins_when_checked_alone_and_together():
+    # each joint's settings, found on its own channels, checked again independently: joint j's
+    # knobs in an otherwise default table on every channel; and the arm built of one setting per
+    # joint (different joints, different knobs) meets the margins on every channel at once
+    from adrcarm.analysis.tune import check_channels
+
+    plant = T.TunePlant(overrides=DELAY)
+    kind = "pi+ff"
+    chans = T._channels(plant, kind, TARGETS)
+    base = T._config(kind, {"lowpass_hz": [0.0] * 6})
+    fronts = {j: T.joint_frontier(kind, [c for c in chans if c[0] == j], TARGETS, j, trials=12) for j in (1, 2)}
+    for j, pts in fronts.items():
+        ok = [p for p in pts if p.check.ok]
+        assert ok, f"joint {j}: no setting met the margins"
+        for p in ok[:3]:
+            x = {k: [p.x[k] if i == j - 1 else d for i in range(6)] for k, d in T.default_x(kind).items()}
+            cfg = T._config(kind, T.gains_of(kind, base, x))
+            c = check_channels(kind, cfg, [ch for ch in chans if ch[0] == j], TARGETS, stop_at_first=False)
+            assert c.ok, c.why
+            assert c.phase_margin_deg >= TARGETS.pm_deg and c.gain_margin_db >= TARGETS.gm_db
+    # joints 1 and 2 each at its own chosen setting (joints 3-6 at their defaults), checked together
+    picked = T._select(fronts, TARGETS.pm_deg, 0.0)
+    x = {k: [p.x[k] for p in picked] + [d] * 4 for k, d in T.default_x(kind).items()}
+    assert x["velocity"][0] != x["velocity"][1]       # per-joint values, not one factor
+    cfg = T._config(kind, T.gains_of(kind, base, x))
+    c12 = check_channels(kind, cfg, [ch for ch in chans if ch[0] in (1, 2)], TARGETS, stop_at_first=False)
+    assert c12.ok, c12.why
+
+
+def test_per_joint_gains_round_trip_through_the_written_toml(tmp_path):
+    import numpy as np
+
+    from adrcarm.control import load_controller_config
+
+    for kind in ("adrc", "industrial"):
+        base = T._config(kind, {"lowpass_hz": [0.0] * 6})
+        x = {k: [0.2 + 0.1 * i + 0.01 * n for i in range(6)] for n, (k, _, _) in enumerate(T.KNOBS[kind])}
+        x["lowpass_hz"] = [0.0, 300.0, 0.0, 800.0, 1200.0, 0.0]
+        g = T.gains_of(kind, base, x)
+        p = tmp_path / f"{kind}.toml"
+        p.write_text(T.tuned_table(kind, g))
+        cfg = load_controller_config(p, kind, n=6)
+        for key, want in g.items():
+            np.testing.assert_allclose(np.asarray(getattr(cfg, key), float), want, rtol=1e-5)
+        # and the gains are the defaults times the per-joint factors (the velocity gain by hand)
+        vkey = "beta2" if kind == "adrc" else "kv"
+        np.testing.assert_allclose(getattr(cfg, vkey), np.asarray(getattr(base, vkey)) * x["velocity"], rtol=1e-5)
+
+
+def test_a_candidate_failing_its_full_check_is_never_returned(fake_sim, monkeypatch):
+    from adrcarm.analysis.tune import ChannelCheck
+
+    real = T.check_channels_of
+    calls = []
+
+    def rigged(plant, kind, gains, targets):     # the reference's check is real; every candidate's fails
+        if gains is None or not calls:
+            calls.append(1)
+            return real(plant, kind, gains, targets)
+        return ChannelCheck(False, "joint 1: phase margin 10.0 < 45 deg", 0.9, 10.0, 1.0, 1.0, 1.0, 1)
+
+    monkeypatch.setattr(T, "check_channels_of", rigged)
+    with pytest.raises(T.TuneFailed):
+        T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=2, seeds=(0,), batch=2)

@@ -195,11 +195,11 @@ def check_channels(kind: str, cfg, channels, targets: TuneTargets, n_freq: int =
                     break
                 continue
             w = frequency_grid(p.h, n_freq)
-            full = L.full_response(np.concatenate([w, [math.pi / p.h], po]))
+            full = L.full_response(np.append(w, math.pi / p.h))
             nw = len(w)
             Lw = full["L"][:nw]
-            if po.size:
-                load_w = max(load_w, float(np.abs(full["load"][nw + 1:]).max()))
+            if po.size:              # a call of its own: python-control sorts the frequencies it is given
+                load_w = max(load_w, float(np.abs(L.full_response(po)["load"]).max()))
                 noise_w = max(noise_w, float(np.abs(full["noise"][:nw]).max()))
             m = margins_of(Lw, w, nyquist=(math.pi / p.h, full["L"][nw]))
             S = 20 * np.log10(np.abs(1.0 / (1.0 + Lw)))

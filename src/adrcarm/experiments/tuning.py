@@ -223,9 +223,15 @@ class _Simulator:
 
     def rows(self, kind: str, gains_list: list, w: float) -> list[list[dict]]:
         """Per candidate the rows of its runs on every seed."""
+        specs = [run_spec(self.plant, kind, g, w, s) for g in gains_list for s in self.seeds]
+        rows = self.run(specs)
+        K = len(self.seeds)
+        return [rows[i * K:(i + 1) * K] for i in range(len(gains_list))]
+
+    def run(self, specs: list) -> list[dict]:
+        """The rows of ``specs``, in their order."""
         from ..study.worker import run_batch
 
-        specs = [run_spec(self.plant, kind, g, w, s) for g in gains_list for s in self.seeds]
         keys = [f"c{i}" for i in range(len(specs))]
         self.runs += len(specs)
         if self.workers <= 1 and self.scheduler is None:
@@ -241,8 +247,7 @@ class _Simulator:
             for _batch, out, _ in self._ex.map_unordered(chunks):
                 by_key.update({r["key"]: r for r in out})
             rows = [by_key[key] for key in keys]
-        K = len(self.seeds)
-        return [rows[i * K:(i + 1) * K] for i in range(len(gains_list))]
+        return rows
 
     def close(self):
         if self._ex is not None:
@@ -325,10 +330,12 @@ def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48,
                                              constraints_func=lambda tr: tr.user_attrs["violation"])
         study = optuna.create_study(directions=["minimize", "maximize"], sampler=sampler)
     names = [k for k, _, _ in KNOBS[kind]]
-    starts = [(1.0, 1.0)] + [(v, r) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]
-    for v, r in starts:
-        study.enqueue_trial({k: (v if k == "velocity" else r if k.startswith("observer") else 1.0) for k in names}
-                            | {"lowpass": False})
+    starts = []
+    for v, r in [(1.0, 1.0)] + [(v, r) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]:
+        x = {k: (v if k == "velocity" else r if k.startswith("observer") else 1.0) for k in names}
+        if x not in starts:          # the observer factor is no knob of every kind
+            starts.append(x)
+            study.enqueue_trial(x | {"lowpass": False})
     out = []
     for _ in range(trials):
         with warnings.catch_warnings():
@@ -571,13 +578,14 @@ def iso_spec(plant: TunePlant, kind: str, gains: dict | None, seed: int):
     return resolve(d, source).runs()[0]
 
 
-def evaluate_iso(plant: TunePlant, kind: str, gains: dict | None, seeds) -> dict:
+def evaluate_iso(plant: TunePlant, kind: str, gains: dict | None, seeds, workers: int = 0, scheduler=None) -> dict:
     """Median over ``seeds`` of each ISO 9283 path characteristic (:data:`ISO_COLUMNS`) and of the
     max Cartesian error [mm] on the ISO path; ``failed``: why a run failed, else None."""
-    from ..study.worker import run_batch
-
-    specs = [iso_spec(plant, kind, gains, s) for s in seeds]
-    rows = run_batch(specs, [f"iso{s}" for s in seeds])
+    sim = _Simulator(plant, seeds, workers, scheduler)
+    try:
+        rows = sim.run([iso_spec(plant, kind, gains, s) for s in seeds])
+    finally:
+        sim.close()
     bad = [r for r in rows if r.get("status") != "ok"]
     if bad:
         return {"failed": f"{bad[0].get('status')}: {bad[0].get('diagnosis')}"}
