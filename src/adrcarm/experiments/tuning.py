@@ -1,29 +1,35 @@
 """``adrcarm tune --kind``: the gains that are most accurate on the paper's circle under margins.
 
 A controller kind's per-joint gains are its default table's (Table 2, the paper's PI, the
-industrial cascade's rule) times a few scale factors, the same on every joint (:data:`KNOBS`): a
-bandwidth scale per loop, an observer-bandwidth scale, and the current-command low-pass. A
-candidate is
+industrial cascade's rule) times scale factors of each joint's own (:data:`KNOBS`): a bandwidth
+scale per loop, the two observers' bandwidth scales, the industrial PI's integral time, and the
+current-command low-pass. The linear checks of joint ``j`` (its channels at its sampled poses)
+depend on joint ``j``'s gains alone, so the constraints separate by joint:
 
-1. **checked** by the linear constraints (:func:`adrcarm.analysis.tune.check_channels`) on every
-   joint at the sampled poses (q_home and the poses of extreme inertia and gravity stiffness of
-   a Sobol sample): closed loop stable, PM, GM, peak |S| below and above the first
-   anti-resonance. A candidate failing them is never simulated;
-2. **scored** on the paper's circle at ``w = 2`` over ``K`` paired noise seeds (the same seeds
-   for every candidate and for the reference gains) through the compiled batch engine
-   (:func:`adrcarm.study.worker.run_batch`, in this process or on a Dask cluster,
-   :func:`adrcarm.study.executors.make_executor`): the median over the seeds of the maximum
-   Cartesian error, the median RMS as tie-break. :data:`PATH_METRICS` is where the ISO 9283 path
-   characteristics of a path with corners will join the score;
-3. **searched** by Optuna's TPE sampler (the default gains first) within a budget of simulated
-   candidates; a rejected candidate is told a penalty above every simulated score, so the sampler
-   learns where the margins bind;
-4. **verified** before it is returned: the circle at ``w = 2`` and ``w = 8`` on every seed without
-   divergence and the hold test (:func:`adrcarm.scenario.stability.loop_stability`: the loop at
-   rest at the circle's start pose ripples less than 5 % of the rated current). The best candidate
-   that fails is dropped and the next best tried; none passing raises :class:`TuneFailed`.
+1. **per joint**, the linear search (:func:`joint_frontier`, no simulation): Optuna's
+   multi-objective TPE over the joint's knobs, the margins as its constraint
+   (:func:`adrcarm.analysis.tune.check_channels` on the joint's channels: closed loop stable, PM,
+   GM, peak |S| below and above the first anti-resonance), the two objectives the load-torque
+   proxy (the largest |load torque -> link position error| at :data:`PROXY_OMEGA`, smallest) and
+   the worst PM (largest). Every setting that meets the margins is kept, with its proxies and the
+   encoder-noise gain (|encoder noise -> current command|, largest on the grid);
+2. **the simulated search** over two knobs common to the joints: a PM floor (each joint takes
+   its setting of the smallest proxy among those with worst PM >= the floor) and a weight of the
+   noise gain against the load gain in that choice (:func:`_select`). Every candidate is thus
+   made of settings that meet the margins; it is **scored** on the paper's circle at ``w = 2``
+   over ``K`` paired noise seeds (the same seeds for every candidate and for the reference gains)
+   through the compiled batch engine (:func:`adrcarm.study.worker.run_batch`, in this process or
+   on a Dask cluster, :func:`adrcarm.study.executors.make_executor`): the median over the seeds of
+   the maximum Cartesian error, the median RMS as tie-break; Optuna's TPE within a budget of
+   simulated candidates (the safest and the proxy's best first). :data:`PATH_METRICS` is where
+   the ISO 9283 path characteristics of a path with corners would join the score;
+3. **verified** before it is returned: the whole arm's check on every channel again (as the gains
+   load), the circle at ``w = 2`` and ``w = 8`` on every seed without divergence and the hold test
+   (:func:`adrcarm.scenario.stability.loop_stability`: the loop at rest at the circle's start pose
+   ripples less than 5 % of the rated current). The best candidate that fails is dropped and the
+   next best tried; none passing raises :class:`TuneFailed`.
 
-Every checked candidate is kept (:attr:`KindTuning.candidates`) with its worst margins, so the
+Every simulated candidate is kept (:attr:`KindTuning.candidates`) with its worst margins, so the
 trade-off of accuracy against robustness can be drawn (:func:`pareto_front`).
 """
 
@@ -51,12 +57,15 @@ KINDS = ("adrc", "adrc-leso", "industrial", "pi+ff")
 #: its default: the margins depend mostly on the ratio of the two loops), ``observer1`` /
 #: ``observer2`` the position / velocity observer's bandwidth (``adrc``: ``beta01`` / ``beta03`` by
 #: the factor, ``beta02`` / ``beta04`` by its square; ``adrc-leso``: ``omega_o1`` / ``omega_o2``),
+#: ``delta1`` / ``delta2`` (``adrc``) the fal ESOs' linear-zone widths ``eso1_delta`` /
+#: ``eso2_delta`` (a wider zone lowers the small-signal slope ``beta delta^(alpha-1)`` the margins
+#: are checked at and leaves the gain at large errors as it was),
 #: ``integral`` the industrial PI's integral time relative to ``1 / kv``; and the current-command
 #: low-pass (:data:`LOWPASS_HZ`, or off). Each joint has its own values (the linear checks of a
 #: joint depend on its gains alone)
 KNOBS = {
     "adrc": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer1", 0.02, 4.0),
-             ("observer2", 0.02, 4.0)),
+             ("observer2", 0.02, 4.0), ("delta1", 1.0, 1e4), ("delta2", 1.0, 1e4)),
     "adrc-leso": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("observer1", 0.02, 4.0),
                   ("observer2", 0.02, 4.0)),
     "industrial": (("velocity", 0.03, 1.5), ("position", 0.25, 2.0), ("integral", 0.5, 8.0)),
@@ -111,7 +120,8 @@ def gains_of(kind: str, base, x: dict) -> dict:
         r1, r2 = f("observer1"), f("observer2")
         if kind == "adrc":      # fal ESOs (Eq. 19/20): beta01, beta03 ~ omega_o, beta02, beta04 ~ omega_o^2
             g.update(beta01=sc("beta01", r1), beta02=sc("beta02", r1 * r1), beta03=sc("beta03", r2),
-                     beta04=sc("beta04", r2 * r2))
+                     beta04=sc("beta04", r2 * r2), eso1_delta=sc("eso1_delta", f("delta1")),
+                     eso2_delta=sc("eso2_delta", f("delta2")))
         else:
             g.update(omega_o1=sc("omega_o1", r1), omega_o2=sc("omega_o2", r2))
     elif kind == "industrial":
@@ -331,8 +341,10 @@ def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48,
         study = optuna.create_study(directions=["minimize", "maximize"], sampler=sampler)
     names = [k for k, _, _ in KNOBS[kind]]
     starts = []
-    for v, r in [(1.0, 1.0)] + [(v, r) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]:
-        x = {k: (v if k == "velocity" else r if k.startswith("observer") else 1.0) for k in names}
+    for v, r, d in ([(1.0, 1.0, 1.0)] + [(1.0, 1.0, d) for d in (10.0, 100.0, 1000.0)]
+                    + [(v, r, 1.0) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]):
+        x = {k: (v if k == "velocity" else r if k.startswith("observer") else d if k.startswith("delta") else 1.0)
+             for k in names}
         if x not in starts:          # the observer factor is no knob of every kind
             starts.append(x)
             study.enqueue_trial(x | {"lowpass": False})
@@ -395,12 +407,14 @@ def _combine(kind: str, base, points: list[JointPoint]):
 def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget: int = 24, seeds=(0, 1, 2),
               workers: int = 0, scheduler=None, sampler_seed: int = 0, explore: bool = False,
               batch: int = 4, max_checks: int | None = None, verify_speed: float = 8.0,
-              joint_trials: int | None = None, progress=None) -> KindTuning:
+              joint_trials: int | None = None, hold_in_search: bool = False, progress=None) -> KindTuning:
     """Tune ``kind`` on ``plant`` (module doc): per joint ``joint_trials`` linear checks (default
     ``max(16, 2 budget)``, at most ``max_checks`` in all), then at most ``budget`` simulated
     candidates (each on every seed). ``explore``: simulate candidates built of linearly stable
     settings that miss the margins as well (for the trade-off figure; they are never returned).
-    Raises :class:`TuneFailed` when no candidate passes."""
+    ``hold_in_search``: run the hold test on every simulated candidate and tell the sampler (the
+    CLI's choice: the arm that hunts at rest is common near the margins), else on the verified
+    one alone. Raises :class:`TuneFailed` when no candidate passes."""
     import optuna
 
     from ..analysis.tune import TuneTargets
@@ -462,6 +476,7 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
         study.enqueue_trial({"pm_floor": pm_hi, "noise": False})     # the safest: every joint its largest PM
         study.enqueue_trial({"pm_floor": targets.pm_deg, "noise": False})   # the proxy's best
         seen: dict = {}
+        told: dict = {}              # candidate number -> the value the sampler was told
         simulated = asks = 0
         penalty = 10.0               # log10 of an error [mm] no simulated candidate reaches
         while simulated < budget and asks < 20 * budget:
@@ -475,8 +490,7 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                 pts = _select(fronts, phi, lam)
                 key = tuple(id(p) for p in pts)
                 if key in seen:          # the same gains as a candidate already simulated
-                    c = seen[key]
-                    study.tell(tr, math.log10(c.max_mm) if math.isfinite(c.max_mm) and c.max_mm > 0 else penalty)
+                    study.tell(tr, told.get(seen[key].number, penalty))
                     continue
                 x, g, c = _combine(kind, base, pts)
                 cand = Candidate(len(cands), {"pm_floor": phi, "noise_weight": lam} | x, g, c,
@@ -490,7 +504,14 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                 cand.max_mm, cand.rms_mm, cand.peak_current_A, why = _score(rows)
                 if why:
                     cand.verified = f"diverged: {why}"
-                study.tell(tr, math.log10(cand.max_mm) if math.isfinite(cand.max_mm) and cand.max_mm > 0 else penalty)
+                v = math.log10(cand.max_mm) if math.isfinite(cand.max_mm) and cand.max_mm > 0 else penalty
+                if hold_in_search and not why:   # the sampler learns where the arm hunts at rest
+                    problem = hold_check(plant, kind, cand.gains, seeds[0])
+                    if problem:
+                        cand.verified = f"hold test: {problem}"
+                        v = max(v + 1.0, v / 2.0)       # worse than the same error without the limit cycle
+                told[cand.number] = v
+                study.tell(tr, v)
             simulated += len(pending)
             best = min((c for c in cands if c.check.ok and math.isfinite(c.max_mm)), key=lambda c: c.max_mm,
                        default=None)
@@ -514,6 +535,8 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                        key=lambda c: (c.max_mm, c.rms_mm))
         chosen, verification = None, {}
         for cand in order:
+            if cand.verified:            # failed the hold test already
+                continue
             full = check_channels_of(plant, kind, cand.gains, targets)   # the whole arm, as loaded
             if not full.ok:
                 cand.verified = f"full check: {full.why}"
