@@ -104,10 +104,20 @@ def _save_lock(folder: str):
         os.close(fd)                                    # releases the lock
 
 
-def njit(fn=None, **options):
+def njit(fn=None, *, refcount: bool = True, **options):
     """``numba.njit`` whose disk cache is invalidated by an edit of any adrcarm source (see the
-    module docstring). ``ADRCARM_NUMBA_CACHE=0`` in the environment turns the cache off."""
+    module docstring). ``ADRCARM_NUMBA_CACHE=0`` in the environment turns the cache off.
+
+    ``refcount=False`` compiles without numba's reference counting of arrays (its runtime, NRT):
+    for functions that only read and write arrays their callers own and allocate nothing (a
+    controller's tasks on its records, which live as long as the run). numba otherwise counts a
+    reference up and down, an atomic operation each, for every array of every record a function
+    takes, at every call: for a task on records of some 50 arrays that was most of its cost. A
+    function that allocates does not compile so (numba finds no implementation of the allocation).
+    """
     options.pop("cache", None)
+    if not refcount:
+        options["_nrt"] = False
 
     def wrap(f):
         disp = numba.njit(**options)(f)

@@ -14,7 +14,7 @@ from .._infra.jit import njit
 __all__ = ["limit", "low_pass_gain", "limit_filter", "limit_into"]
 
 
-@njit
+@njit(refcount=False)
 def limit(x, lim):
     """``sat(x) = min(max(x, -lim), lim)``, the symmetric amplitude limit."""
     return min(max(x, -lim), lim)
@@ -27,14 +27,14 @@ def low_pass_gain(cutoff_hz, h: float) -> np.ndarray:
     return np.where(f > 0, 1.0 - np.exp(-2.0 * np.pi * f * h), 1.0)
 
 
-@njit
+@njit(refcount=False)
 def limit_into(x, lim, out):
     """``out = sat(x)`` elementwise (``out`` may be ``x``)."""
     for j in range(x.size):
         out[j] = limit(x[j], lim[j])
 
 
-@njit
+@njit(refcount=False)
 def limit_filter(x, lim, c, filtered, y, clipped, track, saturated):
     """Limit ``x`` to ``|x| <= lim`` then low-pass it into ``y``, in place.
 

@@ -58,7 +58,7 @@ _VFF = {"off": VFF_OFF, "velocity": VFF_VELOCITY, "position": VFF_POSITION}
 
 
 # ---------------------------------------------------------------------------- ESO dispatch
-@njit
+@njit(refcount=False)
 def eso_correct(kind, z, y, e, L, live, use_live):
     """The measurement half of an ESO step (Euler: the error only; exact: the correction)."""
     if kind == ESO_EXACT:
@@ -67,7 +67,7 @@ def eso_correct(kind, z, y, e, L, live, use_live):
         eso_error(z, y, e)
 
 
-@njit
+@njit(refcount=False)
 def eso_predict(kind, z, e, u, h, beta, alpha, delta, live, use_live):
     """The input half of an ESO step (Euler step of Eq. 19/20/30, or the exact prediction)."""
     if kind == ESO_EXACT:
@@ -103,7 +103,7 @@ CascadeADRCParams, CascadeADRCState = record_types(
      "u1_fb", "u1_eso", "u1_clip", "e2", "u_i", "u_ff", "u_clip", "sat2", "tmp", "iq_z"), __name__)
 
 
-@njit
+@njit(refcount=False)
 def adrc_reset(p, s, y0):
     """Start at rest at ``y0``: ESO1 at ``(y0, 0)``, ESO2 at ``(0, 0)``, ``u1 = 0``,
     ``u = sat(u_ff[0])``."""
@@ -140,7 +140,7 @@ def adrc_reset(p, s, y0):
         biquad_hold(s.u_ff, p.iq_coef, s.iq_z)
 
 
-@njit
+@njit(refcount=False)
 def adrc_position(p, s, k, y):
     """Position task of the cascade ADRC at tick ``k`` (period h1), Eq. 19.
 
@@ -191,7 +191,7 @@ def adrc_position(p, s, k, y):
                     s.live1, p.freeze)
 
 
-@njit
+@njit(refcount=False)
 def adrc_velocity(p, s, k, y):
     """Velocity task of the cascade ADRC at tick ``k`` (period h2), Eq. 20.
 
@@ -308,7 +308,7 @@ SecondOrderADRCParams, SecondOrderADRCState = record_types(
     ("z", "e_o", "live", "z1", "z2", "z3", "e1", "e2", "u_i", "u_ff", "u_clip", "sat", "tmp"), __name__)
 
 
-@njit
+@njit(refcount=False)
 def adrc2_reset(p, s, y0):
     """Start at rest at ``y0``: ESO at ``(y0, 0, 0)``, ``u = sat(u_ff[0])``."""
     z, e_o, live, z1 = s.z, s.e_o, s.live, s.z1
@@ -332,7 +332,7 @@ def adrc2_reset(p, s, y0):
         u[j] = limit(u_ff[j], i_max[j])
 
 
-@njit
+@njit(refcount=False)
 def adrc2_update(p, s, k, y):
     """The one task of the second-order ADRC (Fig. 4, Eq. 30/32), period h.
 

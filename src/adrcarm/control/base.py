@@ -65,7 +65,7 @@ def nominal_b0(robot, zeta, inertia: str = "rotor") -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- compiled
-@njit
+@njit(refcount=False)
 def reset_feedback(p, s, y0):
     """Start the feedback at the encoder value ``y0``: TD at ``(y0, 0)``, the command TD (if on)
     at the first reference sample, the reference of tick 0."""
@@ -86,7 +86,7 @@ def reset_feedback(p, s, y0):
     s.k_done[0] = -1
 
 
-@njit
+@njit(refcount=False)
 def sample_feedback(p, s, k, y):
     """Feedback of tick ``k``, once per tick whichever task runs first (TD step of Eq. 18 on the
     encoder, velocity feedback, the command TD). Returns the reference row index ``kr``.
@@ -120,7 +120,7 @@ def sample_feedback(p, s, k, y):
     return kr
 
 
-@njit
+@njit(refcount=False)
 def position_inputs(p, s, k, y):
     """Sample tick ``k`` (if not yet) and set the position feedback ``y_pos`` and the reference
     ``q_m, qd_m`` of instant ``t_k``. Returns ``kr``.

@@ -117,14 +117,14 @@ def euler_stable(h: float, betas, alphas=None, deltas=None, margin: float = 1.0)
 # ---------------------------------------------------------------------------- compiled updates
 # z is (order + 1, n): z[0] estimates y, z[-1] the extended state; e is (n,).
 
-@njit
+@njit(refcount=False)
 def eso_error(z, y, e):
     """Observer error ``e = z1 - y_k`` of tick ``k`` (every ESO form)."""
     for j in range(e.size):
         e[j] = z[0, j] - y[j]
 
 
-@njit
+@njit(refcount=False)
 def euler_eso_predict(z, e, u, h, beta, alpha, delta, live, use_live):
     """Euler step of the nonlinear ESO, Eq. 19/20 (order 1) and Eq. 30/32 (order 2), in place.
 
@@ -157,7 +157,7 @@ def euler_eso_predict(z, e, u, h, beta, alpha, delta, live, use_live):
             z[2, j] = z3 + g2
 
 
-@njit
+@njit(refcount=False)
 def discrete_eso_correct(z, y, L, e, live, use_live):
     """Current-estimator correction of the exactly discretised linear ESO: ``z <- z + L (y_k - z1)``
     (``e = z1 - y_k``); afterwards ``z`` is the estimate at ``t_k``. ``live`` as in
@@ -173,7 +173,7 @@ def discrete_eso_correct(z, y, L, e, live, use_live):
             z[i, j] = z[i, j] - le
 
 
-@njit
+@njit(refcount=False)
 def discrete_eso_predict(z, u, h):
     """Exact ZOH prediction of the linear ESO, ``z <- Phi z + Gamma u_k``, in place::
 

@@ -60,7 +60,7 @@ CascadePIParams, CascadePIState = record_types(
      "raw", "v_excess", "sat", "iq_z"), __name__)
 
 
-@njit
+@njit(refcount=False)
 def integrate_clamped(e_int, e, h, raw, sat, clamp):
     """Advance an integrator ``e_int += h e`` after the output ``raw`` was limited to ``sat``.
 
@@ -73,7 +73,7 @@ def integrate_clamped(e_int, e, h, raw, sat, clamp):
             e_int[j] = e_int[j] + e[j] * h
 
 
-@njit
+@njit(refcount=False)
 def pi_reset(p, s, y0):
     """Start at rest at ``y0``: integrators zero, ``u1 = 0``, current ``sat(u_ff[0])`` (0 without
     feedforward)."""
@@ -100,7 +100,7 @@ def pi_reset(p, s, y0):
         biquad_hold(s.u_ff, p.iq_coef, s.iq_z)
 
 
-@njit
+@njit(refcount=False)
 def pi_position(p, s, k, y):
     """Position task of the PI cascade at tick ``k`` (period h1), Eq. 37.
 
@@ -133,7 +133,7 @@ def pi_position(p, s, k, y):
         integrate_clamped(s.e0, s.e1, p.h1, s.raw, s.u1_clip, p.clamp)
 
 
-@njit
+@njit(refcount=False)
 def pi_velocity(p, s, k, y):
     """Velocity task of the PI cascade at tick ``k`` (period h2), Eq. 38.
 

@@ -60,7 +60,7 @@ def linear_zone_gain(beta, alpha, delta):
     return np.asarray(beta, dtype=float) * fal_slope(alpha, delta)
 
 
-@njit
+@njit(refcount=False)
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -69,7 +69,7 @@ def _sign(x):
     return 0.0
 
 
-@njit
+@njit(refcount=False)
 def _fsg(x, d):
     """``fsg(x, d) = [sign(x + d) - sign(x - d)] / 2`` (Eq. 17): 1 inside ``|x| < d``, 0 outside,
     1/2 on the border."""
@@ -115,7 +115,7 @@ def fhan(x1, x2, r, h0):
     return (-r * a / d) * sa - r * math.copysign(1.0, a) * (1.0 - sa)
 
 
-@njit
+@njit(refcount=False)
 def td_step(x1, x2, v, r, h0):
     """One step of the tracking differentiator, Eq. 18, for every channel, in place.
 
@@ -233,7 +233,7 @@ def current_filter_coefficients(h: float, lowpass_hz, notch_hz=(), notch_depth=(
     return out
 
 
-@njit
+@njit(refcount=False)
 def biquad_step(x, coef, z):
     """One sample of every joint's biquad cascade, in place: ``x[j] <- H_j(x[j])``.
 
@@ -251,7 +251,7 @@ def biquad_step(x, coef, z):
         x[j] = v
 
 
-@njit
+@njit(refcount=False)
 def biquad_hold(x, coef, z):
     """Set every joint's cascade at rest at the constant input ``x[j]`` (its output ``x[j]``: each
     section has a DC gain of 1): ``z2 = (b2 - a2) x``, ``z1 = (b1 - a1) x + z2``."""

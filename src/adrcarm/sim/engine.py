@@ -203,7 +203,10 @@ def _task_stub(slot: int):
     task.__doc__ = (f"Task {slot} (list order) of the tasks registered for ``params``' class, "
                     f"or :func:`no_task` (compiled code only).")
 
-    @overload(task)
+    # compiled without reference counting as the tasks are (adrcarm._infra.jit.njit's
+    # refcount=False): the records outlive the loop, and counting every array of them up and
+    # down at each call would cost more than many a task
+    @overload(task, jit_options={"_nrt": False})
     def _task_of(params, state, k, y):
         fns = _TASKS.get(_record_class(params))
         if fns is None:
