@@ -200,3 +200,14 @@ def test_linear_zone_gain_by_hand_and_as_the_slope_of_beta_fal():
     e = 0.5 * delta
     secant = beta * (fal(e, alpha, delta) - fal(-e, alpha, delta)) / (2 * e)
     np.testing.assert_allclose(linear_zone_gain(beta, alpha, delta), secant, rtol=1e-13)
+
+
+def test_fal_linear_is_bitwise_the_power_law_at_alpha_one():
+    """alpha = 1 skips the power: the numbers are those of Eq. 16's ``e max(|e|, delta)^0``."""
+    e = np.array([0.0, -0.0, 1e-300, -3e-7, 0.25, -7.5, 1e300, np.inf, -np.inf])
+    for delta in (0.0, 1e-4, 1.0):
+        m = np.maximum(np.abs(e), delta)
+        with np.errstate(invalid="ignore"):
+            want = np.where(m > 0.0, e * np.power(m, 0.0), 0.0)
+        got = fal(e, 1.0, delta)
+        assert got.view(np.int64).tolist() == want.view(np.int64).tolist()

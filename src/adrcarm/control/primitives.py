@@ -33,10 +33,14 @@ def fal(e, alpha, delta):
     power law).
 
     Computed as ``e * max(|e|, delta)^(alpha-1)``, which equals both branches of Eq. 16 and is
-    continuous at ``|e| = delta`` (0 at ``e = delta = 0``).
+    continuous at ``|e| = delta`` (0 at ``e = delta = 0``). With ``alpha = 1`` the power is
+    ``m^0 = 1`` for every ``m`` and the product ``e``: returned without calling ``pow`` (the
+    linear gains of the ESOs and of the industrial cascade), the same number.
     """
     m = max(abs(e), delta)
     if m > 0.0:
+        if alpha == 1.0:
+            return e
         return e * m ** (alpha - 1.0)
     return 0.0
 

@@ -37,8 +37,11 @@ PFX_real PFX_fal(PFX_real e, PFX_real alpha, PFX_real delta)
 {
     PFX_real a = fabs(e);
     PFX_real m = a >= delta ? a : delta;
-    if (m > R(0.0))
+    if (m > R(0.0)) {
+        if (alpha == R(1.0))
+            return e;
         return e * pow(m, alpha - R(1.0));
+    }
     return R(0.0);
 }
 """
