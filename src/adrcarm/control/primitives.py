@@ -33,10 +33,14 @@ def fal(e, alpha, delta):
     power law).
 
     Computed as ``e * max(|e|, delta)^(alpha-1)``, which equals both branches of Eq. 16 and is
-    continuous at ``|e| = delta`` (0 at ``e = delta = 0``).
+    continuous at ``|e| = delta`` (0 at ``e = delta = 0``). With ``alpha = 1`` the power is
+    ``m^0 = 1`` for every ``m`` and the product ``e``: returned without calling ``pow`` (the
+    linear gains of the ESOs and of the industrial cascade), the same number.
     """
     m = max(abs(e), delta)
     if m > 0.0:
+        if alpha == 1.0:
+            return e
         return e * m ** (alpha - 1.0)
     return 0.0
 
@@ -60,7 +64,7 @@ def linear_zone_gain(beta, alpha, delta):
     return np.asarray(beta, dtype=float) * fal_slope(alpha, delta)
 
 
-@njit
+@njit(refcount=False)
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -69,7 +73,7 @@ def _sign(x):
     return 0.0
 
 
-@njit
+@njit(refcount=False)
 def _fsg(x, d):
     """``fsg(x, d) = [sign(x + d) - sign(x - d)] / 2`` (Eq. 17): 1 inside ``|x| < d``, 0 outside,
     1/2 on the border."""
@@ -115,7 +119,7 @@ def fhan(x1, x2, r, h0):
     return (-r * a / d) * sa - r * math.copysign(1.0, a) * (1.0 - sa)
 
 
-@njit
+@njit(refcount=False)
 def td_step(x1, x2, v, r, h0):
     """One step of the tracking differentiator, Eq. 18, for every channel, in place.
 
@@ -233,7 +237,7 @@ def current_filter_coefficients(h: float, lowpass_hz, notch_hz=(), notch_depth=(
     return out
 
 
-@njit
+@njit(refcount=False)
 def biquad_step(x, coef, z):
     """One sample of every joint's biquad cascade, in place: ``x[j] <- H_j(x[j])``.
 
@@ -251,7 +255,7 @@ def biquad_step(x, coef, z):
         x[j] = v
 
 
-@njit
+@njit(refcount=False)
 def biquad_hold(x, coef, z):
     """Set every joint's cascade at rest at the constant input ``x[j]`` (its output ``x[j]``: each
     section has a DC gain of 1): ``z2 = (b2 - a2) x``, ``z1 = (b1 - a1) x + z2``."""
