@@ -45,6 +45,7 @@ import time
 import numpy as np
 from numba import njit
 
+from bench_sim import _replay_tasks   # the tasks replayed as the engine's loop calls them
 from adrcarm.experiments.experiment import PLANTS, Experiment
 from adrcarm.plant import kernels as kn
 from adrcarm.robot import rbd
@@ -103,18 +104,6 @@ def _replay_friction(friction, on_link, fr, qd, thetad, lin):
             lin[1, j] = Dj
             lin[2, j] = Fm - Dm * thetad[k, j]
             lin[3, j] = Dm
-
-
-@njit
-def _replay_tasks(m0, task0, m1, task1, m2, task2, params, state, Y):
-    for k in range(Y.shape[0]):
-        y = Y[k]
-        if m0 > 0 and k % m0 == 0:
-            task0(params, state, k, y)
-        if m1 > 0 and k % m1 == 0:
-            task1(params, state, k, y)
-        if m2 > 0 and k % m2 == 0:
-            task2(params, state, k, y)
 
 
 @njit
@@ -190,9 +179,9 @@ def profile(controller, plant, seconds):
     cc = c.compiled()
     slots = []
     for _, period, fn in cc.tasks:
-        slots += [round(period / DT), fn]
+        slots += [fn, round(period / DT)]
     while len(slots) < 6:
-        slots += [0, cc.tasks[0][2]]
+        slots += [cc.tasks[0][2], 0]
     c.reset(sig["y_motor"][0].copy())
     _replay_tasks(*slots, cc.params, cc.state, sig["y_motor"][:2])
     c.reset(sig["y_motor"][0].copy())
