@@ -118,7 +118,7 @@ def _replay_bookkeeping(measure, record, check, model, state, noise_y, y, i_cmd,
 
 @njit
 def _replay_together(measure, step, record, check, model, state, noise_y, noise_i, i_cmd, load, q_ref,
-                     speed_limit, out_sig, y, m0, task0, m1, task1, m2, task2, params, cstate, Y, dt):
+                     speed_limit, out_sig, y, task0, m0, task1, m1, task2, m2, params, cstate, Y, dt):
     """The parts above in one loop, in the tick's order (no probes, no hold): what they cost
     together, against the sum of their costs alone and the engine's tick."""
     for k in range(noise_y.shape[0]):
