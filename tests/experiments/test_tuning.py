@@ -95,6 +95,10 @@ def test_a_candidate_that_limit_cycles_is_never_written(fake_sim, monkeypatch, t
                  "--set", "plant.command_delay_ticks=0.25", "--out", str(out)])
     assert code == 2
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    # the failure names what stopped the most accurate candidate
+    with pytest.raises(T.TuneFailed, match=r"each failed the verification \(the most accurate, .* mm: hold test: "
+                                           r"limit-cycling at rest on joint 2\)"):
+        T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=2, seeds=(0,), batch=2)
     assert (out / "keep.txt").read_text() == "previous run"
 
 

@@ -561,9 +561,12 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
             break
         if chosen is None:
             n_ok = len(order)
+            # what stopped the most accurate one, so the user knows which limit to relax or what to raise
+            why = f" (the most accurate, {order[0].max_mm:.4g} mm: {order[0].verified})" if n_ok else ""
             raise TuneFailed(f"tune {kind}: no candidate passed: {n_ok} of {len(cands)} simulated met the margins "
                              f"(PM >= {targets.pm_deg:g} deg, GM >= {targets.gm_db:g} dB, peak |S| <= "
-                             f"{targets.s_max_db:g} dB)" + ("" if not n_ok else ", and each failed the verification"))
+                             f"{targets.s_max_db:g} dB)" + ("" if not n_ok else f", and each failed the verification{why}; "
+                                                            "a larger --budget tries more candidates"))
         return KindTuning(kind, plant, targets, tuple(seeds), chosen, ref, cands, verification,
                           time.perf_counter() - t0, sim.runs)
     finally:
