@@ -56,9 +56,15 @@ def _fake_rows(self, kind, gains_list, w):
     return out
 
 
+def _fake_path(self, kind, gains_list):
+    """The ISO path's part of the score: nothing (the circle decides)."""
+    return [(0.0, "") for _ in gains_list]
+
+
 @pytest.fixture
 def fake_sim(monkeypatch):
     monkeypatch.setattr(T._Simulator, "rows", _fake_rows)
+    monkeypatch.setattr(T._Simulator, "path", _fake_path)
     monkeypatch.setattr(T, "hold_check", lambda *a, **k: None)
 
 
@@ -69,6 +75,27 @@ def test_search_improves_on_its_first_feasible_candidate(fake_sim):
     assert r.best.check.ok and r.best.verified == "passed"
     assert r.best.max_mm < sims[0].max_mm
     assert r.best.max_mm == min(c.max_mm for c in sims)
+
+
+def test_the_iso_path_test_joins_the_score(fake_sim, monkeypatch):
+    """The circle prefers kv = 1500 1/s; a path test that penalises the larger kv moves the
+    choice to a smaller one, the score is the circle's max error plus the path's part, and the
+    sampler's best is the best score, not the best circle."""
+    circle_only = T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=6, seeds=(0,), batch=2)
+
+    def path(self, kind, gains_list):
+        return [(0.004 * max(0.0, math.log(g["kv"][0] / 700.0)), "") for g in gains_list]
+
+    monkeypatch.setattr(T._Simulator, "path", path)
+    r = T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=6, seeds=(0,), batch=2)
+    sims = [c for c in r.candidates if c.simulated]
+    assert all(c.score == pytest.approx(c.max_mm + c.path_mm) for c in sims)
+    assert r.best.score == min(c.score for c in sims if c.check.ok)
+    assert r.best.gains["kv"][0] < circle_only.best.gains["kv"][0]
+    # a candidate whose path test fails is never chosen
+    monkeypatch.setattr(T._Simulator, "path", lambda self, kind, gl: [(math.inf, "iso-path: diverged: x")] * len(gl))
+    with pytest.raises(T.TuneFailed):
+        T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=2, seeds=(0,), batch=2)
 
 
 def test_a_candidate_that_limit_cycles_is_never_written(fake_sim, monkeypatch, tmp_path):
@@ -142,9 +169,11 @@ def test_joint_frontier_settings_meet_the_margins_when_checked_alone_and_togethe
             c = check_channels(kind, cfg, [ch for ch in chans if ch[0] == j], TARGETS, stop_at_first=False)
             assert c.ok, c.why
             assert c.phase_margin_deg >= TARGETS.pm_deg and c.gain_margin_db >= TARGETS.gm_db
-    # joints 1 and 2 each at its own chosen setting (joints 3-6 at their defaults), checked together
-    picked = T._select(fronts, TARGETS.pm_deg, 0.0)
-    x = {k: [p.x[k] for p in picked] + [d] * 4 for k, d in T.default_x(kind).items()}
+    # joints 1 and 2 each at a setting of its own (joints 3-6 at their defaults), checked together:
+    # joint 1 at its chosen one, joint 2 at its feasible setting of the most different velocity scale
+    p1 = T._select(fronts, TARGETS.pm_deg, 0.0)[0]
+    p2 = max((p for p in fronts[2] if p.check.ok), key=lambda p: abs(math.log(p.x["velocity"] / p1.x["velocity"])))
+    x = {k: [p1.x[k], p2.x[k]] + [d] * 4 for k, d in T.default_x(kind).items()}
     assert x["velocity"][0] != x["velocity"][1]       # per-joint values, not one factor
     cfg = T._config(kind, T.gains_of(kind, base, x))
     c12 = check_channels(kind, cfg, [ch for ch in chans if ch[0] in (1, 2)], TARGETS, stop_at_first=False)
@@ -186,3 +215,25 @@ def test_a_candidate_failing_its_full_check_is_never_returned(fake_sim, monkeypa
     monkeypatch.setattr(T, "check_channels_of", rigged)
     with pytest.raises(T.TuneFailed):
         T.tune_kind("industrial", T.TunePlant(overrides=DELAY), TARGETS, budget=2, seeds=(0,), batch=2)
+
+
+def test_the_notch_knobs_set_the_first_notch_of_their_joint_only():
+    from adrcarm.control.config import current_filter
+
+    base = T._config("industrial", {"lowpass_hz": [0.0] * 6})
+    x = T.default_x("industrial") | {"notch_hz": [40.0, 0, 0, 0, 0, 0], "notch_depth": [0.1, 1, 1, 1, 1, 1],
+                                     "notch_width": [20.0, 1, 1, 1, 1, 1]}
+    g = T.gains_of("industrial", base, x)
+    assert g["notch1_hz"] == [40.0, 0, 0, 0, 0, 0]
+    assert g["notch1_depth"][0] == 0.1 and g["notch1_width"][0] == 20.0
+    # off, a joint keeps the defaults' depth and width (which the loader checks even then)
+    assert g["notch1_depth"][1:] == [float(base.notch1_depth[1])] * 5
+    on, coef = current_filter(T._config("industrial", g))
+    assert on
+    # the notch's biquad at its centre: the depth, at 0 Hz: 1 (a hand check of the filter the search set)
+    import numpy as np
+    b, a = coef[0, 1, :3], np.r_[1.0, coef[0, 1, 3:]]
+    z = np.exp(1j * 2 * np.pi * 40.0 * base.h2)
+    assert abs(np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)) == pytest.approx(0.1, rel=0.05)
+    assert abs(b.sum() / a.sum()) == pytest.approx(1.0, rel=1e-9)
+    assert T.default_x("industrial")["notch_hz"] == 0.0

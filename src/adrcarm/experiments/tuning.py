@@ -2,8 +2,9 @@
 
 A controller kind's per-joint gains are its default table's (Table 2, the paper's PI, the
 industrial cascade's rule) times scale factors of each joint's own (:data:`KNOBS`): a bandwidth
-scale per loop, the two observers' bandwidth scales, the industrial PI's integral time, and the
-current-command low-pass. The linear checks of joint ``j`` (its channels at its sampled poses)
+scale per loop, the two observers' bandwidth scales, the industrial PI's integral time, the
+current-command low-pass and a notch near the joint's first anti-resonance (:data:`NOTCH`: on or
+off, its centre, depth and width). The linear checks of joint ``j`` (its channels at its sampled poses)
 depend on joint ``j``'s gains alone, so the constraints separate by joint:
 
 1. **per joint**, the linear search (:func:`joint_frontier`, no simulation): Optuna's
@@ -20,9 +21,10 @@ depend on joint ``j``'s gains alone, so the constraints separate by joint:
    over ``K`` paired noise seeds (the same seeds for every candidate and for the reference gains)
    through the compiled batch engine (:func:`adrcarm.study.worker.run_batch`, in this process or
    on a Dask cluster, :func:`adrcarm.study.executors.make_executor`): the median over the seeds of
-   the maximum Cartesian error, the median RMS as tie-break; Optuna's TPE within a budget of
-   simulated candidates (the safest and the proxy's best first). :data:`PATH_METRICS` is where
-   the ISO 9283 path characteristics of a path with corners would join the score;
+   the maximum Cartesian error, plus (``path_test``, the default) the median of the ISO 9283 path
+   characteristics of :data:`PATH_METRICS` on the test path with corners (scenario ``iso-path``,
+   :func:`iso_spec`) over the same seeds, all in mm; the median RMS as tie-break; Optuna's TPE
+   within a budget of simulated candidates (the safest and the proxy's best first);
 3. **verified** before it is returned: the whole arm's check on every channel again (as the gains
    load), the circle at ``w = 2`` and ``w = 8`` on every seed without divergence and the hold test
    (:func:`adrcarm.scenario.stability.loop_stability`: the loop at rest at the circle's start pose
@@ -45,7 +47,7 @@ import numpy as np
 
 from ..errors import AdrcarmError, ConfigError
 
-__all__ = ["KNOBS", "KINDS", "TunePlant", "Candidate", "KindTuning", "TuneFailed", "tune_kind", "gains_of",
+__all__ = ["KNOBS", "NOTCH", "KINDS", "TunePlant", "Candidate", "KindTuning", "TuneFailed", "tune_kind", "gains_of",
            "run_spec", "pareto_front", "joint_frontier", "JointPoint", "iso_spec", "evaluate_iso", "ISO_COLUMNS", "evaluate_speeds", "tuned_table", "PATH_METRICS", "check_channels_of"]
 
 #: the kinds ``--compare`` tunes to the same targets
@@ -76,10 +78,15 @@ KNOBS = {
 PROXY_OMEGA = (2.0, 6.0, 20.0)
 #: the current-command low-pass the search may switch on [Hz] (below 1 / (2 h2) = 2500 Hz)
 LOWPASS_HZ = (50.0, 2400.0)
+#: the current-command notch the per-joint search may switch on (the filter's first notch): its
+#: centre as a factor of the joint's first anti-resonance (the lowest over its sampled poses), its
+#: depth (linear gain at the centre) and its width as a factor of its centre, each log-uniform
+NOTCH = {"ratio": (0.5, 2.0), "depth": (0.03, 0.5), "width": (0.2, 1.5)}
 
-#: the time-domain score's metrics: (row key, weight); the ISO 9283 path characteristics of a path
-#: with corners join here when the metrics layer computes them
-PATH_METRICS = (("cartesian_max_error_mm", 1.0),)
+#: the ISO 9283 path characteristics of the test path with corners (``iso-path``) in the score, as
+#: (row key, weight): the path accuracy AT_p and the cornering round-off CR [mm], added to the
+#: circle's maximum error [mm] (the position deviations of a path with corners, in the circle's unit)
+PATH_METRICS = (("iso_at_p_mm", 1.0), ("iso_cr_mm", 1.0))
 
 
 class TuneFailed(AdrcarmError, RuntimeError):
@@ -132,12 +139,20 @@ def gains_of(kind: str, base, x: dict) -> dict:
     else:
         raise ConfigError(None, "--kind", kind, f"one of {', '.join(KINDS)}")
     g["lowpass_hz"] = [float(u) for u in np.broadcast_to(np.asarray(x.get("lowpass_hz", 0.0), float), (n,))]
+    if "notch_hz" in x:      # the first notch [Hz], 0 = off; off, its depth and width stay the defaults'
+        hz = np.broadcast_to(np.asarray(x["notch_hz"], float), (n,))
+        g["notch1_hz"] = [float(u) for u in hz]
+        g["notch1_depth"] = [float(d) if u > 0 else float(b) for u, d, b in
+                             zip(hz, f("notch_depth"), np.broadcast_to(base.notch1_depth, (n,)))]
+        g["notch1_width"] = [float(w) if u > 0 else float(b) for u, w, b in
+                             zip(hz, f("notch_width"), np.broadcast_to(base.notch1_width, (n,)))]
     return g
 
 
 def default_x(kind: str) -> dict:
-    """The knob values of the kind's default table (every scale 1, the low-pass off)."""
-    return {k: 1.0 for k, _, _ in KNOBS[kind]} | {"lowpass_hz": 0.0}
+    """The knob values of the kind's default table (every scale 1, the low-pass and the notch off)."""
+    return {k: 1.0 for k, _, _ in KNOBS[kind]} | {"lowpass_hz": 0.0, "notch_hz": 0.0, "notch_depth": 1.0,
+                                                  "notch_width": 1.0}
 
 
 def run_spec(plant: TunePlant, kind: str, gains: dict | None, w: float, seed: int):
@@ -168,6 +183,12 @@ class Candidate:
     peak_current_A: float = math.nan
     label: str = ""
     verified: str = ""               # "" (not tried), "passed", or why it failed
+    path_mm: float = 0.0             # the median weighted ISO 9283 figures on iso-path [mm] (0: not scored)
+
+    @property
+    def score(self) -> float:
+        """The search's objective [mm]: the circle's median max error plus the ISO path's part."""
+        return self.max_mm + self.path_mm
 
     @property
     def simulated(self) -> bool:
@@ -179,7 +200,7 @@ class Candidate:
                 "worst_pm_deg": c["phase_margin_deg"], "worst_gm_db": c["gain_margin_db"],
                 "s_below_db": c["s_below_db"], "s_above_db": c["s_above_db"], "rho": c["rho"],
                 "max_mm": self.max_mm, "rms_mm": self.rms_mm, "peak_current_A": self.peak_current_A,
-                "verified": self.verified, **{f"x_{k}": v for k, v in self.x.items()}}
+                "path_mm": self.path_mm, "score_mm": self.score, "verified": self.verified, **{f"x_{k}": v for k, v in self.x.items()}}
 
 
 @dataclass
@@ -238,6 +259,21 @@ class _Simulator:
         K = len(self.seeds)
         return [rows[i * K:(i + 1) * K] for i in range(len(gains_list))]
 
+    def path(self, kind: str, gains_list: list) -> list[tuple[float, str]]:
+        """Per candidate the median over the seeds of the weighted ISO 9283 figures of
+        :data:`PATH_METRICS` on ``iso-path`` [mm] and "" or why a run failed."""
+        specs = [iso_spec(self.plant, kind, g, s) for g in gains_list for s in self.seeds]
+        rows = self.run(specs)
+        K, out = len(self.seeds), []
+        for i in range(len(gains_list)):
+            rs = rows[i * K:(i + 1) * K]
+            bad = [r for r in rs if r.get("status") != "ok"]
+            if bad:
+                out.append((math.inf, f"iso-path: {bad[0].get('status')}: {bad[0].get('diagnosis')}"))
+            else:
+                out.append((float(np.median([sum(r[k] * wgt for k, wgt in PATH_METRICS) for r in rs])), ""))
+        return out
+
     def run(self, specs: list) -> list[dict]:
         """The rows of ``specs``, in their order."""
         from ..study.worker import run_batch
@@ -269,7 +305,7 @@ def _score(rows: list[dict]) -> tuple[float, float, float, str]:
     bad = [r for r in rows if r.get("status") != "ok"]
     if bad:
         return math.inf, math.inf, math.inf, f"{bad[0].get('status')}: {bad[0].get('diagnosis')}"
-    mx = float(np.median([sum(r[k] * wgt for k, wgt in PATH_METRICS) for r in rows]))
+    mx = float(np.median([r["cartesian_max_error_mm"] for r in rows]))
     rms = float(np.median([r["cartesian_rms_error_mm"] for r in rows]))
     peak = float(np.median([max(v for k, v in r.items() if k.startswith("peak_current_A_")) for r in rows]))
     return mx, rms, peak, ""
@@ -340,6 +376,7 @@ def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48,
                                              constraints_func=lambda tr: tr.user_attrs["violation"])
         study = optuna.create_study(directions=["minimize", "maximize"], sampler=sampler)
     names = [k for k, _, _ in KNOBS[kind]]
+    f_ar = min(p.antiresonance for _, _, p in channels_j) / (2 * math.pi)   # the joint's first [Hz]
     starts = []
     for v, r, d in ([(1.0, 1.0, 1.0)] + [(1.0, 1.0, d) for d in (10.0, 100.0, 1000.0)]
                     + [(v, r, 1.0) for v in (0.5, 0.3, 0.15) for r in (1.0, 0.5, 0.25)]):
@@ -347,7 +384,7 @@ def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48,
              for k in names}
         if x not in starts:          # the observer factor is no knob of every kind
             starts.append(x)
-            study.enqueue_trial(x | {"lowpass": False})
+            study.enqueue_trial(x | {"lowpass": False, "notch": False})
     out = []
     for _ in range(trials):
         with warnings.catch_warnings():
@@ -356,6 +393,11 @@ def joint_frontier(kind: str, channels_j, targets, joint: int, trials: int = 48,
             x = {k: tr.suggest_float(k, lo, hi, log=True) for k, lo, hi in KNOBS[kind]}
             x["lowpass_hz"] = (tr.suggest_float("lowpass_hz", *LOWPASS_HZ, log=True)
                                if tr.suggest_categorical("lowpass", [False, True]) else 0.0)
+            x["notch_hz"], x["notch_depth"], x["notch_width"] = 0.0, 1.0, 1.0
+            if math.isfinite(f_ar) and tr.suggest_categorical("notch", [False, True]):
+                hz = f_ar * tr.suggest_float("notch_ratio", *NOTCH["ratio"], log=True)
+                x["notch_hz"], x["notch_depth"] = hz, tr.suggest_float("notch_depth", *NOTCH["depth"], log=True)
+                x["notch_width"] = max(1.0, hz * tr.suggest_float("notch_width", *NOTCH["width"], log=True))
         c = _joint_check(kind, base, channels_j, targets, joint, x, full=explore)
         tr.set_user_attr("violation", [_violation(c, targets)])
         load = math.log10(c.load_gain) if c.ok and c.load_gain > 0 else 10.0
@@ -407,14 +449,16 @@ def _combine(kind: str, base, points: list[JointPoint]):
 def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget: int = 24, seeds=(0, 1, 2),
               workers: int = 0, scheduler=None, sampler_seed: int = 0, explore: bool = False,
               batch: int = 4, max_checks: int | None = None, verify_speed: float = 8.0,
-              joint_trials: int | None = None, hold_in_search: bool = False, progress=None) -> KindTuning:
+              joint_trials: int | None = None, hold_in_search: bool = False, path_test: bool = True,
+              progress=None) -> KindTuning:
     """Tune ``kind`` on ``plant`` (module doc): per joint ``joint_trials`` linear checks (default
     ``max(16, 2 budget)``, at most ``max_checks`` in all), then at most ``budget`` simulated
     candidates (each on every seed). ``explore``: simulate candidates built of linearly stable
     settings that miss the margins as well (for the trade-off figure; they are never returned).
     ``hold_in_search``: run the hold test on every simulated candidate and tell the sampler (the
     CLI's choice: the arm that hunts at rest is common near the margins), else on the verified
-    one alone. Raises :class:`TuneFailed` when no candidate passes."""
+    one alone. ``path_test``: score the ISO 9283 path test as well (module doc), else the circle
+    alone. Raises :class:`TuneFailed` when no candidate passes."""
     import optuna
 
     from ..analysis.tune import TuneTargets
@@ -442,6 +486,8 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
         c0 = check_channels_of(plant, kind, g0, targets)
         ref = Candidate(-1, x0, g0, c0, label="default")
         ref.max_mm, ref.rms_mm, ref.peak_current_A, why = _score(sim.rows(kind, [g0], 2.0)[0])
+        if path_test and not why:
+            ref.path_mm, why = sim.path(kind, [g0])[0]
         ref.verified = why and f"diverged: {why}"
         say(f"{kind}: default gains: worst PM {c0.phase_margin_deg:.1f} deg, max error {ref.max_mm:.4g} mm")
 
@@ -500,11 +546,20 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                 pending.append((tr, cand))
             if not pending:
                 break
-            for (tr, cand), rows in zip(pending, sim.rows(kind, [c.gains for _, c in pending], 2.0)):
+            circle = sim.rows(kind, [c.gains for _, c in pending], 2.0)
+            for (tr, cand), rows in zip(pending, circle):
                 cand.max_mm, cand.rms_mm, cand.peak_current_A, why = _score(rows)
                 if why:
                     cand.verified = f"diverged: {why}"
-                v = math.log10(cand.max_mm) if math.isfinite(cand.max_mm) and cand.max_mm > 0 else penalty
+            scored = [cand for _, cand in pending if not cand.verified]
+            if path_test and scored:         # the ISO path test of the candidates the circle kept
+                for cand, (mm, why) in zip(scored, sim.path(kind, [c.gains for c in scored])):
+                    cand.path_mm = mm
+                    if why:
+                        cand.verified = f"diverged: {why}"
+            for tr, cand in pending:
+                why = cand.verified
+                v = math.log10(cand.score) if math.isfinite(cand.score) and cand.score > 0 else penalty
                 if hold_in_search and not why:   # the sampler learns where the arm hunts at rest
                     problem = hold_check(plant, kind, cand.gains, seeds[0])
                     if problem:
@@ -513,10 +568,12 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
                 told[cand.number] = v
                 study.tell(tr, v)
             simulated += len(pending)
-            best = min((c for c in cands if c.check.ok and math.isfinite(c.max_mm)), key=lambda c: c.max_mm,
+            best = min((c for c in cands if c.check.ok and math.isfinite(c.score)), key=lambda c: c.score,
                        default=None)
             say(f"{kind}: {simulated}/{budget} simulated; best "
-                + (f"{best.max_mm:.4g} mm (worst PM {best.check.phase_margin_deg:.1f} deg)" if best else "none yet"))
+                + (f"{best.score:.4g} mm (circle {best.max_mm:.4g} mm"
+                   + (f" + ISO path {best.path_mm:.4g} mm" if path_test else "")
+                   + f", worst PM {best.check.phase_margin_deg:.1f} deg)" if best else "none yet"))
         if explore:                  # the front below the PM target: stable settings that miss the margins
             extra = []
             for phi in (targets.pm_deg - 10.0, targets.pm_deg - 20.0, targets.pm_deg - 30.0):
@@ -531,8 +588,8 @@ def tune_kind(kind: str, plant: TunePlant = TunePlant(), targets=None, *, budget
             cands += extra
 
         # 3. verification, best first; the first that passes is the result
-        order = sorted((c for c in cands if c.check.ok and math.isfinite(c.max_mm)),
-                       key=lambda c: (c.max_mm, c.rms_mm))
+        order = sorted((c for c in cands if c.check.ok and math.isfinite(c.score)),
+                       key=lambda c: (c.score, c.rms_mm))
         chosen, verification = None, {}
         for cand in order:
             if cand.verified:            # failed the hold test already
