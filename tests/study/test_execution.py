@@ -100,6 +100,8 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         pids = client.run(os.getpid)
+        ignored = lambda: signal.getsignal(signal.SIGINT) is signal.SIG_IGN   # noqa: E731
+        before = client.run(ignored)      # as the workers inherit it from this process
         box = {}
         th = threading.Thread(target=lambda: box.update(r=run_study(study, tmp_path, progress=False,
                                                                     scheduler=cluster.scheduler_address)))
@@ -117,8 +119,10 @@ def test_scheduler_address_and_a_worker_killed_mid_study(study_file, reference, 
         th.join(timeout=120)
         r = box["r"]
         assert r.done == 20 and not r.failed and r.executor.startswith("the Dask cluster at tcp://")
-        # the study leaves the signal handling of workers that are not its own alone
-        assert not any(client.run(lambda: signal.getsignal(signal.SIGINT) is signal.SIG_IGN).values())
+        # the study leaves the signal handling of workers that are not its own alone: the worker
+        # it did not kill as it was, the one the nanny restarted as its first was
+        after = client.run(ignored)
+        assert len(set(before.values())) == 1 and set(after.values()) == set(before.values()), (before, after)
     _same_rows(study, pd.read_parquet(tmp_path / "runs"), ref)
 
 
