@@ -53,13 +53,8 @@ def test_a_run_takes_the_scheme_and_any_scenario_key():
 RULE_PLANT = ("paper", ())
 CHEAPEST = ("frozen", 16)
 TEST_DURATION = 0.6
-_LESO_NOT_YET = pytest.mark.xfail(reason="the linear-ESO ADRC's errors on this plant move by several percent with "
-                                  "the step without converging (docs/plant.md, the convergence rule): no "
-                                  "scheme up to 9 substeps meets the rule", strict=False)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("controller", ["adrc", "pi", "pi+ff", pytest.param("adrc-leso", marks=_LESO_NOT_YET)])
+@pytest.mark.parametrize("controller", ["adrc", "pi", "pi+ff", "adrc-leso"])
 def test_the_cheapest_scheme_meets_the_rule(controller):
     # 16 paired seeds of the first TEST_DURATION s of the quick circle (the ramp and the first
     # part of the circle at 8 rad/s), against ABA at 5 us steps
