@@ -252,26 +252,24 @@ class _Simulator:
         self._ex = None
         self.runs = 0
 
-    def rows(self, kind: str, gains_list: list, w: float) -> list[list[dict]]:
-        """Per candidate the rows of its runs on every seed."""
-        specs = [run_spec(self.plant, kind, g, w, s) for g in gains_list for s in self.seeds]
-        rows = self.run(specs)
+    def per_candidate(self, spec_of, gains_list: list) -> list[list[dict]]:
+        """Per candidate the rows of its runs on every seed, ``spec_of(gains, seed)`` the run."""
+        rows = self.run([spec_of(g, s) for g in gains_list for s in self.seeds])
         K = len(self.seeds)
         return [rows[i * K:(i + 1) * K] for i in range(len(gains_list))]
+
+    def rows(self, kind: str, gains_list: list, w: float) -> list[list[dict]]:
+        """Per candidate the rows of its circle runs at ``w`` on every seed."""
+        return self.per_candidate(lambda g, s: run_spec(self.plant, kind, g, w, s), gains_list)
 
     def path(self, kind: str, gains_list: list) -> list[tuple[float, str]]:
         """Per candidate the median over the seeds of the weighted ISO 9283 figures of
         :data:`PATH_METRICS` on ``iso-path`` [mm] and "" or why a run failed."""
-        specs = [iso_spec(self.plant, kind, g, s) for g in gains_list for s in self.seeds]
-        rows = self.run(specs)
-        K, out = len(self.seeds), []
-        for i in range(len(gains_list)):
-            rs = rows[i * K:(i + 1) * K]
-            bad = [r for r in rs if r.get("status") != "ok"]
-            if bad:
-                out.append((math.inf, f"iso-path: {bad[0].get('status')}: {bad[0].get('diagnosis')}"))
-            else:
-                out.append((float(np.median([sum(r[k] * wgt for k, wgt in PATH_METRICS) for r in rs])), ""))
+        out = []
+        for rs in self.per_candidate(lambda g, s: iso_spec(self.plant, kind, g, s), gains_list):
+            why = _failure(rs)
+            out.append((math.inf, f"iso-path: {why}") if why else
+                       (float(np.median([sum(r[k] * wgt for k, wgt in PATH_METRICS) for r in rs])), ""))
         return out
 
     def run(self, specs: list) -> list[dict]:
@@ -300,11 +298,17 @@ class _Simulator:
             self._ex.close()
 
 
+def _failure(rows: list[dict]) -> str:
+    """"" when every run of ``rows`` ended well, else the first failure's status and diagnosis."""
+    bad = [r for r in rows if r.get("status") != "ok"]
+    return f"{bad[0].get('status')}: {bad[0].get('diagnosis')}" if bad else ""
+
+
 def _score(rows: list[dict]) -> tuple[float, float, float, str]:
     """(median max, median RMS Cartesian error [mm], median peak current [A], "" or why it failed)."""
-    bad = [r for r in rows if r.get("status") != "ok"]
-    if bad:
-        return math.inf, math.inf, math.inf, f"{bad[0].get('status')}: {bad[0].get('diagnosis')}"
+    why = _failure(rows)
+    if why:
+        return math.inf, math.inf, math.inf, why
     mx = float(np.median([r["cartesian_max_error_mm"] for r in rows]))
     rms = float(np.median([r["cartesian_rms_error_mm"] for r in rows]))
     peak = float(np.median([max(v for k, v in r.items() if k.startswith("peak_current_A_")) for r in rows]))
@@ -666,12 +670,12 @@ def evaluate_iso(plant: TunePlant, kind: str, gains: dict | None, seeds, workers
     max Cartesian error [mm] on the ISO path; ``failed``: why a run failed, else None."""
     sim = _Simulator(plant, seeds, workers, scheduler)
     try:
-        rows = sim.run([iso_spec(plant, kind, gains, s) for s in seeds])
+        rows, = sim.per_candidate(lambda g, s: iso_spec(plant, kind, g, s), [gains])
     finally:
         sim.close()
-    bad = [r for r in rows if r.get("status") != "ok"]
-    if bad:
-        return {"failed": f"{bad[0].get('status')}: {bad[0].get('diagnosis')}"}
+    why = _failure(rows)
+    if why:
+        return {"failed": why}
     out = {k: float(np.median([r[k] for r in rows])) for k in ISO_COLUMNS + ("cartesian_max_error_mm",)}
     return out | {"failed": None}
 
