@@ -37,7 +37,6 @@ trade-off of accuracy against robustness can be drawn (:func:`pareto_front`).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 import warnings
